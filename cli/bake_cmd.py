@@ -1,0 +1,70 @@
+"""``meshbake bake HIGH LOW -o OUT``."""
+
+from __future__ import annotations
+
+from meshbake.errors import UsageError
+
+from .common import add_common, info, show_progress
+
+
+def add_bake_options(p) -> None:
+    """The bake options, also the defaults of ``meshbake batch``."""
+    p.add_argument("--size", default="1024", help="map size: N or WxH (default 1024)")
+    p.add_argument("--samples", type=int, default=4, choices=(1, 4, 9, 16),
+                   help="stratified samples per texel, averaged (default 4; 1 = texel centre)")
+    p.add_argument("--maps", default="normal,object-normal",
+                   help="comma list of normal, object-normal, height, misses (default normal,object-normal)")
+    group = p.add_mutually_exclusive_group()
+    group.add_argument("--ray-distance", type=float, default=None, metavar="D",
+                       help="rays start D outside the low along its normal and run 2D inward "
+                            "(default: auto, from how far apart the meshes are)")
+    group.add_argument("--cage", default=None, metavar="CAGE",
+                       help="cage mesh (same topology as LOW): rays start on it and run toward LOW")
+    p.add_argument("--padding", type=int, default=16, help="texels of edge padding around charts (default 16)")
+    p.add_argument("--normal-convention", choices=("opengl", "directx"), default="opengl",
+                   help="green = +bitangent (opengl, default) or -bitangent (directx)")
+    p.add_argument("--bit-depth", type=int, choices=(8, 16), default=8, help="normal map bit depth (default 8)")
+    p.add_argument("--unwrap", choices=("auto", "always", "never"), default="auto",
+                   help="UV-unwrap LOW with xatlas: auto (when it has no UVs, default), always, never")
+    p.add_argument("--ray-normals", choices=("averaged", "mesh"), default="averaged",
+                   help="ray directions: normals averaged over vertices sharing a position (default) or as is")
+    p.add_argument("--keep-backfaces", action="store_true", help="accept hits on back faces of HIGH")
+    p.add_argument("--threads", type=int, default=None, metavar="N", help="threads (default: all cores)")
+
+
+def bake_kwargs(args) -> dict:
+    return dict(size=args.size, samples=args.samples, maps=args.maps, ray_distance=args.ray_distance,
+                cage=args.cage, padding=args.padding, normal_convention=args.normal_convention,
+                bit_depth=args.bit_depth, unwrap=args.unwrap, threads=args.threads,
+                ray_normals=args.ray_normals, keep_backfaces=args.keep_backfaces)
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("bake", help="bake maps from HIGH onto LOW",
+                       description="Bake tangent-space / object-space normal maps and height maps from HIGH "
+                                   "onto LOW by casting rays with Embree.")
+    p.add_argument("high", metavar="HIGH", help="high-poly mesh (OBJ, PLY, STL, OFF, glTF, GLB)")
+    p.add_argument("low", metavar="LOW", help="low-poly mesh; UVs are kept, or made with xatlas")
+    p.add_argument("-o", "--out", required=True, metavar="OUT", help="output folder")
+    add_bake_options(p)
+    add_common(p)
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from meshbake import bake
+    from meshbake.output import stem_of
+
+    if args.threads is not None and args.threads < 1:
+        raise UsageError("--threads must be >= 1")
+    result = bake(args.high, args.low, progress=show_progress(args), **bake_kwargs(args))
+    files = result.save(args.out, stem=stem_of(args.low))
+    r = result.report
+    for w in r["warnings"]:
+        info(args, f"warning: {w}")
+    info(args, f"baked {r['samples']} samples, {100 * r['hit_fraction']:.2f}% hit, coverage "
+               f"{100 * r['coverage']:.1f}%, ray distance {r['ray_distance']:.4g} ({r['ray_distance_source']}), "
+               f"{r['timings_s']['total']:.2f} s")
+    for name, path in files.items():
+        info(args, f"  {name}: {path}")
+    return 0

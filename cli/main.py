@@ -1,0 +1,71 @@
+"""``meshbake`` command: parse, call the library, turn errors into one line and an exit code."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import traceback
+
+from meshbake.errors import MeshbakeError, UsageError
+
+from . import bake_cmd
+
+COMMANDS = {"bake": bake_cmd}
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line usage errors (exit 2) instead of usage + message."""
+
+    def error(self, message):
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="meshbake", description="Bake normal and height maps from a high-poly mesh onto a "
+                     "low-poly mesh.")
+    parser.add_argument("--version", action="version", version=_version())
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name, module in COMMANDS.items():
+        module.add_parser(sub)
+    return parser
+
+
+def _version() -> str:
+    from meshbake import __version__
+
+    return f"meshbake {__version__}"
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    debug = "--debug" in argv
+    try:
+        args = build_parser().parse_args(argv)
+        if args.command is None:
+            build_parser().print_help(sys.stderr)
+            return 2
+        return int(args.run(args) or 0)
+    except UsageError as exc:
+        return _fail(exc, 2, debug)
+    except MeshbakeError as exc:
+        return _fail(exc, 1, debug)
+    except KeyboardInterrupt:
+        print("meshbake: interrupted", file=sys.stderr)
+        return 130
+    except MemoryError as exc:
+        return _fail(MeshbakeError("out of memory (try a smaller --size or fewer --samples)"), 1, debug, exc)
+    except Exception as exc:  # a bug or an unforeseen input: still one line, traceback with --debug
+        return _fail(MeshbakeError(f"internal error: {type(exc).__name__}: {exc} (rerun with --debug)"), 1,
+                     debug, exc)
+
+
+def _fail(exc, code, debug, original=None) -> int:
+    if debug:
+        traceback.print_exception(original or exc)
+    message = " ".join(str(exc).split())
+    print(f"meshbake: error: {message}", file=sys.stderr)
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

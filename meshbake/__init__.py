@@ -1,0 +1,19 @@
+"""meshbake: bake normal and height maps from a high-poly mesh onto a low-poly mesh.
+
+The public API (see README.md, "Library"):
+    bake(high, low, ...) -> BakeResult
+    tangents(mesh) -> (V, 4) array
+    unwrap(mesh, ...) -> trimesh.Trimesh
+    load_mesh(path) -> trimesh.Trimesh
+"""
+
+from .errors import InputError, MeshbakeError, UsageError
+from .load import load_mesh
+from .pipeline import BakeResult, bake
+from .tangent_space import tangents
+from .uv_unwrap import unwrap
+
+__version__ = "0.1.0"
+
+__all__ = ["bake", "BakeResult", "tangents", "unwrap", "load_mesh",
+           "InputError", "MeshbakeError", "UsageError", "__version__"]

@@ -1,0 +1,90 @@
+"""Turn high-poly normals at the ray hits into map values, and back.
+
+Contract
+- Object space: the unit normal n in the low's object coordinates as
+  loaded (no axis swap); rgb = n * 0.5 + 0.5.
+- Tangent space: per sample, the basis a glTF 2.0 / MikkTSpace viewer
+  rebuilds per pixel: N and T interpolated from the vertices without
+  normalising, B = w * cross(N, T). The stored vector is the exact
+  inverse ts = [T B N]^-1 n (not the transpose: the interpolated basis is
+  not orthonormal), normalised, so that normalize(x T + y B + z N) gives
+  n back. OpenGL convention (green = +B) by default; "directx" flips green.
+- Height: signed distance from the low surface to the hit along the unit
+  ray normal, positive outward, in object units; written normalised to
+  [0, 1] with its min and max kept beside it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+CONVENTIONS = ("opengl", "directx")
+
+
+def interpolate(corners: np.ndarray, face: np.ndarray, bary: np.ndarray) -> np.ndarray:
+    """Barycentric interpolation of per-face corner values (F, 3, C) at samples."""
+    return np.einsum("nk,nkc->nc", bary, corners[face])
+
+
+def normalise(v: np.ndarray, fallback=(0.0, 0.0, 1.0)) -> np.ndarray:
+    length = np.linalg.norm(v, axis=-1, keepdims=True)
+    bad = ~(length > 1e-30)
+    out = v / np.where(bad, 1.0, length)
+    if bad.any():
+        out[bad[..., 0]] = fallback
+    return out
+
+
+def to_tangent_space(n, normal, tangent, w):
+    """ts = [T B N]^-1 n with B = w cross(N, T), normalised. Inputs (N, 3), w (N,)."""
+    bitangent = w[:, None] * np.cross(normal, tangent)
+    # Rows of the inverse of [T B N] are the cross products of its columns over det.
+    c0 = np.cross(bitangent, normal)
+    c1 = np.cross(normal, tangent)
+    c2 = np.cross(tangent, bitangent)
+    det = np.einsum("ij,ij->i", tangent, c0)
+    ts = np.stack([np.einsum("ij,ij->i", c, n) for c in (c0, c1, c2)], axis=1)
+    ok = np.abs(det) > 1e-30
+    ts[ok] /= det[ok, None]
+    # A collapsed basis (T parallel to N) cannot express n; the flat normal is the safe answer.
+    ts[~ok] = (0.0, 0.0, 1.0)
+    return normalise(ts)
+
+
+def from_tangent_space(ts, normal, tangent, w):
+    """normalize(x T + y B + z N): what a glTF viewer does per pixel."""
+    bitangent = w[:, None] * np.cross(normal, tangent)
+    return normalise(ts[:, 0:1] * tangent + ts[:, 1:2] * bitangent + ts[:, 2:3] * normal)
+
+
+def check_convention(convention: str) -> str:
+    if convention not in CONVENTIONS:
+        raise ValueError(f"normal convention must be one of {CONVENTIONS}, got {convention!r}")
+    return convention
+
+
+def vectors_to_rgb(v: np.ndarray, convention: str = "opengl") -> np.ndarray:
+    """Unit vectors -> colours in [0, 1]; DirectX stores -B in green."""
+    rgb = v * 0.5 + 0.5
+    if check_convention(convention) == "directx":
+        rgb[..., 1] = 1.0 - rgb[..., 1]
+    return np.clip(rgb, 0.0, 1.0)
+
+
+def rgb_to_vectors(rgb: np.ndarray, convention: str = "opengl") -> np.ndarray:
+    """Colours in [0, 1] -> unit vectors (the decode a renderer does)."""
+    v = np.asarray(rgb, dtype=np.float64)[..., :3] * 2.0 - 1.0
+    if check_convention(convention) == "directx":
+        v[..., 1] = -v[..., 1]
+    return normalise(v)
+
+
+def normalise_height(height: np.ndarray, valid: np.ndarray):
+    """Heights in object units -> ([0, 1] image, min, max) over the valid texels."""
+    if valid.any():
+        lo, hi = float(height[valid].min()), float(height[valid].max())
+    else:
+        lo = hi = 0.0
+    span = hi - lo
+    img = (height - lo) / span if span > 0 else np.zeros_like(height)
+    return np.clip(img, 0.0, 1.0), lo, hi

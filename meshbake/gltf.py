@@ -1,0 +1,343 @@
+"""Write and read glTF 2.0 binaries (GLB) holding one textured, tangent-space mesh.
+
+``encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png=None, name="meshbake") -> bytes``
+    positions (V,3), normals (V,3), uvs (V,2) in the OBJ/trimesh convention (v runs UP,
+    v=0 is the bottom row of the image), tangents (V,4) (xyz + w = handedness +-1),
+    faces (F,3) int.  Returns a glTF 2.0 binary with one mesh, one primitive with
+    POSITION (with accessor min/max, as the spec requires), NORMAL, TEXCOORD_0, TANGENT,
+    indices (uint16 when V < 65536, else uint32), one node, one scene, and a material
+    (pbrMetallicRoughness with a plain base colour, metallicFactor 0, roughnessFactor 0.5)
+    whose ``normalTexture`` is the embedded PNG (image with bufferView + mimeType
+    "image/png", a texture, a sampler with linear filtering and repeat wrapping) when
+    ``normal_texture_png`` (bytes) is given.
+    glTF's texcoord t runs DOWNWARD, so TEXCOORD_0 = (u, 1 - v).  The handedness w is
+    NOT changed by that flip (see the comment in ``encode_glb``).
+    Normals and tangent xyz are normalised to unit length in float32 (the validator
+    rejects non-unit ones; zero/non-finite vectors become +Z resp. +X), w is written as
+    exactly +-1.0 (sign of the input; 0 -> +1).  Buffer views are 4-byte aligned, the JSON
+    chunk is padded with spaces, the BIN chunk with zeros, bufferView targets are set
+    for vertex/index data (34962/34963) and not for the image.  asset.generator is
+    "meshbake".  Bad array shapes, out-of-range faces or non-PNG bytes raise ValueError.
+
+``write_glb(path, ...same args...) -> Path``
+    ``encode_glb`` written atomically with ``meshbake.atomic.write_bytes``.
+
+``read_glb(path) -> dict``
+    A small reader for the first primitive of the first mesh of a GLB (a plain JSON
+    .gltf is accepted too).  Returns numpy arrays "POSITION", "NORMAL", "TEXCOORD_0",
+    "TANGENT" (those present; float32, TEXCOORD_0 exactly as stored, i.e. t downward),
+    "indices" (F,3) int64 (sequential when the primitive has none), "normal_texture_png"
+    (the raw bytes of the material's normalTexture image, or None) and "node_matrix"
+    (4x4 float64 world transform of the first node holding the mesh, composed up the
+    node hierarchy from matrix or TRS; identity when no node holds it).
+    Handles interleaved/strided buffer views, accessor byteOffset, sparse accessors,
+    component types float/int8/uint8/int16/uint16/uint32 and normalized ints.
+    Only triangle primitives (mode 4).  A malformed file raises
+    ``meshbake.errors.InputError`` with a one-line message naming the file.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import os
+import struct
+import urllib.parse
+from pathlib import Path
+
+import numpy as np
+
+from meshbake.atomic import write_bytes
+from meshbake.errors import InputError
+
+__all__ = ["encode_glb", "write_glb", "read_glb"]
+
+_GLB_MAGIC, _CHUNK_JSON, _CHUNK_BIN = b"glTF", 0x4E4F534A, 0x004E4942
+_ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
+_FLOAT, _U16, _U32 = 5126, 5123, 5125
+_LINEAR, _LINEAR_MIPMAP_LINEAR, _REPEAT = 9729, 9987, 10497
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+_DTYPES = {5120: "<i1", 5121: "<u1", 5122: "<i2", 5123: "<u2", 5125: "<u4", 5126: "<f4"}
+_NCOMP = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
+
+
+# ----------------------------------------------------------------------------- writing
+
+def _array(a, ncols: int, what: str, n: int | None = None) -> np.ndarray:
+    a = np.asarray(a, dtype=np.float64)
+    if a.ndim != 2 or a.shape[1] != ncols or (n is not None and len(a) != n):
+        want = f"({n if n is not None else 'N'},{ncols})"
+        raise ValueError(f"{what} must have shape {want}, got {a.shape}")
+    return a
+
+
+def _unit(v: np.ndarray, fallback) -> np.ndarray:
+    """Unit vectors in float32; degenerate rows get ``fallback`` so the file stays valid."""
+    n = np.linalg.norm(v, axis=1)
+    ok = np.isfinite(n) & (n > 1e-12)
+    out = np.where(ok[:, None], v / np.where(ok, n, 1.0)[:, None], np.asarray(fallback, float))
+    return out.astype("<f4")
+
+
+def encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png=None, name="meshbake") -> bytes:
+    """Return a GLB (bytes) for one mesh; see the module docstring for the contract."""
+    pos = _array(positions, 3, "positions")
+    nv = len(pos)
+    if nv == 0 or not np.isfinite(pos).all():
+        raise ValueError("positions must be non-empty and finite")
+    nrm = _unit(_array(normals, 3, "normals", nv), (0.0, 0.0, 1.0))
+    uv = _array(uvs, 2, "uvs", nv)
+    if not np.isfinite(uv).all():
+        raise ValueError("uvs must be finite")
+    tan = _array(tangents, 4, "tangents", nv)
+    fc = np.asarray(faces)
+    if fc.ndim != 2 or fc.shape[1] != 3 or len(fc) == 0 or not np.issubdtype(fc.dtype, np.integer):
+        raise ValueError(f"faces must be a non-empty (F,3) integer array, got {fc.shape} {fc.dtype}")
+    if fc.min() < 0 or fc.max() >= nv:
+        raise ValueError(f"faces index outside 0..{nv - 1}")
+    if normal_texture_png is not None and not bytes(normal_texture_png[:8]) == _PNG_SIGNATURE:
+        raise ValueError("normal_texture_png is not PNG data")
+
+    pos32 = pos.astype("<f4")
+    # glTF puts the texcoord origin at the TOP-left of the image (t down); OBJ/trimesh v runs up.
+    tex = np.column_stack([uv[:, 0], 1.0 - uv[:, 1]]).astype("<f4")
+    # The handedness w stays as it is.  glTF defines the bitangent as B = w * cross(N, T) and
+    # its normal maps are "+Y up": B must point toward the TOP of the image.  That is the +v
+    # direction in the OBJ convention (= -t in glTF).  meshbake's tangents are computed with v
+    # up, T = dP/du and B = dP/dv, so w already makes w * cross(N, T) point along +v, i.e.
+    # toward the image top.  Flipping v -> 1 - v only relabels the texture coordinate; the
+    # geometric direction B must take is unchanged, so negating w here would mirror the
+    # green channel of every normal map.
+    tan4 = np.empty((nv, 4), "<f4")
+    tan4[:, :3] = _unit(tan[:, :3], (1.0, 0.0, 0.0))
+    tan4[:, 3] = np.where(tan[:, 3] < 0, -1.0, 1.0)   # exactly +-1; 0 (and NaN) -> +1
+    # uint16 suffices below 65536 vertices (max index V-1 <= 65534 also avoids the restart value).
+    idx = fc.astype("<u2" if nv < 65536 else "<u4").reshape(-1)
+
+    parts: list[bytes] = []
+    views: list[dict] = []
+    accessors: list[dict] = []
+    offset = 0
+
+    def add_view(data: bytes, target: int | None = None) -> int:
+        nonlocal offset
+        view = {"buffer": 0, "byteOffset": offset, "byteLength": len(data)}
+        if target is not None:
+            view["target"] = target
+        views.append(view)
+        padded = data + b"\0" * (-len(data) % 4)   # keeps every view (and accessor) 4-byte aligned
+        parts.append(padded)
+        offset += len(padded)
+        return len(views) - 1
+
+    def add_accessor(arr: np.ndarray, ctype: int, kind: str, target: int, minmax=False) -> int:
+        acc = {"bufferView": add_view(arr.tobytes(), target), "componentType": ctype,
+               "count": len(arr), "type": kind}
+        if minmax:   # float32 -> Python float is exact, so these equal the stored values bit for bit
+            acc["min"], acc["max"] = arr.min(axis=0).tolist(), arr.max(axis=0).tolist()
+        accessors.append(acc)
+        return len(accessors) - 1
+
+    prim = {
+        "attributes": {
+            "POSITION": add_accessor(pos32, _FLOAT, "VEC3", _ARRAY_BUFFER, minmax=True),
+            "NORMAL": add_accessor(nrm, _FLOAT, "VEC3", _ARRAY_BUFFER),
+            "TEXCOORD_0": add_accessor(tex, _FLOAT, "VEC2", _ARRAY_BUFFER),
+            "TANGENT": add_accessor(tan4, _FLOAT, "VEC4", _ARRAY_BUFFER),
+        },
+        "indices": add_accessor(idx, _U16 if idx.dtype.itemsize == 2 else _U32, "SCALAR", _ELEMENT_ARRAY_BUFFER),
+        "material": 0,
+        "mode": 4,
+    }
+    material = {
+        "name": name,
+        "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.8, 0.8, 1.0],
+                                 "metallicFactor": 0.0, "roughnessFactor": 0.5},
+    }
+    doc = {
+        "asset": {"version": "2.0", "generator": "meshbake"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0, "name": name}],
+        "meshes": [{"name": name, "primitives": [prim]}],
+        "materials": [material],
+        "accessors": accessors,
+        "bufferViews": views,
+    }
+    if normal_texture_png is not None:
+        # No target: images are not GPU vertex/index buffers (the validator flags one if set).
+        doc["images"] = [{"bufferView": add_view(bytes(normal_texture_png)), "mimeType": "image/png"}]
+        # Trilinear minification keeps a distant normal map from aliasing; repeat suits tiling UVs.
+        doc["samplers"] = [{"magFilter": _LINEAR, "minFilter": _LINEAR_MIPMAP_LINEAR,
+                            "wrapS": _REPEAT, "wrapT": _REPEAT}]
+        doc["textures"] = [{"sampler": 0, "source": 0}]
+        material["normalTexture"] = {"index": 0}
+    doc["buffers"] = [{"byteLength": offset}]
+
+    js = json.dumps(doc, separators=(",", ":")).encode("utf-8")
+    js += b" " * (-len(js) % 4)   # JSON chunk padding must be spaces
+    bin_chunk = b"".join(parts)    # already zero-padded to 4 bytes
+    total = 12 + 8 + len(js) + 8 + len(bin_chunk)
+    return b"".join([struct.pack("<4sII", _GLB_MAGIC, 2, total),
+                     struct.pack("<II", len(js), _CHUNK_JSON), js,
+                     struct.pack("<II", len(bin_chunk), _CHUNK_BIN), bin_chunk])
+
+
+def write_glb(path: str | os.PathLike, positions, normals, uvs, tangents, faces,
+              normal_texture_png=None, name="meshbake") -> Path:
+    """Encode with ``encode_glb`` and write atomically; returns the path."""
+    data = encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png, name)
+    return write_bytes(path, data)
+
+
+# ----------------------------------------------------------------------------- reading
+
+def _load_uri(uri: str, folder: Path) -> bytes:
+    if uri.startswith("data:"):
+        return base64.b64decode(uri.split(",", 1)[1])
+    return (folder / urllib.parse.unquote(uri)).read_bytes()
+
+
+def _strided(doc, buffer, view_index: int, offset: int, count: int, dtype: str, ncomp: int) -> np.ndarray:
+    """(count, ncomp) copy of elements from a possibly interleaved buffer view."""
+    view = doc["bufferViews"][view_index]
+    data = buffer(view["buffer"])
+    dt = np.dtype(dtype)
+    elem = dt.itemsize * ncomp
+    stride = view.get("byteStride") or elem   # no byteStride = tightly packed
+    start = view.get("byteOffset", 0) + offset
+    span = (count - 1) * stride + elem if count else 0
+    if offset + span > view["byteLength"] or start + span > len(data):
+        raise ValueError(f"accessor reads past the end of bufferView {view_index}")
+    return np.ndarray((count, ncomp), dt, buffer=data, offset=start, strides=(stride, dt.itemsize)).copy()
+
+
+def _accessor(doc, buffer, index: int) -> np.ndarray:
+    acc = doc["accessors"][index]
+    dtype, ncomp, count = _DTYPES[acc["componentType"]], _NCOMP[acc["type"]], acc["count"]
+    if "bufferView" in acc:
+        out = _strided(doc, buffer, acc["bufferView"], acc.get("byteOffset", 0), count, dtype, ncomp)
+    else:   # spec: an accessor without a bufferView is all zeros (sparse may fill it)
+        out = np.zeros((count, ncomp), dtype)
+    sparse = acc.get("sparse")
+    if sparse:
+        si, sv, n = sparse["indices"], sparse["values"], sparse["count"]
+        where = _strided(doc, buffer, si["bufferView"], si.get("byteOffset", 0), n, _DTYPES[si["componentType"]], 1)
+        out[where[:, 0]] = _strided(doc, buffer, sv["bufferView"], sv.get("byteOffset", 0), n, dtype, ncomp)
+    if acc.get("normalized") and out.dtype.kind in "iu":
+        # glTF: unsigned c / max; signed max(c / max, -1).
+        out = np.maximum(out / np.iinfo(out.dtype).max, -1.0).astype(np.float32)
+    return out
+
+
+def _local_matrix(node: dict) -> np.ndarray:
+    if "matrix" in node:
+        return np.asarray(node["matrix"], float).reshape(4, 4).T   # stored column-major
+    x, y, z, w = node.get("rotation", (0.0, 0.0, 0.0, 1.0))
+    rot = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                    [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                    [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    m = np.eye(4)
+    m[:3, :3] = rot * np.asarray(node.get("scale", (1.0, 1.0, 1.0)), float)   # R @ diag(S)
+    m[:3, 3] = node.get("translation", (0.0, 0.0, 0.0))
+    return m   # T @ R @ S
+
+
+def _parse(data: bytes, path: Path) -> dict:
+    bin_chunk = None
+    if data[:4] == _GLB_MAGIC:
+        _, version, length = struct.unpack_from("<4sII", data)
+        if version != 2:
+            raise ValueError(f"GLB version {version} is not 2")
+        if length > len(data):
+            raise ValueError(f"file is truncated ({len(data)} of {length} bytes)")
+        doc, pos = None, 12
+        while pos + 8 <= length:
+            size, kind = struct.unpack_from("<II", data, pos)
+            chunk = data[pos + 8:pos + 8 + size]
+            if len(chunk) < size:
+                raise ValueError("truncated chunk")
+            pos += 8 + size
+            if kind == _CHUNK_JSON and doc is None:
+                doc = json.loads(chunk)
+            elif kind == _CHUNK_BIN and bin_chunk is None:
+                bin_chunk = chunk
+        if doc is None:
+            raise ValueError("no JSON chunk")
+    elif data.lstrip()[:1] == b"{":
+        doc = json.loads(data)   # a plain .gltf
+    else:
+        raise ValueError("not a glTF file (no 'glTF' magic)")
+
+    cache: dict[int, bytes] = {}
+
+    def buffer(i: int) -> bytes:
+        if i not in cache:
+            spec = doc["buffers"][i]
+            if "uri" in spec:
+                cache[i] = _load_uri(spec["uri"], path.parent)
+            elif bin_chunk is not None:
+                cache[i] = bin_chunk
+            else:
+                raise ValueError(f"buffer {i} has no uri and there is no BIN chunk")
+            if len(cache[i]) < spec["byteLength"]:
+                raise ValueError(f"buffer {i} is shorter than its byteLength")
+        return cache[i]
+
+    if not doc.get("meshes"):
+        raise ValueError("no meshes")
+    prim = doc["meshes"][0]["primitives"][0]
+    if prim.get("mode", 4) != 4:
+        raise ValueError(f"primitive mode {prim['mode']} is not triangles")
+    attrs = prim["attributes"]
+    if "POSITION" not in attrs:
+        raise ValueError("first primitive has no POSITION")
+    out: dict = {k: _accessor(doc, buffer, attrs[k]) for k in ("POSITION", "NORMAL", "TEXCOORD_0", "TANGENT")
+                 if k in attrs}
+    nv = len(out["POSITION"])
+    idx = (_accessor(doc, buffer, prim["indices"]).reshape(-1).astype(np.int64)
+           if "indices" in prim else np.arange(nv, dtype=np.int64))
+    if idx.size % 3 or (idx.size and (idx.min() < 0 or idx.max() >= nv)):
+        raise ValueError("indices are not whole triangles within the vertex count")
+    out["indices"] = idx.reshape(-1, 3)
+
+    png = None
+    normal_tex = doc["materials"][prim["material"]].get("normalTexture") if "material" in prim else None
+    if normal_tex is not None:
+        source = doc["textures"][normal_tex["index"]].get("source")   # absent for extension-only images
+        if source is not None:
+            image = doc["images"][source]
+            if "bufferView" in image:
+                view = doc["bufferViews"][image["bufferView"]]
+                start = view.get("byteOffset", 0)
+                png = bytes(buffer(view["buffer"])[start:start + view["byteLength"]])
+            elif "uri" in image:
+                png = _load_uri(image["uri"], path.parent)
+    out["normal_texture_png"] = png
+
+    nodes = doc.get("nodes", [])
+    parent = {c: p for p, node in enumerate(nodes) for c in node.get("children", [])}
+    holder = next((i for i, node in enumerate(nodes) if node.get("mesh") == 0), None)
+    world, seen = np.eye(4), set()
+    while holder is not None:   # walk up to the root: world = root @ ... @ holder
+        if holder in seen:
+            raise ValueError("node hierarchy has a cycle")
+        seen.add(holder)
+        world = _local_matrix(nodes[holder]) @ world
+        holder = parent.get(holder)
+    out["node_matrix"] = world
+    return out
+
+
+def read_glb(path: str | os.PathLike) -> dict:
+    """Read the first mesh primitive of a GLB; see the module docstring."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as e:
+        raise InputError(f"cannot read glTF file {path}: {e.strerror or e}") from e
+    try:
+        return _parse(data, path)
+    except (KeyError, IndexError, ValueError, TypeError, AttributeError, struct.error, OSError) as e:
+        detail = f"{type(e).__name__}: {e}" if isinstance(e, (KeyError, IndexError, TypeError)) else str(e)
+        raise InputError(f"malformed glTF file {path}: {' '.join(detail.split())}") from e

@@ -1,0 +1,174 @@
+"""Load a mesh file into one ``trimesh.Trimesh``, keeping authored data exactly.
+
+Contract
+- In: a path to OBJ, PLY, STL, OFF, glTF or GLB (or a ``trimesh.Trimesh`` /
+  ``trimesh.Scene``, passed through the same checks).
+- Out: a ``trimesh.Trimesh`` built with ``process=False``: vertices are never
+  merged, so UV seams and split normals survive as authored. A scene is
+  flattened (node transforms applied) into one mesh with a warning.
+- Normals: the file's vertex normals when it has them; otherwise smooth,
+  area-weighted vertex normals computed over vertices that share a position
+  (so a triangle soup or UV seams still shade smooth). ``normals_authored``
+  in ``mesh.metadata`` says which.
+- Errors: ``InputError`` with a one-line message naming the file for a
+  missing, empty or undecodable file, no faces, or non-finite coordinates.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from .errors import InputError
+
+SUPPORTED = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
+
+
+def load_mesh(source, role: str = "mesh") -> trimesh.Trimesh:
+    """Load ``source`` (path or trimesh object) as one mesh; ``role`` names it in errors."""
+    if isinstance(source, (trimesh.Trimesh, trimesh.Scene)):
+        name = f"{role} mesh"
+        mesh = _flatten(source, name)
+    else:
+        path = Path(os.fspath(source))
+        name = path.name
+        mesh = _flatten(_read(path), name)
+    _check(mesh, name)
+    _ensure_normals(mesh)
+    return mesh
+
+
+def _read(path: Path):
+    if not path.exists():
+        raise InputError(f"{path}: no such file")
+    if path.is_dir():
+        raise InputError(f"{path}: is a folder, not a mesh file")
+    if path.stat().st_size == 0:
+        raise InputError(f"{path}: file is empty")
+    ext = path.suffix.lower()
+    if ext not in SUPPORTED:
+        raise InputError(f"{path}: unsupported mesh format '{ext}' (use {', '.join(SUPPORTED)})")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            # process=False: no merging, no normal recomputation. Not maintain_order:
+            # for OBJ it keeps one UV per position and so scrambles UV seams.
+            return trimesh.load(str(path), process=False)
+    except Exception as exc:  # trimesh raises many types on garbage input
+        raise InputError(f"{path}: could not read mesh ({_short(exc)})") from exc
+
+
+def _short(exc: Exception) -> str:
+    text = str(exc).strip().splitlines()
+    return (text[0] if text else type(exc).__name__)[:160]
+
+
+def _flatten(obj, name: str) -> trimesh.Trimesh:
+    if isinstance(obj, trimesh.Scene):
+        geoms = [g for g in obj.dump() if isinstance(g, trimesh.Trimesh)]
+        if not geoms:
+            raise InputError(f"{name}: contains no triangle mesh")
+        if len(geoms) > 1:
+            warnings.warn(f"{name}: scene with {len(geoms)} meshes merged into one", stacklevel=3)
+        return _concatenate(geoms) if len(geoms) > 1 else _copy(geoms[0])
+    if isinstance(obj, trimesh.Trimesh):
+        return _copy(obj)
+    raise InputError(f"{name}: contains no triangle mesh (got {type(obj).__name__})")
+
+
+def _authored_normals(mesh: trimesh.Trimesh):
+    # trimesh keeps file normals in its cache; reading the property would compute them.
+    normals = mesh._cache.cache.get("vertex_normals")
+    if normals is None or len(normals) != len(mesh.vertices):
+        return None
+    return np.asarray(normals, dtype=np.float64)
+
+
+def _uv(mesh: trimesh.Trimesh):
+    uv = getattr(mesh.visual, "uv", None)
+    if uv is None or len(uv) != len(mesh.vertices):
+        return None
+    return np.asarray(uv, dtype=np.float64)
+
+
+def _make(vertices, faces, uv, normals) -> trimesh.Trimesh:
+    visual = trimesh.visual.TextureVisuals(uv=uv) if uv is not None else None
+    mesh = trimesh.Trimesh(vertices=vertices, faces=faces, visual=visual, process=False, validate=False)
+    mesh.metadata["normals_authored"] = normals is not None
+    if normals is not None:
+        mesh.vertex_normals = normals
+    return mesh
+
+
+def _copy(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
+    return _make(np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int64),
+                 _uv(mesh), _authored_normals(mesh))
+
+
+def _concatenate(geoms) -> trimesh.Trimesh:
+    # Keep UVs / normals only when every part has them, so indices stay aligned.
+    uvs = [_uv(g) for g in geoms]
+    normals = [_authored_normals(g) for g in geoms]
+    offsets = np.cumsum([0] + [len(g.vertices) for g in geoms])[:-1]
+    vertices = np.concatenate([g.vertices for g in geoms])
+    faces = np.concatenate([g.faces + o for g, o in zip(geoms, offsets)])
+    uv = np.concatenate(uvs) if all(u is not None for u in uvs) else None
+    nrm = np.concatenate(normals) if all(n is not None for n in normals) else None
+    return _make(vertices, faces, uv, nrm)
+
+
+def _check(mesh: trimesh.Trimesh, name: str) -> None:
+    if len(mesh.faces) == 0:
+        raise InputError(f"{name}: mesh has no faces")
+    if not np.isfinite(mesh.vertices).all():
+        raise InputError(f"{name}: mesh has NaN or infinite vertex coordinates")
+    if mesh.faces.min() < 0 or mesh.faces.max() >= len(mesh.vertices):
+        raise InputError(f"{name}: face indices out of range")
+    uv = _uv(mesh)
+    if uv is not None and not np.isfinite(uv).all():
+        raise InputError(f"{name}: mesh has NaN or infinite UV coordinates")
+
+
+def _ensure_normals(mesh: trimesh.Trimesh) -> None:
+    normals = _authored_normals(mesh)
+    if normals is not None and np.isfinite(normals).all():
+        lengths = np.linalg.norm(normals, axis=1)
+        if (lengths > 1e-12).all():
+            mesh.vertex_normals = normals / lengths[:, None]
+            return
+    mesh.metadata["normals_authored"] = False
+    mesh.vertex_normals = smooth_normals(mesh.vertices, mesh.faces)
+
+
+def position_groups(vertices: np.ndarray) -> np.ndarray:
+    """Index of the group of vertices sharing one exact position, per vertex."""
+    _, inverse = np.unique(np.ascontiguousarray(vertices), axis=0, return_inverse=True)
+    return inverse.reshape(-1)
+
+
+def smooth_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Area-weighted vertex normals, averaged over vertices that share a position."""
+    tri = vertices[faces]
+    face_n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])  # length = 2 * area
+    return average_by_position(vertices, faces.reshape(-1), np.repeat(face_n, 3, axis=0))
+
+
+def average_by_position(vertices: np.ndarray, vertex_ids: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """Sum ``vectors`` onto ``vertex_ids``, pool them per shared position, normalise."""
+    group = position_groups(vertices)
+    target = group[vertex_ids]
+    n = group.max() + 1
+    acc = np.stack([np.bincount(target, weights=vectors[:, k], minlength=n) for k in range(3)], axis=1)
+    return _normalise_or_z(acc[group])
+
+
+def _normalise_or_z(v: np.ndarray) -> np.ndarray:
+    length = np.linalg.norm(v, axis=1)
+    bad = length < 1e-20
+    out = v / np.where(bad, 1.0, length)[:, None]
+    out[bad] = (0.0, 0.0, 1.0)  # isolated or degenerate vertex: any unit vector is fine
+    return out

@@ -1,0 +1,94 @@
+"""Write a bake's files: maps as linear PNGs, the low as GLB, and the report.
+
+Contract
+- Files in ``out_dir``: ``{stem}_normal.png``, ``{stem}_normal_object.png``,
+  ``{stem}_height.png``, ``{stem}_misses.png`` (those baked), ``{stem}.glb``
+  and ``{stem}_report.json``. Each goes to a temporary name first and is
+  renamed into place, so an interrupted run leaves no half-written file.
+- PNGs are linear data: no gamma, sRGB or ICC chunk. Normal maps are RGB at
+  the chosen bit depth; the height map is 16-bit grayscale normalised to
+  [0, 1] with ``meshbake:height_min`` / ``meshbake:height_max`` text chunks
+  in object units; the misses map is 8-bit grayscale (white = no hit).
+- The GLB's normalTexture is the tangent-space map in glTF's own (OpenGL,
+  green = +B) convention, whatever convention the PNG was asked in.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .atomic import write_text
+from .encode import vectors_to_rgb
+from .gltf import write_glb
+from .pngio import encode_png, write_png
+
+FILE_SUFFIX = {"normal": "_normal.png", "object_normal": "_normal_object.png",
+               "height": "_height.png", "misses": "_misses.png"}
+
+
+def stem_of(path) -> str:
+    """LOW's file name without extension and without a trailing ``_low``."""
+    stem = Path(str(path)).stem
+    return stem[:-4] if stem.lower().endswith("_low") and len(stem) > 4 else stem
+
+
+def map_image(result, name: str, convention: str | None = None) -> tuple:
+    """(array in [0, 1], bit depth, text chunks) of one map as it is written."""
+    s = result.settings
+    m = result.maps[name]
+    if name == "normal":
+        return vectors_to_rgb(m, convention or s.normal_convention), s.bit_depth, None
+    if name == "object_normal":
+        return vectors_to_rgb(m, "opengl"), s.bit_depth, None
+    if name == "height":
+        info = result.report["maps"]["height"]
+        lo, hi = info["min"], info["max"]
+        img = (m - lo) / (hi - lo) if hi > lo else np.zeros_like(m)
+        text = {"meshbake:height_min": repr(lo), "meshbake:height_max": repr(hi)}
+        return np.clip(img, 0.0, 1.0), 16, text
+    return m, 8, None
+
+
+def _glb_texture(result) -> bytes:
+    if "normal" not in result.maps:
+        return None
+    img, bits, _ = map_image(result, "normal", "opengl")
+    return encode_png(img, bit_depth=bits)
+
+
+def save_result(result, out_dir, stem: str = "bake") -> dict:
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    files = {}
+    for name in result.maps:
+        img, bits, text = map_image(result, name)
+        path = write_png(out / f"{stem}{FILE_SUFFIX[name]}", img, bit_depth=bits, text=text)
+        files[name] = path
+        result.report["maps"].setdefault(name, {})["file"] = path.name
+    low = result.low
+    glb = write_glb(out / f"{stem}.glb", low.vertices, low.vertex_normals, low.visual.uv,
+                    result.tangents, low.faces, normal_texture_png=_glb_texture(result), name=stem)
+    files["glb"] = glb
+    result.report["glb"] = glb.name
+    result.report["timings_s"]["write"] = round(time.perf_counter() - t0, 4)
+    report_path = out / f"{stem}_report.json"
+    write_text(report_path, json.dumps(result.report, indent=2, default=_jsonable) + "\n")
+    files["report"] = report_path
+    return files
+
+
+def _jsonable(obj):
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (np.floating,)):
+        return float(obj)
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(type(obj).__name__)

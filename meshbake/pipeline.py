@@ -1,0 +1,348 @@
+"""The bake pipeline: load -> unwrap -> tangents -> rasterise -> cast -> encode -> pad.
+
+Contract
+- ``bake(high, low, ...) -> BakeResult``; ``high``, ``low`` and ``cage`` are
+  paths or trimesh meshes. Nothing is written until ``BakeResult.save``.
+- Maps (``maps=``): "normal" (tangent space), "object_normal", "height",
+  "misses" (a debug mask of chart texels whose rays all missed).
+  ``BakeResult.maps`` holds them as float arrays, row 0 = top of the image:
+  normal and object_normal (H, W, 3) unit vectors (normal in the OpenGL
+  convention, +y = +B), height (H, W) in object units, misses (H, W) 0/1.
+- The map is processed in bands of texel rows over a thread pool (one band
+  per thread, each band's rays cast on that thread), so memory stays flat
+  for large maps and numpy and Embree both keep every core busy.
+- Errors: ``UsageError`` for invalid options, ``InputError`` for bad files,
+  ``MeshbakeError`` when the bake cannot succeed (for example no ray hits).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .encode import check_convention, interpolate, normalise, to_tangent_space
+from .errors import MeshbakeError, UsageError
+from .load import load_mesh
+from .pad import apply_padding, padding_plan
+from .raster import VALID_SAMPLES, UVRasteriser
+from .raycast import HighScene, default_threads
+from .rays import RAY_NORMAL_MODES, RaySetup, auto_ray_distance, heights, ray_normals
+from .tangent_space import split_handedness, tangents
+from .uv_unwrap import has_uvs, needs_unwrap, unwrap
+
+MAP_NAMES = ("normal", "object_normal", "height", "misses")
+MAX_SIZE = 16384
+_BAND_SAMPLES = 1 << 17
+
+
+@dataclass
+class BakeSettings:
+    size: tuple = (1024, 1024)
+    samples: int = 4
+    maps: tuple = ("normal", "object_normal")
+    ray_distance: float | None = None
+    padding: int = 16
+    normal_convention: str = "opengl"
+    bit_depth: int = 8
+    unwrap: str = "auto"
+    threads: int | None = None
+    ray_normals: str = "averaged"
+    keep_backfaces: bool = False
+    unwrap_timeout: float = 300.0
+
+    def as_dict(self) -> dict:
+        d = dict(self.__dict__)
+        d["size"] = list(self.size)
+        d["maps"] = list(self.maps)
+        return d
+
+
+def parse_size(size) -> tuple:
+    """N, (W, H), "N" or "WxH" -> (W, H), validated."""
+    if isinstance(size, str):
+        parts = size.lower().split("x")
+        try:
+            vals = [int(p) for p in parts]
+        except ValueError:
+            raise UsageError(f"--size: expected N or WxH, got {size!r}") from None
+        size = vals[0] if len(vals) == 1 else tuple(vals)
+    if np.isscalar(size):
+        size = (size, size)
+    if len(size) != 2:
+        raise UsageError(f"size: expected N or WxH, got {size!r}")
+    w, h = (int(s) for s in size)
+    if not (0 < w <= MAX_SIZE and 0 < h <= MAX_SIZE):
+        raise UsageError(f"size {w}x{h} out of range: each side must be 1 to {MAX_SIZE}")
+    return w, h
+
+
+def normalise_maps(maps) -> tuple:
+    if isinstance(maps, str):
+        maps = [m for m in maps.split(",") if m.strip()]
+    out = []
+    for m in maps:
+        key = m.strip().replace("-", "_")
+        if key not in MAP_NAMES:
+            raise UsageError(f"unknown map {m!r} (choose from {', '.join(n.replace('_', '-') for n in MAP_NAMES)})")
+        if key not in out:
+            out.append(key)
+    if not out:
+        raise UsageError("no maps asked for")
+    return tuple(out)
+
+
+def make_settings(**kw) -> BakeSettings:
+    s = BakeSettings(**kw)
+    s.size = parse_size(s.size)
+    s.maps = normalise_maps(s.maps)
+    if s.samples not in VALID_SAMPLES:
+        raise UsageError(f"samples must be one of {', '.join(map(str, VALID_SAMPLES))}, got {s.samples}")
+    if s.bit_depth not in (8, 16):
+        raise UsageError(f"bit depth must be 8 or 16, got {s.bit_depth}")
+    if s.padding < 0:
+        raise UsageError(f"padding must be >= 0, got {s.padding}")
+    if s.unwrap not in ("auto", "always", "never"):
+        raise UsageError(f"unwrap must be auto, always or never, got {s.unwrap!r}")
+    if s.ray_normals not in RAY_NORMAL_MODES:
+        raise UsageError(f"ray normals must be averaged or mesh, got {s.ray_normals!r}")
+    if s.ray_distance is not None and not (np.isfinite(s.ray_distance) and s.ray_distance > 0):
+        raise UsageError(f"ray distance must be a positive number, got {s.ray_distance}")
+    if s.threads is not None and s.threads < 1:
+        raise UsageError(f"threads must be >= 1, got {s.threads}")
+    try:
+        check_convention(s.normal_convention)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    return s
+
+
+@dataclass
+class BakeResult:
+    maps: dict
+    low: object  # trimesh.Trimesh with UVs (split where handedness changes)
+    tangents: np.ndarray  # (V, 4) TANGENT of ``low``
+    report: dict
+    valid: np.ndarray  # (H, W) texels holding baked (or padded) data
+    settings: BakeSettings = field(default_factory=BakeSettings)
+
+    def save(self, out_dir, stem: str | None = None) -> dict:
+        """Write the maps, the GLB and the report into ``out_dir``; returns {name: path}."""
+        from .output import save_result
+
+        return save_result(self, out_dir, stem or self.report["low"].get("stem") or "bake")
+
+
+class _Accumulator:
+    """Per-texel sums over the samples of each texel (bands write disjoint rows)."""
+
+    def __init__(self, width, height, maps):
+        n = width * height
+        self.width = width
+        self.covered = np.zeros(n, dtype=np.int32)
+        self.hits = np.zeros(n, dtype=np.int32)
+        self.obj = np.zeros((n, 3), dtype=np.float64) if "object_normal" in maps else None
+        self.ts = np.zeros((n, 3), dtype=np.float64) if "normal" in maps else None
+        self.height = np.zeros(n, dtype=np.float64) if "height" in maps else None
+
+    def add(self, row0, row1, texel, hit, obj, ts, h):
+        base = row0 * self.width
+        count = (row1 - row0) * self.width
+        local = texel - base
+        sl = slice(base, base + count)
+        self.covered[sl] += np.bincount(local, minlength=count).astype(np.int32)
+        lh = local[hit]
+        self.hits[sl] += np.bincount(lh, minlength=count).astype(np.int32)
+        for acc, val in ((self.obj, obj), (self.ts, ts)):
+            if acc is not None:
+                for k in range(3):
+                    acc[sl, k] += np.bincount(lh, weights=val[:, k], minlength=count)
+        if self.height is not None:
+            self.height[sl] += np.bincount(lh, weights=h, minlength=count)
+
+
+class _Timer:
+    def __init__(self):
+        self.t = {}
+
+    def add(self, name, seconds):
+        self.t[name] = self.t.get(name, 0.0) + seconds
+
+    def stage(self, name):
+        timer = self
+
+        class _Ctx:
+            def __enter__(self):
+                self.start = time.perf_counter()
+
+            def __exit__(self, *exc):
+                timer.add(name, time.perf_counter() - self.start)
+
+        return _Ctx()
+
+
+def _prepare_low(low, settings, timer, warn):
+    if needs_unwrap(low, settings.unwrap):
+        with timer.stage("unwrap"):
+            low = unwrap(low, size=settings.size, padding=settings.padding, timeout=settings.unwrap_timeout)
+    elif not has_uvs(low):
+        raise UsageError("low mesh has no UVs and --unwrap is never: add UVs or use --unwrap auto")
+    timer.t.setdefault("unwrap", 0.0)
+    with timer.stage("tangents"):
+        low, vertex_map = split_handedness(low)
+        frames = tangents(low)
+    return low, vertex_map, frames
+
+
+class _BandBaker:
+    """Everything one band needs; ``run`` is called concurrently on disjoint bands."""
+
+    def __init__(self, scene, low, frames, rays, rasteriser, settings, acc, timer, progress):
+        self.progress = progress if callable(progress) else None
+        faces = np.asarray(low.faces)
+        self.scene, self.rays, self.rasteriser = scene, rays, rasteriser
+        self.settings, self.acc, self.timer = settings, acc, timer
+        self.corner_normal = np.asarray(low.vertex_normals, dtype=np.float64)[faces]
+        self.corner_tangent = frames[:, :3][faces]
+        # After split_handedness every vertex of a face has the face's handedness.
+        self.face_w = np.where(frames[faces, 3].sum(axis=1) < 0, -1.0, 1.0)
+        self.counts = {"rays": 0, "second_try": 0, "hits": 0, "samples": 0, "overlap": 0}
+
+    def run(self, band):
+        row0, row1 = band
+        t0 = time.perf_counter()
+        rec = self.rasteriser.band(row0, row1)
+        t1 = time.perf_counter()
+        keep = self.settings.keep_backfaces
+        p, n, origins, directions, tmax = self.rays.rays(rec.face, rec.bary)
+        hits = self.scene.intersect(origins, directions, tmax, keep_backfaces=keep, threads=1)
+        face, bary = hits.face, hits.bary
+        h = heights(p, n, origins, directions, hits.t)
+        miss = np.flatnonzero(face < 0)
+        if len(miss):
+            f2, b2, h2 = self.rays.second_try(self.scene, p[miss], n[miss], keep, threads=1)
+            face[miss], bary[miss], h[miss] = f2, b2, h2
+        t2 = time.perf_counter()
+        hit = face >= 0
+        from .raycast import Hits
+
+        normal_high = self.scene.interpolate_normals(Hits(face=face[hit], bary=bary[hit], t=hits.t[hit]))
+        ts = None
+        if self.acc.ts is not None:
+            f, b = rec.face[hit], rec.bary[hit]
+            N = interpolate(self.corner_normal, f, b)
+            T = interpolate(self.corner_tangent, f, b)
+            ts = to_tangent_space(normal_high.astype(np.float64), N, T, self.face_w[f])
+        self.acc.add(row0, row1, rec.texel, hit, normal_high, ts, h[hit])
+        t3 = time.perf_counter()
+        self.timer.add("rasterise", t1 - t0)
+        self.timer.add("cast", t2 - t1)
+        self.timer.add("encode", t3 - t2)
+        c = self.counts
+        c["rays"] += len(rec) + 2 * len(miss)
+        c["second_try"] += len(miss)
+        c["hits"] += int(hit.sum())
+        c["samples"] += len(rec)
+        c["overlap"] += rec.stats.get("overlapping_samples", 0)
+        if self.progress is not None:
+            self.progress(len(rec))
+
+
+def _load_inputs(high, low, cage, timer, warn):
+    with timer.stage("load"), warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        high_mesh = load_mesh(high, "high")
+        low_mesh = load_mesh(low, "low")
+        cage_mesh = load_mesh(cage, "cage") if cage is not None else None
+    warn.extend(str(w.message) for w in caught)
+    if cage_mesh is not None and (cage_mesh.faces.shape != low_mesh.faces.shape
+                                  or not np.array_equal(cage_mesh.faces, low_mesh.faces)):
+        raise UsageError("cage must have the same topology as the low mesh (same vertices and faces)")
+    return high_mesh, low_mesh, cage_mesh
+
+
+def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_distance=None, cage=None,
+         padding=16, normal_convention="opengl", bit_depth=8, unwrap="auto", threads=None,
+         ray_normals="averaged", keep_backfaces=False, progress=None, unwrap_timeout=300.0) -> BakeResult:
+    """Bake maps from ``high`` onto ``low``; see the module contract."""
+    settings = make_settings(size=size, samples=samples, maps=maps, ray_distance=ray_distance, padding=padding,
+                             normal_convention=normal_convention, bit_depth=bit_depth, unwrap=unwrap,
+                             threads=threads, ray_normals=ray_normals, keep_backfaces=keep_backfaces,
+                             unwrap_timeout=unwrap_timeout)
+    start = time.perf_counter()
+    timer, warn = _Timer(), []
+    high_mesh, low_mesh, cage_mesh = _load_inputs(high, low, cage, timer, warn)
+    low_mesh, vertex_map, frames = _prepare_low(low_mesh, settings, timer, warn)
+    if cage_mesh is not None:
+        cage_mesh = _remap_cage(cage_mesh, low_mesh, vertex_map)
+    threads = settings.threads or default_threads()
+    with timer.stage("scene"):
+        scene = HighScene.from_mesh(high_mesh)
+    normals = ray_normals_for(low_mesh, settings.ray_normals)
+    with timer.stage("ray_distance"):
+        distance, source = _ray_distance(settings, scene, low_mesh, normals, cage_mesh, threads)
+    width, height = settings.size
+    rasteriser = UVRasteriser(low_mesh.visual.uv, low_mesh.faces, width, height, settings.samples)
+    acc = _Accumulator(width, height, settings.maps)
+    baker = _BandBaker(scene, low_mesh, frames, RaySetup(low_mesh, normals, distance, cage_mesh),
+                       rasteriser, settings, acc, timer, progress)
+    rows = max(1, _BAND_SAMPLES // (width * settings.samples))
+    bands = [(r, min(height, r + rows)) for r in range(0, height, rows)]
+    bar = _progress_bar(progress, rasteriser)
+    if bar is not None:
+        baker.progress = bar.update
+    try:
+        with ThreadPoolExecutor(max_workers=threads) as pool:
+            list(pool.map(baker.run, bands))
+    finally:
+        if bar is not None:
+            bar.close()
+    from .finish import finish
+
+    result = finish(acc, baker, rasteriser, settings, low_mesh, frames, timer, warn, start,
+                    distance=distance, distance_source=source, high_mesh=high_mesh)
+    result.report["low"]["stem"] = _stem(low)
+    return result
+
+
+def _stem(source):
+    from .output import stem_of
+
+    return stem_of(source) if isinstance(source, (str, bytes)) or hasattr(source, "__fspath__") else None
+
+
+def _progress_bar(progress, rasteriser):
+    """A tqdm bar on stderr when ``progress`` is True (callables are used as they are)."""
+    if progress is not True:
+        return None
+    from tqdm import tqdm
+
+    total = rasteriser.estimated_samples()
+    return tqdm(total=total, unit="ray", unit_scale=True, desc="casting rays", leave=False,
+                dynamic_ncols=True)
+
+
+def ray_normals_for(low_mesh, mode):
+    return ray_normals(low_mesh, mode)
+
+
+def _remap_cage(cage_mesh, low_mesh, vertex_map):
+    import trimesh
+
+    vertices = np.asarray(cage_mesh.vertices)
+    if "unwrap_vmapping" in low_mesh.metadata:
+        vertices = vertices[low_mesh.metadata["unwrap_vmapping"]]
+    return trimesh.Trimesh(vertices=vertices[vertex_map], faces=low_mesh.faces, process=False)
+
+
+def _ray_distance(settings, scene, low_mesh, normals, cage_mesh, threads):
+    if cage_mesh is not None:
+        span = np.linalg.norm(np.asarray(cage_mesh.vertices) - np.asarray(low_mesh.vertices), axis=1)
+        return float(max(span.max(), 1e-9)), "cage"
+    if settings.ray_distance is not None:
+        return float(settings.ray_distance), "user"
+    d, found = auto_ray_distance(scene, low_mesh, normals, threads=threads)
+    return d, "auto"

@@ -1,0 +1,445 @@
+"""Read and write PNG maps as linear data, at 8 or 16 bits per sample.
+
+Contract
+--------
+``encode_png(array, bit_depth=8, text=None) -> bytes``
+    ``array`` is either floats (clipped to [0, 1] first) or integers written
+    as is (``uint8`` for 8-bit, ``uint16`` for 16-bit; any other integer
+    dtype is refused rather than guessed at).  Shapes: ``(H, W)`` grayscale,
+    ``(H, W, 3)`` RGB, ``(H, W, 4)`` RGBA (``(H, W, 1)`` is taken as gray).
+    Floats are quantised as ``round(x * (2**bit_depth - 1))`` (round half to
+    even, like Python's ``round``); NaN is refused with ``ValueError``.
+    Row 0 of the array is the TOP row of the image (the first row written).
+    ``bit_depth`` is 8 or 16; 16-bit samples are big-endian, as PNG requires.
+    ``text`` is an optional ``{str: str}`` written as tEXt chunks (an iTXt
+    chunk, UTF-8, for a value that is not Latin-1); keys follow the PNG
+    keyword rule: 1-79 printable Latin-1 characters, no leading, trailing or
+    double spaces (colons are fine, e.g. ``"meshbake:height_min"``).
+    The file holds only IHDR, tEXt/iTXt, IDAT and IEND: never gAMA, sRGB,
+    iCCP or cHRM, because maps are linear data and must not be colour
+    managed.  Every row uses filter type 2 ("Up"), computed on the whole
+    array at once, and zlib level 6 (see ``_filter_up`` and ``ZLIB_LEVEL``).
+
+``write_png(path, array, bit_depth=8, text=None) -> Path``
+    ``encode_png`` then ``meshbake.atomic.write_bytes`` (temporary file in
+    the same folder + atomic rename), so a crash never leaves half a file.
+
+``read_png(path) -> (array, info)``
+    ``array`` is float64 in [0, 1]: ``(H, W)`` for grayscale (the alpha of
+    grayscale+alpha is dropped), ``(H, W, 3)`` for RGB and ``(H, W, 4)`` for
+    RGBA, each sample divided by ``2**bit_depth - 1``.  16-bit PNGs are read
+    at full precision by the decoder in this module (Pillow truncates 16-bit
+    RGB, RGBA and gray+alpha to 8 bits); interlaced 16-bit colour PNGs are
+    refused.  Everything else (8-bit, palette, 1/2/4-bit, interlaced, JPEG,
+    TGA, BMP, TIFF, ...) goes through Pillow; palette images come back as RGB,
+    or RGBA when the palette has transparency.
+    ``info`` = ``{"bit_depth": 8 or 16, "channels": 1-4, "text": {...},
+    "width": W, "height": H}``.  For PNG, bit_depth and channels are as
+    stored in IHDR (1/2/4-bit are reported as 8; palette as 3, or 4 with
+    transparency); text holds the tEXt, zTXt and iTXt chunks.  For other
+    formats bit_depth is 8 (16 for Pillow's 16/32-bit integer and float
+    modes) and text is empty.
+    A missing file raises ``InputError("<path>: no such file")``; a file
+    that does not decode raises ``InputError("<path>: not a decodable image
+    (<why>)")``.
+
+``to_luminance(array) -> (H, W)``
+    Rec. 709 luma weights (0.2126, 0.7152, 0.0722) of RGB or RGBA (alpha
+    ignored); a 2-D array is returned as float64 unchanged.
+"""
+
+from __future__ import annotations
+
+import io
+import struct
+import zlib
+from pathlib import Path
+
+import numpy as np
+
+from .atomic import write_bytes
+from .errors import InputError
+
+__all__ = ["encode_png", "write_png", "read_png", "to_luminance"]
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+ZLIB_LEVEL_8 = 5  # see "Compression" in the module docstring
+ZLIB_STRATEGY_16 = zlib.Z_RLE
+BAND_SAMPLES = 1 << 18  # samples quantised and filtered per step
+IDAT_CHUNK = 1 << 24  # split IDAT so no chunk nears PNG's 2**31 - 1 limit
+REC709 = np.array([0.2126, 0.7152, 0.0722])
+
+_COLOR_TYPE = {1: 0, 3: 2, 4: 6}  # channels written -> IHDR colour type
+_STORED_CHANNELS = {0: 1, 2: 3, 3: 3, 4: 2, 6: 4}  # IHDR colour type -> channels
+_VALID_DEPTHS = {0: (1, 2, 4, 8, 16), 2: (8, 16), 3: (1, 2, 4, 8), 4: (8, 16), 6: (8, 16)}
+
+
+class _Undecodable(ValueError):
+    """Internal: the bytes are not a valid image; read_png adds the file name."""
+
+
+# --------------------------------------------------------------------- encode
+
+
+def encode_png(array, bit_depth: int = 8, text: dict[str, str] | None = None) -> bytes:
+    """Encode a float or integer image array as PNG bytes (see module doc)."""
+    a = _check_array(array, bit_depth)
+    height, width = a.shape[:2]
+    channels = 1 if a.ndim == 2 else a.shape[2]
+    ihdr = struct.pack(">IIBBBBB", width, height, bit_depth, _COLOR_TYPE[channels], 0, 0, 0)
+    stream = _deflate_rows(a, bit_depth)
+    parts = [PNG_SIGNATURE, _chunk(b"IHDR", ihdr)]
+    parts += [_text_chunk(key, value) for key, value in (text or {}).items()]
+    view = memoryview(stream)
+    parts += [_chunk(b"IDAT", view[i : i + IDAT_CHUNK]) for i in range(0, len(view), IDAT_CHUNK)]
+    parts.append(_chunk(b"IEND", b""))
+    return b"".join(parts)
+
+
+def write_png(path, array, bit_depth: int = 8, text: dict[str, str] | None = None) -> Path:
+    """Encode ``array`` and write it to ``path`` atomically; returns the path."""
+    return write_bytes(path, encode_png(array, bit_depth, text))
+
+
+def _check_array(array, bit_depth: int) -> np.ndarray:
+    """The array to encode, once its shape, dtype and values are acceptable."""
+    if bit_depth not in (8, 16):
+        raise ValueError(f"bit_depth must be 8 or 16, not {bit_depth!r}")
+    a = np.asarray(array)
+    if a.ndim == 3 and a.shape[2] == 1:
+        a = a[..., 0]
+    if not (a.ndim == 2 or (a.ndim == 3 and a.shape[2] in (3, 4))) or 0 in a.shape:
+        raise ValueError(f"expected an (H, W), (H, W, 3) or (H, W, 4) array, got shape {a.shape}")
+    if max(a.shape[:2]) >= 2**31:
+        raise ValueError(f"image too large for PNG: {a.shape}")
+    if a.dtype.kind == "f":
+        if np.isnan(a).any():
+            raise ValueError("cannot encode NaN values")
+    elif a.dtype != (np.uint8 if bit_depth == 8 else np.uint16):
+        # Scaling an arbitrary integer range would be a guess: refuse it.
+        raise ValueError(
+            f"non-float arrays must be uint8 for bit_depth 8 or uint16 for bit_depth 16, "
+            f"got {a.dtype} with bit_depth {bit_depth}"
+        )
+    return a
+
+
+def _deflate_rows(a: np.ndarray, bit_depth: int) -> bytes:
+    """Quantise, Up-filter and compress in bands of rows.
+
+    Bands of ~2**18 samples keep the float temporaries in cache and avoid an
+    8-byte-per-sample copy of the whole image; the zlib stream is the same
+    as compressing everything at once.
+    """
+    level, strategy = (ZLIB_LEVEL_8, zlib.Z_DEFAULT_STRATEGY) if bit_depth == 8 else (1, ZLIB_STRATEGY_16)
+    compressor = zlib.compressobj(level, zlib.DEFLATED, 15, 9, strategy)
+    band = max(1, BAND_SAMPLES // (a.size // a.shape[0]))
+    pieces, prior = [], None
+    for y in range(0, a.shape[0], band):
+        rows = _sample_rows(_quantise(a[y : y + band], bit_depth))
+        pieces.append(compressor.compress(_filter_up(rows, prior)))
+        prior = rows[-1]
+    pieces.append(compressor.flush())
+    return b"".join(pieces)
+
+
+def _quantise(a: np.ndarray, bit_depth: int) -> np.ndarray:
+    """Floats -> round(clip(x, 0, 1) * (2**bits - 1)) as uint8/uint16; ints pass."""
+    if a.dtype.kind != "f":
+        return a
+    x = np.clip(a, 0.0, 1.0).astype(np.float64, copy=False)  # a fresh array: safe in place
+    x *= 2**bit_depth - 1
+    return np.rint(x, out=x).astype(np.uint8 if bit_depth == 8 else np.uint16)
+
+
+def _sample_rows(samples: np.ndarray) -> np.ndarray:
+    """Samples as an (H, bytes per row) uint8 array, 16-bit ones big-endian."""
+    if samples.dtype == np.uint16:
+        samples = samples.astype(">u2", copy=False)
+    return np.ascontiguousarray(samples).view(np.uint8).reshape(samples.shape[0], -1)
+
+
+def _filter_up(rows: np.ndarray, prior: np.ndarray | None = None) -> np.ndarray:
+    """Prefix every row with filter type 2 ("Up") and store row - row above.
+
+    Up is one vectorised subtraction.  On smooth maps it shrinks the output
+    as much as Sub (both ~40% smaller than no filter), and Paeth, a few
+    percent smaller still, costs ~10x more numpy time and cannot be undone
+    row by row with numpy.  Up rows also decode in one vectorised add each.
+    ``prior`` is the last row of the previous band (None: the image top,
+    where the row above counts as zeros).
+    """
+    height, stride = rows.shape
+    out = np.empty((height, stride + 1), np.uint8)
+    out[:, 0] = 2
+    if prior is None:
+        out[0, 1:] = rows[0]
+    else:
+        np.subtract(rows[0], prior, out=out[0, 1:])
+    np.subtract(rows[1:], rows[:-1], out=out[1:, 1:])  # uint8 arithmetic wraps mod 256, as PNG wants
+    return out
+
+
+def _chunk(kind: bytes, body) -> bytes:
+    crc = zlib.crc32(body, zlib.crc32(kind))
+    return b"".join((struct.pack(">I", len(body)), kind, body, struct.pack(">I", crc)))
+
+
+def _text_chunk(key: str, value: str) -> bytes:
+    """tEXt chunk for a Latin-1 value, iTXt (UTF-8) when it is not Latin-1."""
+    if not isinstance(key, str) or not isinstance(value, str):
+        raise TypeError(f"text keys and values must be str, got {key!r}: {value!r}")
+    try:
+        keyword = key.encode("latin-1")
+    except UnicodeEncodeError:
+        keyword = b""
+    printable = all(32 <= c <= 126 or c >= 161 for c in keyword)
+    if not (1 <= len(keyword) <= 79 and printable) or key != key.strip() or "  " in key:
+        raise ValueError(f"invalid PNG text keyword {key!r} (1-79 printable Latin-1 characters)")
+    if "\0" in value:
+        raise ValueError(f"PNG text value for {key!r} contains a NUL character")
+    try:
+        return _chunk(b"tEXt", keyword + b"\0" + value.encode("latin-1"))
+    except UnicodeEncodeError:
+        # iTXt: keyword, NUL, compression flag 0, method 0, empty language and
+        # translated keyword (each NUL terminated), then UTF-8 text.
+        return _chunk(b"iTXt", keyword + b"\0\0\0\0\0" + value.encode("utf-8"))
+
+
+# ----------------------------------------------------------------------- read
+
+
+def read_png(path) -> tuple[np.ndarray, dict]:
+    """Read a PNG (or any image Pillow opens) as float64 in [0, 1] plus info."""
+    data = _read_file(Path(path))
+    try:
+        if data.startswith(PNG_SIGNATURE):
+            return _read_png_bytes(data)
+        return _read_with_pillow(data, None)
+    except _Undecodable as exc:
+        raise InputError(f"{path}: not a decodable image ({exc})") from None
+
+
+def _read_file(path: Path) -> bytes:
+    try:
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise InputError(f"{path}: is a directory, not an image") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read ({exc.strerror or exc})") from None
+
+
+def _read_png_bytes(data: bytes) -> tuple[np.ndarray, dict]:
+    chunks = _parse_chunks(data)
+    width, height, depth, color_type, interlaced = _parse_ihdr(chunks)
+    info = {
+        "bit_depth": 16 if depth == 16 else 8,
+        "channels": _STORED_CHANNELS[color_type],
+        "text": _parse_text(chunks),
+        "width": width,
+        "height": height,
+    }
+    if color_type == 3 and any(kind == b"tRNS" for kind, _ in chunks):
+        info["channels"] = 4
+    if depth != 16 or (interlaced and color_type == 0):
+        # Pillow reads these at full precision (16-bit gray as mode I;16).
+        array, _ = _read_with_pillow(data, info)
+        return array, info
+    if interlaced:
+        raise _Undecodable("interlaced 16-bit colour PNGs are not supported; re-save it non-interlaced")
+    channels = _STORED_CHANNELS[color_type]
+    idat = b"".join(body for kind, body in chunks if kind == b"IDAT")
+    rows = _unfilter(_inflate(idat, height, width * channels * 2 + 1), 2 * channels)
+    samples = rows.view(">u2").reshape(height, width, channels)
+    if channels <= 2:
+        samples = samples[..., 0]  # gray, or gray + alpha with the alpha dropped
+    return _to_float(samples, 65535), info
+
+
+def _parse_chunks(data: bytes) -> list[tuple[bytes, memoryview]]:
+    """Split a PNG into (type, body) pairs up to IEND, checking every CRC."""
+    view, pos, chunks = memoryview(data), len(PNG_SIGNATURE), []
+    while True:
+        if pos + 12 > len(data):
+            raise _Undecodable("truncated PNG: no IEND chunk")
+        length, kind = struct.unpack_from(">I4s", data, pos)
+        end = pos + 8 + length
+        if end + 4 > len(data):
+            raise _Undecodable(f"truncated PNG: {kind.decode('latin-1')} chunk cut short")
+        body = view[pos + 8 : end]
+        if zlib.crc32(body, zlib.crc32(kind)) != struct.unpack_from(">I", data, end)[0]:
+            raise _Undecodable(f"CRC mismatch in {kind.decode('latin-1')} chunk: the file is corrupt")
+        chunks.append((kind, body))
+        if kind == b"IEND":
+            return chunks
+        pos = end + 4
+
+
+def _parse_ihdr(chunks) -> tuple[int, int, int, int, bool]:
+    kind, body = chunks[0]
+    if kind != b"IHDR" or len(body) != 13:
+        raise _Undecodable("PNG does not start with a valid IHDR chunk")
+    width, height, depth, color_type, compression, filter_method, interlace = struct.unpack(">IIBBBBB", body)
+    if width == 0 or height == 0 or depth not in _VALID_DEPTHS.get(color_type, ()):
+        raise _Undecodable(f"invalid IHDR ({width}x{height}, bit depth {depth}, colour type {color_type})")
+    if compression != 0 or filter_method != 0 or interlace > 1:
+        raise _Undecodable("unknown compression, filter or interlace method in IHDR")
+    return width, height, depth, color_type, bool(interlace)
+
+
+def _parse_text(chunks) -> dict[str, str]:
+    """tEXt, zTXt and iTXt chunks as a dict; a malformed one is skipped."""
+    text = {}
+    for kind, body in chunks:
+        if kind not in (b"tEXt", b"zTXt", b"iTXt"):
+            continue
+        try:
+            key, _, rest = bytes(body).partition(b"\0")
+            if kind == b"tEXt":
+                value = rest.decode("latin-1")
+            elif kind == b"zTXt":
+                value = zlib.decompress(rest[1:]).decode("latin-1")
+            else:
+                compressed, rest = rest[0], rest[2:]
+                rest = rest.split(b"\0", 2)[2]  # skip language tag and translated keyword
+                value = (zlib.decompress(rest) if compressed else rest).decode("utf-8")
+            text[key.decode("latin-1")] = value
+        except (IndexError, ValueError, zlib.error):
+            continue
+    return text
+
+
+def _inflate(idat: bytes, height: int, row_bytes: int) -> np.ndarray:
+    """Inflate IDAT into (height, row_bytes) uint8; row_bytes includes the filter byte."""
+    expected = height * row_bytes
+    try:
+        raw = zlib.decompressobj().decompress(idat, expected)
+    except zlib.error as exc:
+        raise _Undecodable(f"corrupt image data: {exc}") from None
+    if len(raw) < expected:
+        raise _Undecodable(f"truncated image data: {len(raw)} of {expected} bytes")
+    return np.frombuffer(raw, np.uint8).reshape(height, row_bytes)
+
+
+def _unfilter(filtered: np.ndarray, bpp: int) -> np.ndarray:
+    """Undo PNG filtering; returns (H, row bytes) uint8.  bpp = bytes per pixel."""
+    kinds = filtered[:, 0]
+    if kinds.max() > 4:
+        row = int(np.argmax(kinds > 4))
+        raise _Undecodable(f"invalid filter type {kinds[row]} in row {row}")
+    data = filtered[:, 1:]
+    if kinds.max() <= 2:
+        return _unfilter_rows(kinds, data, bpp)
+    return _unfilter_wavefront(kinds, data, bpp)
+
+
+def _unfilter_rows(kinds: np.ndarray, data: np.ndarray, bpp: int) -> np.ndarray:
+    """None/Sub/Up rows: each row is one vectorised numpy operation."""
+    out = np.empty_like(data)
+    prior = np.zeros(data.shape[1], np.uint8)
+    for y, kind in enumerate(kinds):
+        if kind == 0:
+            out[y] = data[y]
+        elif kind == 1:  # running sum along each byte lane, wrapping mod 256
+            out[y] = np.cumsum(data[y].reshape(-1, bpp), axis=0, dtype=np.uint8).reshape(-1)
+        else:
+            np.add(data[y], prior, out=out[y])
+        prior = out[y]
+    return out
+
+
+def _unfilter_wavefront(kinds: np.ndarray, data: np.ndarray, bpp: int) -> np.ndarray:
+    """Any mix of the 5 filters, one anti-diagonal of pixels at a time.
+
+    Average and Paeth need the reconstructed pixel to the left, so a row
+    cannot be undone with one numpy call.  Pixel (y, x) depends only on
+    (y, x-1), (y-1, x) and (y-1, x-1), so all pixels with the same y + x can
+    be undone together: W + H - 1 numpy steps instead of W * H Python ones.
+    """
+    height, width = data.shape[0], data.shape[1] // bpp
+    filtered = data.reshape(height * width, bpp)
+    # Reconstructed pixels with a zero row on top and a zero column on the
+    # left; pixel (y, x) sits at flat index (y + 1) * (width + 1) + x + 1,
+    # so one anti-diagonal is a slice with step `width`.
+    out = np.zeros(((height + 1) * (width + 1), bpp), np.int16)
+    kinds = kinds.astype(np.intp)
+    for t in range(height + width - 1):
+        y0, y1 = max(0, t - width + 1), min(height - 1, t)
+        n = y1 - y0 + 1
+        start = (y0 + 1) * (width + 1) + (t - y0) + 1
+        here = slice(start, start + (n - 1) * width + 1, width)
+        a = out[start - 1 : here.stop - 1 : width]  # left
+        b = out[start - width - 1 : here.stop - width - 1 : width]  # up
+        c = out[start - width - 2 : here.stop - width - 2 : width]  # up-left
+        fstart, fstep = t + y0 * (width - 1), max(width - 1, 1)
+        f = filtered[fstart : fstart + (n - 1) * fstep + 1 : fstep]
+        pa, pb, pc = np.abs(b - c), np.abs(a - c), np.abs(a + b - 2 * c)
+        paeth = np.where((pa <= pb) & (pa <= pc), a, np.where(pb <= pc, b, c))
+        pred = np.choose(kinds[y0 : y1 + 1, None], (0, a, b, (a + b) >> 1, paeth))
+        out[here] = (f + pred) & 255
+    rows = out.reshape(height + 1, width + 1, bpp)[1:, 1:]
+    return rows.astype(np.uint8).reshape(height, width * bpp)
+
+
+def _read_with_pillow(data: bytes, png_info: dict | None) -> tuple[np.ndarray, dict]:
+    """Decode with Pillow; png_info (from IHDR) overrides the guessed info."""
+    from PIL import Image  # deferred: the PNG fast path does not need Pillow
+
+    try:
+        with Image.open(io.BytesIO(data)) as im:
+            im.load()
+            array, depth = _pillow_to_float(im)
+            # A palette image is reported with the channels it expands to.
+            bands = len(im.getbands()) if im.mode not in ("P", "PA") else array.shape[2]
+    except MemoryError:
+        raise
+    except Exception as exc:  # Pillow raises many types for bad data
+        detail = str(exc) or type(exc).__name__
+        raise _Undecodable(detail.splitlines()[0]) from None
+    info = png_info or {
+        "bit_depth": depth,
+        "channels": bands,
+        "text": {},
+        "width": array.shape[1],
+        "height": array.shape[0],
+    }
+    return array, info
+
+
+def _pillow_to_float(im) -> tuple[np.ndarray, int]:
+    """A loaded Pillow image as float64 in [0, 1] and its bits per sample."""
+    mode = im.mode
+    if mode.startswith("I;16") or mode == "I":
+        # 16-bit gray (I;16), or Pillow's 32-bit int mode: clip, as it may
+        # hold values outside 0..65535.
+        return np.clip(_to_float(np.asarray(im), 65535), 0.0, 1.0), 16
+    if mode == "F":
+        return np.clip(np.asarray(im, np.float64), 0.0, 1.0), 16
+    if mode in ("1", "L", "LA", "La"):
+        return _to_float(np.asarray(im.convert("L")), 255), 8
+    has_alpha = mode in ("RGBA", "RGBa", "PA") or "transparency" in im.info
+    rgb = im.convert("RGBA" if has_alpha else "RGB")
+    return _to_float(np.asarray(rgb), 255), 8
+
+
+def _to_float(samples: np.ndarray, max_value: int) -> np.ndarray:
+    out = samples.astype(np.float64)
+    out /= max_value
+    return out
+
+
+# ------------------------------------------------------------------- helpers
+
+
+def to_luminance(array) -> np.ndarray:
+    """(H, W) Rec. 709 luminance of an RGB(A) array; gray passes through."""
+    a = np.asarray(array, dtype=np.float64)
+    if a.ndim == 2:
+        return a
+    if a.ndim == 3 and a.shape[2] in (1, 2):
+        return a[..., 0]  # gray, or gray + alpha
+    if a.ndim == 3 and a.shape[2] in (3, 4):
+        return a[..., :3] @ REC709
+    raise ValueError(f"expected an (H, W), (H, W, 3) or (H, W, 4) array, got shape {a.shape}")

@@ -1,0 +1,178 @@
+"""Rasterise a mesh's UV triangles into texel samples.
+
+Contract
+- Texel (row r, column c) of a W x H map has its centre at
+  u = (c + 0.5) / W, v = 1 - (r + 0.5) / H: row 0 is the top of the image
+  (v = 1), as PNG stores it.
+- ``samples`` = n * n stratified samples per texel (n = 1, 2, 3, 4): sample
+  (a, b) of texel (r, c) sits at the centre of its stratum,
+  column coordinate c + (a + 0.5) / n, row coordinate r + (b + 0.5) / n.
+  That is the same as rasterising at n times the resolution with centre
+  sampling, which is how it is done here.
+- Out: a :class:`TexelSamples` record per covered sample: the flat texel
+  index r * W + c, the low face it lies in and its barycentrics
+  (b0, b1, b2) with ``point = b0 * P[f0] + b1 * P[f1] + b2 * P[f2]``.
+- A sample on the shared edge of two triangles belongs to exactly one (a
+  half-open span rule); where UV triangles overlap, the later face wins and
+  the count of such samples is reported. Triangles with zero UV area produce
+  no samples and are counted.
+- ``rasterise_bands`` yields the records band by band (groups of texel rows)
+  so a 4096^2 bake with 16 samples never holds all samples at once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+VALID_SAMPLES = (1, 4, 9, 16)
+
+
+@dataclass
+class TexelSamples:
+    """One record per sample: where it is in the map and on the low mesh."""
+
+    texel: np.ndarray  # (N,) int64 flat texel index r * W + c
+    face: np.ndarray  # (N,) int64 low face index
+    bary: np.ndarray  # (N, 3) float64 barycentrics on that face
+    stats: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.texel)
+
+
+def samples_per_side(samples: int) -> int:
+    n = int(round(np.sqrt(samples)))
+    if samples not in VALID_SAMPLES:
+        raise ValueError(f"samples must be one of {VALID_SAMPLES}, got {samples}")
+    return n
+
+
+class UVRasteriser:
+    """UV triangles prepared once in super-sampled pixel space; rasterised per band."""
+
+    def __init__(self, uv: np.ndarray, faces: np.ndarray, width: int, height: int, samples: int = 1):
+        self.width, self.height = int(width), int(height)
+        self.n = samples_per_side(samples)
+        n = self.n
+        uv = np.asarray(uv, dtype=np.float64)
+        faces = np.asarray(faces, dtype=np.int64)
+        # Super-sampled coordinates: sample (i, j) has its centre at (i + 0.5, j + 0.5).
+        x = uv[faces, 0] * (self.width * n)
+        y = (1.0 - uv[faces, 1]) * (self.height * n)
+        e1x, e1y = x[:, 1] - x[:, 0], y[:, 1] - y[:, 0]
+        e2x, e2y = x[:, 2] - x[:, 0], y[:, 2] - y[:, 0]
+        det = e1x * e2y - e2x * e1y
+        scale = np.maximum(np.abs(e1x) + np.abs(e1y), np.abs(e2x) + np.abs(e2y)) ** 2
+        ok = np.abs(det) > 1e-12 * np.maximum(scale, 1e-300)
+        self.degenerate_faces = int((~ok).sum())
+        self.faces_used = np.flatnonzero(ok)
+        x, y, det = x[ok], y[ok], det[ok]
+        e1x, e1y, e2x, e2y = e1x[ok], e1y[ok], e2x[ok], e2y[ok]
+        self.x, self.y = x, y
+        inv = 1.0 / det
+        # Affine map (x - x0, y - y0) -> (b1, b2).
+        self.a = np.stack([e2y * inv, -e2x * inv, -e1y * inv, e1x * inv], axis=1)
+        # Sample rows j whose centre lies in [ymin, ymax).
+        self.j_lo = np.ceil(y.min(axis=1) - 0.5).astype(np.int64)
+        self.j_hi = np.ceil(y.max(axis=1) - 0.5).astype(np.int64)
+        self.sample_rows = self.height * n
+        self.sample_cols = self.width * n
+        self._owner = None
+
+    def band(self, row0: int, row1: int) -> TexelSamples:
+        """Samples of texel rows [row0, row1)."""
+        n = self.n
+        j0, j1 = row0 * n, row1 * n
+        lo = np.maximum(self.j_lo, j0)
+        hi = np.minimum(self.j_hi, j1)
+        tri = np.flatnonzero(hi > lo)
+        counts = hi[tri] - lo[tri]
+        pair_tri = np.repeat(tri, counts)
+        pair_j = _ranges(lo[tri], counts)
+        i_start, i_end = self._spans(pair_tri, pair_j + 0.5)
+        widths = np.maximum(i_end - i_start, 0)
+        # Barycentrics are affine along a row: start value per span plus k * d/dx.
+        a = self.a[pair_tri]
+        dx = i_start + 0.5 - self.x[pair_tri, 0]
+        dy = pair_j + 0.5 - self.y[pair_tri, 0]
+        k = _ranges(np.zeros_like(widths), widths)
+        bary = np.empty((len(k), 3))
+        for col, (ax, ay) in ((1, (0, 1)), (2, (2, 3))):
+            start = a[:, ax] * dx + a[:, ay] * dy
+            np.multiply(k, np.repeat(a[:, ax], widths), out=bary[:, col])
+            bary[:, col] += np.repeat(start, widths)
+        np.subtract(1.0, bary[:, 1], out=bary[:, 0])
+        bary[:, 0] -= bary[:, 2]
+        s_tri = np.repeat(pair_tri, widths)
+        s_j = np.repeat(pair_j, widths)
+        s_i = np.repeat(i_start, widths) + k
+        keep, overlapped = self._owners(s_i, s_j, j0, j1)
+        texel = (s_j // n) * self.width + (s_i // n)
+        face = self.faces_used[s_tri]
+        if keep is not None:
+            texel, face, bary = texel[keep], face[keep], bary[keep]
+        return TexelSamples(texel=texel, face=face, bary=bary,
+                            stats={"overlapping_samples": overlapped})
+
+    def _spans(self, tri, yc):
+        """Half-open column span [i_start, i_end) of each (triangle, sample row) pair."""
+        x, y = self.x[tri], self.y[tri]
+        xs = []
+        for a, b in ((0, 1), (1, 2), (2, 0)):
+            ya, yb, xa, xb = y[:, a], y[:, b], x[:, a], x[:, b]
+            lo, hi = np.minimum(ya, yb), np.maximum(ya, yb)
+            crosses = (yc >= lo) & (yc < hi)
+            t = (yc - ya) / np.where(crosses, yb - ya, 1.0)
+            xs.append(np.where(crosses, xa + t * (xb - xa), np.nan))
+        xs = np.stack(xs, axis=1)
+        with np.errstate(invalid="ignore"):
+            xmin, xmax = np.nanmin(xs, axis=1), np.nanmax(xs, axis=1)
+        valid = np.isfinite(xmin) & np.isfinite(xmax)
+        xmin, xmax = np.where(valid, xmin, 0), np.where(valid, xmax, 0)
+        i_start = np.clip(np.ceil(xmin - 0.5), 0, self.sample_cols).astype(np.int64)
+        i_end = np.clip(np.ceil(xmax - 0.5), 0, self.sample_cols).astype(np.int64)
+        return i_start, np.where(valid, i_end, i_start)
+
+    def _owners(self, s_i, s_j, j0, j1):
+        """Where UV triangles overlap, the last writer wins (an O(N) scatter, no sort)."""
+        if len(s_i) == 0:
+            return None, 0
+        sid = (s_j - j0) * self.sample_cols + s_i
+        owner = np.full((j1 - j0) * self.sample_cols, -1, dtype=np.int64)
+        order = np.arange(len(sid))
+        owner[sid] = order
+        keep = owner[sid] == order
+        overlapped = int(len(sid) - np.count_nonzero(keep))
+        return (keep if overlapped else None), overlapped
+
+    def estimated_samples(self) -> int:
+        """Sample count from the UV area (exact up to edge effects and overlaps)."""
+        e = self.a  # inverse affine maps: |det| of the inverse = 1 / (2 * area)
+        area = 0.5 / np.abs(e[:, 0] * e[:, 3] - e[:, 1] * e[:, 2])
+        return int(area.sum())
+
+    def bands(self, max_samples: int = 1 << 21):
+        """Yield (row0, row1, TexelSamples) over the whole map in bands of ~max_samples."""
+        rows = max(1, max_samples // max(1, self.sample_cols * self.n))
+        for row0 in range(0, self.height, rows):
+            row1 = min(self.height, row0 + rows)
+            yield row0, row1, self.band(row0, row1)
+
+
+def _ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """Concatenate arange(s, s + c) for each (s, c), vectorised."""
+    total = int(counts.sum())
+    if total == 0:
+        return np.zeros(0, dtype=np.int64)
+    offsets = np.repeat(np.cumsum(counts) - counts, counts)
+    return np.repeat(starts, counts) + (np.arange(total) - offsets)
+
+
+def rasterise(uv, faces, width, height, samples=1) -> TexelSamples:
+    """All samples of the map at once (small maps and tests)."""
+    r = UVRasteriser(uv, faces, width, height, samples)
+    rec = r.band(0, r.height)
+    rec.stats["degenerate_faces"] = r.degenerate_faces
+    return rec

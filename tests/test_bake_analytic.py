@@ -1,0 +1,140 @@
+"""Bake accuracy against closed-form ground truth (issue 2's targets)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import meshbake
+from meshbake.gltf import read_glb
+from meshbake.pngio import read_png
+
+from analytic import (angle_deg, bumps, decode_rgb, decode_tangent_space, flat_grid, glb_texel_frames,
+                      heightfield_mesh, quantise, smooth_sphere, texel_uv, unit)
+
+SIZE = 256
+
+
+@pytest.fixture(scope="module")
+def high_field():
+    return heightfield_mesh(300)
+
+
+def true_field_normal(width, height):
+    U, V = texel_uv(width, height)
+    _, hx, hy = bumps(U, V)
+    return unit(np.dstack([-hx, -hy, np.ones_like(U)]))
+
+
+def test_flat_quad_heightfield_object_and_tangent(high_field, tmp_path):
+    result = meshbake.bake(high_field, flat_grid(2), size=SIZE, samples=4,
+                           maps=("normal", "object_normal", "height"))
+    assert result.report["hit_fraction"] >= 0.999
+    truth = true_field_normal(SIZE, SIZE)
+    files = result.save(tmp_path, stem="flat")
+    obj, info = read_png(files["object_normal"])
+    assert info["bit_depth"] == 8
+    err = angle_deg(decode_rgb(obj), truth)
+    assert err.mean() < 0.25 and np.percentile(err, 99) < 0.5
+    ts, _ = read_png(files["normal"])
+    err = angle_deg(decode_rgb(ts), truth)  # T = +x, B = +y, N = +z on this quad
+    assert err.mean() < 0.3 and np.percentile(err, 99) < 0.8
+    # The height map carries the physical heights: compare with h at the texel centres.
+    U, V = texel_uv(SIZE, SIZE)
+    h_true, _, _ = bumps(U, V)
+    lo, hi = float(info_text(files["height"], "min")), float(info_text(files["height"], "max"))
+    h_img, hinfo = read_png(files["height"])
+    assert hinfo["bit_depth"] == 16
+    assert np.abs(lo + h_img * (hi - lo) - h_true).max() < 2e-3 * (hi - lo) + 1e-4
+
+
+def info_text(path, key):
+    return read_png(path)[1]["text"][f"meshbake:height_{key}"]
+
+
+def swirled_grid(n=4, twist=2.0):
+    """Flat grid whose UVs are rotated about the centre by twist * r^2: every vertex by a
+    different angle (no UV fold at these settings), so the interpolated T is far from unit."""
+    t = np.linspace(0, 1, n)
+    X, Y = np.meshgrid(t, t)
+    xy = np.column_stack([X.ravel() - 0.5, Y.ravel() - 0.5])
+    angle = twist * np.sum(xy ** 2, axis=1)
+    c, s = np.cos(angle), np.sin(angle)
+    uv = 0.5 + 0.68 * np.column_stack([c * xy[:, 0] - s * xy[:, 1], s * xy[:, 0] + c * xy[:, 1]])
+    return flat_grid(n, uv=uv)
+
+
+def test_rotated_uvs_decode_through_glb(high_field, tmp_path):
+    result = meshbake.bake(high_field, swirled_grid(), size=SIZE, samples=4, maps=("normal",))
+    files = result.save(tmp_path, stem="rot")
+    glb = read_glb(files["glb"])
+    rows, cols, P, N, T, w = glb_texel_frames(glb, SIZE, SIZE)
+    ts, _ = read_png(files["normal"])
+    decoded = decode_tangent_space(decode_rgb(ts[rows, cols]), N, T, w)
+    _, hx, hy = bumps(P[:, 0], P[:, 1])
+    truth = unit(np.column_stack([-hx, -hy, np.ones(len(P))]))
+    err = angle_deg(decoded, truth)
+    assert err.mean() < 0.3 and np.percentile(err, 99) < 0.8
+    # The case discriminates: storing the transpose (the orthonormal shortcut) would fail it.
+    B = w[:, None] * np.cross(N, T)
+    naive = unit(np.stack([np.sum(v * truth, axis=1) for v in (T, B, N)], axis=1))
+    naive_err = angle_deg(decode_tangent_space(naive, N, T, w), truth)
+    assert np.percentile(naive_err, 99) > 0.8
+    assert np.linalg.norm(T, axis=1).min() < 0.95
+
+
+def test_mesh_baked_onto_itself_is_flat():
+    import trimesh
+
+    high = heightfield_mesh(40)
+    uv = high.vertices[:, :2].copy()
+    low = trimesh.Trimesh(high.vertices, high.faces, vertex_normals=high.vertex_normals, process=False,
+                          visual=trimesh.visual.TextureVisuals(uv=uv))
+    result = meshbake.bake(high, low, size=128, samples=4, maps=("normal", "height"), padding=2)
+    ts = result.maps["normal"][result.valid]
+    assert angle_deg(ts, np.array([0.0, 0.0, 1.0])).max() < 0.05
+    assert np.abs(result.maps["height"][result.valid]).max() < 1e-5
+
+
+@pytest.fixture(scope="module")
+def sphere_bake(tmp_path_factory):
+    import trimesh
+
+    ico = trimesh.creation.icosphere(subdivisions=2)
+    normals = unit(ico.vertices + 0.05 * np.sin(7 * ico.vertices))  # authored, not recomputable
+    low = trimesh.Trimesh(ico.vertices, ico.faces, vertex_normals=normals, process=False)
+    assert len(low.faces) == 320 and not hasattr(low.visual, "uv")
+    out = tmp_path_factory.mktemp("sphere")
+    result = meshbake.bake(smooth_sphere(6), low, size=512, samples=4, maps=("normal", "object_normal"))
+    files = result.save(out, stem="sphere")
+    return low, result, files
+
+
+def test_sphere_unwrapped_object_space(sphere_bake):
+    low, result, files = sphere_bake
+    assert result.report["low"]["unwrapped"]
+    glb = read_glb(files["glb"])
+    rows, cols, P, N, T, w = glb_texel_frames(glb, 512, 512)
+    n_ray = unit(N)
+    # Where the ray along the (interpolated) ray normal meets the unit sphere.
+    b = np.sum(P * n_ray, axis=1)
+    s = -b + np.sqrt(b * b - (np.sum(P * P, axis=1) - 1.0))
+    truth = unit(P + s[:, None] * n_ray)
+    obj, _ = read_png(files["object_normal"])
+    err = angle_deg(decode_rgb(obj[rows, cols]), truth)
+    assert err.mean() < 0.25 and np.percentile(err, 99) < 0.5
+    ts, _ = read_png(files["normal"])
+    err = angle_deg(decode_tangent_space(decode_rgb(ts[rows, cols]), N, T, w), truth)
+    assert err.mean() < 0.5 and np.percentile(err, 99) < 2.0
+
+
+def test_sphere_authored_normals_reach_glb(sphere_bake):
+    low, result, files = sphere_bake
+    glb = read_glb(files["glb"])
+    vmap = result.low.metadata["unwrap_vmapping"]
+    # Every GLB vertex sits on an input vertex and carries that vertex's authored normal.
+    pos = glb["POSITION"].astype(np.float64)
+    nearest = np.argmin(((pos[:, None, :] - low.vertices[None, :, :]) ** 2).sum(-1), axis=1)
+    assert np.abs(pos - low.vertices[nearest]).max() < 1e-6
+    assert np.abs(glb["NORMAL"] - low.vertex_normals[nearest]).max() < 1e-6
+    assert len(vmap) >= len(low.vertices)
