@@ -39,6 +39,7 @@ def load_mesh(source, role: str = "mesh") -> trimesh.Trimesh:
         mesh = _flatten(_read(path), name)
     _check(mesh, name)
     _ensure_normals(mesh)
+    mesh.metadata["name"] = name
     return mesh
 
 
@@ -71,12 +72,14 @@ def _flatten(obj, name: str) -> trimesh.Trimesh:
     if isinstance(obj, trimesh.Scene):
         geoms = [g for g in obj.dump() if isinstance(g, trimesh.Trimesh)]
         if not geoms:
-            raise InputError(f"{name}: contains no triangle mesh")
+            raise InputError(f"{name}: mesh has no faces")
         if len(geoms) > 1:
             warnings.warn(f"{name}: scene with {len(geoms)} meshes merged into one", stacklevel=3)
         return _concatenate(geoms) if len(geoms) > 1 else _copy(geoms[0])
     if isinstance(obj, trimesh.Trimesh):
         return _copy(obj)
+    if isinstance(obj, trimesh.PointCloud) or obj is None or not hasattr(obj, "faces"):
+        raise InputError(f"{name}: mesh has no faces")
     raise InputError(f"{name}: contains no triangle mesh (got {type(obj).__name__})")
 
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .encode import check_convention, interpolate, normalise, to_tangent_space
-from .errors import MeshbakeError, UsageError
+from .errors import InputError, MeshbakeError, UsageError
 from .load import load_mesh
 from .pad import apply_padding, padding_plan
 from .raster import VALID_SAMPLES, UVRasteriser
@@ -189,7 +189,8 @@ def _prepare_low(low, settings, timer, warn):
         with timer.stage("unwrap"):
             low = unwrap(low, size=settings.size, padding=settings.padding, timeout=settings.unwrap_timeout)
     elif not has_uvs(low):
-        raise UsageError("low mesh has no UVs and --unwrap is never: add UVs or use --unwrap auto")
+        name = low.metadata.get("name", "low mesh")
+        raise InputError(f"{name}: has no UVs and unwrap is 'never' (add UVs, or use --unwrap auto)")
     timer.t.setdefault("unwrap", 0.0)
     with timer.stage("tangents"):
         low, vertex_map = split_handedness(low)

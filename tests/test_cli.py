@@ -1,0 +1,139 @@
+"""The command line: a clean bake, and bad input turned into one line and an exit code."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from analytic import flat_grid, heightfield_mesh
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def run_cli(*args, env=None):
+    full_env = dict(os.environ, **(env or {}))
+    return subprocess.run([sys.executable, "-m", "meshbake_cli.main", *map(str, args)], capture_output=True,
+                          text=True, env=full_env, cwd=REPO, timeout=300)
+
+
+@pytest.fixture(scope="module")
+def pair(tmp_path_factory):
+    d = tmp_path_factory.mktemp("pair")
+    heightfield_mesh(60).export(d / "plate_high.ply")
+    flat_grid(3).export(d / "plate_low.obj")
+    return d / "plate_high.ply", d / "plate_low.obj"
+
+
+def assert_one_line_error(proc, code, *needles):
+    assert proc.returncode == code, proc.stderr
+    lines = [l for l in proc.stderr.splitlines() if l.strip()]
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("meshbake: error:")
+    assert "Traceback" not in proc.stderr
+    for needle in needles:
+        assert needle in lines[0], lines[0]
+
+
+def test_bake_writes_everything(pair, tmp_path):
+    high, low = pair
+    out = tmp_path / "out"
+    proc = run_cli("bake", high, low, "-o", out, "--size", "64x32", "--maps", "normal,object-normal,height,misses")
+    assert proc.returncode == 0, proc.stderr
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["plate.glb", "plate_height.png", "plate_misses.png", "plate_normal.png",
+                     "plate_normal_object.png", "plate_report.json"]
+    report = json.loads((out / "plate_report.json").read_text())
+    for key in ("settings", "timings_s", "rays", "hit_fraction", "coverage", "maps", "warnings"):
+        assert key in report
+    assert report["timings_s"]["total"] > 0 and "cast" in report["timings_s"]
+    assert report["hit_fraction"] == pytest.approx(1.0) and report["coverage"] == pytest.approx(1.0)
+    assert report["maps"]["height"]["min"] < 0 < report["maps"]["height"]["max"]
+    assert report["maps"]["normal"]["file"] == "plate_normal.png"
+    from PIL import Image
+
+    assert Image.open(out / "plate_normal.png").size == (64, 32)
+
+
+def garbage_files(d: Path):
+    (d / "empty.obj").write_bytes(b"")
+    (d / "garbage.ply").write_bytes(os.urandom(3000))
+    (d / "noface.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\n")
+    (d / "nan.obj").write_text("v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n")
+    (d / "inf.obj").write_text("v 0 0 0\nv inf 0 0\nv 0 1 0\nf 1 2 3\n")
+
+
+@pytest.mark.parametrize("name, needle", [("missing.obj", "no such file"), ("empty.obj", "empty"),
+                                          ("garbage.ply", "garbage.ply"), ("noface.obj", "no faces"),
+                                          ("nan.obj", "NaN or infinite"), ("inf.obj", "NaN or infinite")])
+def test_bad_mesh_files(pair, tmp_path, name, needle):
+    garbage_files(tmp_path)
+    high, low = pair
+    out = tmp_path / "out"
+    for args in ((tmp_path / name, low), (high, tmp_path / name)):
+        proc = run_cli("bake", *args, "-o", out, "--size", "32")
+        assert_one_line_error(proc, 1, name, needle)
+        assert not out.exists() or not any(out.iterdir())
+
+
+@pytest.mark.parametrize("size", ["0", "-5", "16385", "20000x10", "abc"])
+def test_bad_size_is_a_usage_error(pair, tmp_path, size):
+    proc = run_cli("bake", *pair, "-o", tmp_path / "out", "--size", size)
+    assert_one_line_error(proc, 2, "size")
+    assert not (tmp_path / "out").exists()
+
+
+def test_unknown_option_and_map_are_usage_errors(pair, tmp_path):
+    assert_one_line_error(run_cli("bake", *pair, "-o", tmp_path, "--frobnicate"), 2, "frobnicate")
+    assert_one_line_error(run_cli("bake", *pair, "-o", tmp_path, "--maps", "normal,shiny"), 2, "shiny")
+
+
+def test_low_without_uvs_and_unwrap_never(pair, tmp_path):
+    ico = trimesh.creation.icosphere(subdivisions=1)
+    ico.export(tmp_path / "ball.ply")
+    proc = run_cli("bake", pair[0], tmp_path / "ball.ply", "-o", tmp_path / "out", "--unwrap", "never")
+    assert_one_line_error(proc, 1, "ball.ply", "no UVs")
+
+
+def test_meshes_that_do_not_overlap(pair, tmp_path):
+    far = heightfield_mesh(30)
+    far.apply_translation([100.0, 0, 0])
+    far.export(tmp_path / "far_high.ply")
+    proc = run_cli("bake", tmp_path / "far_high.ply", pair[1], "-o", tmp_path / "out", "--size", "32")
+    assert_one_line_error(proc, 1, "0%", "scale, units and placement")
+    assert not (tmp_path / "out").exists()
+
+
+def test_xatlas_crash_is_a_clear_error(pair, tmp_path):
+    ico = trimesh.creation.icosphere(subdivisions=1)
+    ico.export(tmp_path / "ball.ply")
+    proc = run_cli("bake", pair[0], tmp_path / "ball.ply", "-o", tmp_path / "out", "--size", "32",
+                   env={"MESHBAKE_TEST_XATLAS_CRASH": "1"})
+    assert_one_line_error(proc, 1, "xatlas")
+    assert not (tmp_path / "out").exists()
+
+
+def test_debug_shows_traceback(pair, tmp_path):
+    proc = run_cli("bake", pair[0], tmp_path / "missing.obj", "-o", tmp_path / "out", "--debug")
+    assert proc.returncode == 1 and "Traceback" in proc.stderr
+
+
+def test_degenerate_and_overlapping_uvs_warn_not_crash(tmp_path):
+    high = heightfield_mesh(40)
+    low = flat_grid(4)
+    uv = low.visual.uv.copy()
+    uv[low.faces[0]] = uv[low.faces[0][0]]  # face 0 collapses to a point in UV space
+    uv[:, 0] = np.minimum(uv[:, 0], 0.6)  # the right column folds over its neighbours
+    low = flat_grid(4, uv=uv)
+    high.export(tmp_path / "h.ply")
+    low.export(tmp_path / "l.obj")
+    proc = run_cli("bake", tmp_path / "h.ply", tmp_path / "l.obj", "-o", tmp_path / "out", "--size", "32")
+    assert proc.returncode == 0, proc.stderr
+    warnings = json.loads((tmp_path / "out" / "l_report.json").read_text())["warnings"]
+    assert any("zero UV area" in w for w in warnings)
