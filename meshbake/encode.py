@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .interp import cross, dot, normalised
+
 CONVENTIONS = ("opengl", "directx")
 
 
@@ -36,25 +38,28 @@ def normalise(v: np.ndarray, fallback=(0.0, 0.0, 1.0)) -> np.ndarray:
 
 
 def to_tangent_space(n, normal, tangent, w):
-    """ts = [T B N]^-1 n with B = w cross(N, T), normalised. Inputs (N, 3), w (N,)."""
-    bitangent = w[:, None] * np.cross(normal, tangent)
-    # Rows of the inverse of [T B N] are the cross products of its columns over det.
-    c0 = np.cross(bitangent, normal)
-    c1 = np.cross(normal, tangent)
-    c2 = np.cross(tangent, bitangent)
-    det = np.einsum("ij,ij->i", tangent, c0)
-    ts = np.stack([np.einsum("ij,ij->i", c, n) for c in (c0, c1, c2)], axis=1)
+    """ts = [T B N]^-1 n with B = w cross(N, T), normalised.
+
+    Channel-major inputs: n, normal, tangent (3, N); w (N,). Returns (3, N).
+    """
+    bitangent = w * cross(normal, tangent)
+    # Rows of the inverse of [T B N] are the cross products of its columns over det;
+    # cross(N, T) = w * B since w = +-1.
+    c0 = cross(bitangent, normal)
+    c2 = cross(tangent, bitangent)
+    det = dot(tangent, c0)
     ok = np.abs(det) > 1e-30
-    ts[ok] /= det[ok, None]
+    inv_det = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    ts = np.stack([dot(c0, n), w * dot(bitangent, n), dot(c2, n)]) * inv_det
     # A collapsed basis (T parallel to N) cannot express n; the flat normal is the safe answer.
-    ts[~ok] = (0.0, 0.0, 1.0)
-    return normalise(ts)
+    ts[2, ~ok] = 1.0
+    return normalised(ts)
 
 
 def from_tangent_space(ts, normal, tangent, w):
-    """normalize(x T + y B + z N): what a glTF viewer does per pixel."""
-    bitangent = w[:, None] * np.cross(normal, tangent)
-    return normalise(ts[:, 0:1] * tangent + ts[:, 1:2] * bitangent + ts[:, 2:3] * normal)
+    """normalize(x T + y B + z N): what a glTF viewer does per pixel (channel-major)."""
+    bitangent = w * cross(normal, tangent)
+    return normalised(ts[0] * tangent + ts[1] * bitangent + ts[2] * normal)
 
 
 def check_convention(convention: str) -> str:

@@ -20,26 +20,35 @@ import time
 
 import numpy as np
 
-from .encode import normalise
+from .interp import normalised
 from .errors import MeshbakeError
 from .pad import apply_padding, padding_plan
 
 
+def _vector_map(acc_vectors, hit_idx, n_texels, background):
+    """Normalised per-texel averages on hit texels, ``background`` elsewhere: (n, 3) float32."""
+    out = np.empty((n_texels, 3), dtype=np.float32)
+    out[:] = background
+    v = acc_vectors[hit_idx].T
+    out[hit_idx] = normalised(v).T
+    return out
+
+
 def _maps(acc, width, height, plan, names):
     shape2 = (height, width)
-    hit = acc.hits > 0
+    n = width * height
+    hit_idx = np.flatnonzero(acc.hits > 0)
     out = {}
     if acc.ts is not None:
-        ts = np.where(hit[:, None], normalise(acc.ts), (0.0, 0.0, 1.0))
-        out["normal"] = apply_padding(ts.reshape(height, width, 3), plan)
+        out["normal"] = apply_padding(_vector_map(acc.ts, hit_idx, n, (0.0, 0.0, 1.0)).reshape(height, width, 3), plan)
     if acc.obj is not None:
-        obj = np.where(hit[:, None], normalise(acc.obj), 0.0)
-        out["object_normal"] = apply_padding(obj.reshape(height, width, 3), plan)
+        out["object_normal"] = apply_padding(_vector_map(acc.obj, hit_idx, n, 0.0).reshape(height, width, 3), plan)
     if acc.height is not None:
-        h = np.where(hit, acc.height / np.maximum(acc.hits, 1), 0.0)
+        h = np.zeros(n, dtype=np.float64)
+        h[hit_idx] = acc.height[hit_idx] / acc.hits[hit_idx]
         out["height"] = apply_padding(h.reshape(shape2), plan)
     if "misses" in names:
-        out["misses"] = ((acc.covered > 0) & ~hit).reshape(shape2).astype(np.float32)
+        out["misses"] = ((acc.covered > 0) & (acc.hits == 0)).reshape(shape2).astype(np.float32)
     return {k: out[k] for k in names if k in out}
 
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .encode import check_convention, interpolate, normalise, to_tangent_space
+from .encode import check_convention, to_tangent_space
 from .errors import InputError, MeshbakeError, UsageError
 from .load import load_mesh
 from .pad import apply_padding, padding_plan
@@ -144,8 +144,8 @@ class _Accumulator:
         self.width = width
         self.covered = np.zeros(n, dtype=np.int32)
         self.hits = np.zeros(n, dtype=np.int32)
-        self.obj = np.zeros((n, 3), dtype=np.float64) if "object_normal" in maps else None
-        self.ts = np.zeros((n, 3), dtype=np.float64) if "normal" in maps else None
+        self.obj = np.zeros((n, 3), dtype=np.float32) if "object_normal" in maps else None
+        self.ts = np.zeros((n, 3), dtype=np.float32) if "normal" in maps else None
         self.height = np.zeros(n, dtype=np.float64) if "height" in maps else None
 
     def add(self, row0, row1, texel, hit, obj, ts, h):
@@ -157,9 +157,9 @@ class _Accumulator:
         lh = local[hit]
         self.hits[sl] += np.bincount(lh, minlength=count).astype(np.int32)
         for acc, val in ((self.obj, obj), (self.ts, ts)):
-            if acc is not None:
+            if acc is not None:  # val is channel-major (3, hits)
                 for k in range(3):
-                    acc[sl, k] += np.bincount(lh, weights=val[:, k], minlength=count)
+                    acc[sl, k] += np.bincount(lh, weights=val[k], minlength=count)
         if self.height is not None:
             self.height[sl] += np.bincount(lh, weights=h, minlength=count)
 
@@ -206,10 +206,8 @@ class _BandBaker:
         faces = np.asarray(low.faces)
         self.scene, self.rays, self.rasteriser = scene, rays, rasteriser
         self.settings, self.acc, self.timer = settings, acc, timer
-        self.corner_normal = np.asarray(low.vertex_normals, dtype=np.float64)[faces]
-        self.corner_tangent = frames[:, :3][faces]
         # After split_handedness every vertex of a face has the face's handedness.
-        self.face_w = np.where(frames[faces, 3].sum(axis=1) < 0, -1.0, 1.0)
+        self.face_w = np.where(frames[faces, 3].sum(axis=1) < 0, -1.0, 1.0).astype(np.float32)
         self.counts = {"rays": 0, "second_try": 0, "hits": 0, "samples": 0, "overlap": 0}
 
     def run(self, band):
@@ -218,25 +216,22 @@ class _BandBaker:
         rec = self.rasteriser.band(row0, row1)
         t1 = time.perf_counter()
         keep = self.settings.keep_backfaces
-        p, n, origins, directions, tmax = self.rays.rays(rec.face, rec.bary)
-        hits = self.scene.intersect(origins, directions, tmax, keep_backfaces=keep, threads=1)
+        a = self.rays.rays(rec.face, rec.bary)
+        p, n, origins, directions = a["p"], a["n"], a["origin"], a["direction"]
+        hits = self.scene.intersect(origins.T, directions.T, a["tmax"], keep_backfaces=keep, threads=1)
         face, bary = hits.face, hits.bary
         h = heights(p, n, origins, directions, hits.t)
         miss = np.flatnonzero(face < 0)
         if len(miss):
-            f2, b2, h2 = self.rays.second_try(self.scene, p[miss], n[miss], keep, threads=1)
+            f2, b2, h2 = self.rays.second_try(self.scene, p[:, miss], n[:, miss], keep, threads=1)
+            face, bary = face.copy(), np.array(bary)
             face[miss], bary[miss], h[miss] = f2, b2, h2
         t2 = time.perf_counter()
-        hit = face >= 0
-        from .raycast import Hits
-
-        normal_high = self.scene.interpolate_normals(Hits(face=face[hit], bary=bary[hit], t=hits.t[hit]))
+        hit = np.flatnonzero(face >= 0)
+        normal_high = self.scene.interpolate_normals(face[hit], bary[hit])
         ts = None
         if self.acc.ts is not None:
-            f, b = rec.face[hit], rec.bary[hit]
-            N = interpolate(self.corner_normal, f, b)
-            T = interpolate(self.corner_tangent, f, b)
-            ts = to_tangent_space(normal_high.astype(np.float64), N, T, self.face_w[f])
+            ts = to_tangent_space(normal_high, a["N"][:, hit], a["T"][:, hit], self.face_w[rec.face[hit]])
         self.acc.add(row0, row1, rec.texel, hit, normal_high, ts, h[hit])
         t3 = time.perf_counter()
         self.timer.add("rasterise", t1 - t0)
@@ -245,7 +240,7 @@ class _BandBaker:
         c = self.counts
         c["rays"] += len(rec) + 2 * len(miss)
         c["second_try"] += len(miss)
-        c["hits"] += int(hit.sum())
+        c["hits"] += len(hit)
         c["samples"] += len(rec)
         c["overlap"] += rec.stats.get("overlapping_samples", 0)
         if self.progress is not None:
@@ -288,7 +283,8 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
     width, height = settings.size
     rasteriser = UVRasteriser(low_mesh.visual.uv, low_mesh.faces, width, height, settings.samples)
     acc = _Accumulator(width, height, settings.maps)
-    baker = _BandBaker(scene, low_mesh, frames, RaySetup(low_mesh, normals, distance, cage_mesh),
+    extra = {"N": low_mesh.vertex_normals, "T": frames[:, :3]} if "normal" in settings.maps else None
+    baker = _BandBaker(scene, low_mesh, frames, RaySetup(low_mesh, normals, distance, cage_mesh, extra),
                        rasteriser, settings, acc, timer, progress)
     rows = max(1, _BAND_SAMPLES // (width * settings.samples))
     bands = [(r, min(height, r + rows)) for r in range(0, height, rows)]

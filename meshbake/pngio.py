@@ -104,10 +104,9 @@ def encode_png(array, bit_depth: int = 8, text: dict[str, str] | None = None) ->
     height, width = a.shape[:2]
     channels = 1 if a.ndim == 2 else a.shape[2]
     ihdr = struct.pack(">IIBBBBB", width, height, bit_depth, _COLOR_TYPE[channels], 0, 0, 0)
-    stream = _deflate_rows(a, bit_depth)
     parts = [PNG_SIGNATURE, _chunk(b"IHDR", ihdr)]
-    parts += [_text_chunk(key, value) for key, value in (text or {}).items()]
-    view = memoryview(stream)
+    parts += [_text_chunk(key, value) for key, value in (text or {}).items()]  # checked first: cheap
+    view = memoryview(_deflate_rows(a, bit_depth))
     parts += [_chunk(b"IDAT", view[i : i + IDAT_CHUNK]) for i in range(0, len(view), IDAT_CHUNK)]
     parts.append(_chunk(b"IEND", b""))
     return b"".join(parts)
@@ -129,10 +128,7 @@ def _check_array(array, bit_depth: int) -> np.ndarray:
         raise ValueError(f"expected an (H, W), (H, W, 3) or (H, W, 4) array, got shape {a.shape}")
     if max(a.shape[:2]) >= 2**31:
         raise ValueError(f"image too large for PNG: {a.shape}")
-    if a.dtype.kind == "f":
-        if np.isnan(a).any():
-            raise ValueError("cannot encode NaN values")
-    elif a.dtype != (np.uint8 if bit_depth == 8 else np.uint16):
+    if a.dtype.kind != "f" and (a.dtype.kind != "u" or a.dtype.itemsize != bit_depth // 8):
         # Scaling an arbitrary integer range would be a guess: refuse it.
         raise ValueError(
             f"non-float arrays must be uint8 for bit_depth 8 or uint16 for bit_depth 16, "
@@ -165,13 +161,15 @@ def _quantise(a: np.ndarray, bit_depth: int) -> np.ndarray:
     if a.dtype.kind != "f":
         return a
     x = np.clip(a, 0.0, 1.0).astype(np.float64, copy=False)  # a fresh array: safe in place
+    if np.isnan(x).any():
+        raise ValueError("cannot encode NaN values")
     x *= 2**bit_depth - 1
     return np.rint(x, out=x).astype(np.uint8 if bit_depth == 8 else np.uint16)
 
 
 def _sample_rows(samples: np.ndarray) -> np.ndarray:
     """Samples as an (H, bytes per row) uint8 array, 16-bit ones big-endian."""
-    if samples.dtype == np.uint16:
+    if samples.dtype.itemsize == 2:
         samples = samples.astype(">u2", copy=False)
     return np.ascontiguousarray(samples).view(np.uint8).reshape(samples.shape[0], -1)
 
@@ -411,6 +409,8 @@ def _read_with_pillow(data: bytes, png_info: dict | None) -> tuple[np.ndarray, d
             bands = len(im.getbands()) if im.mode not in ("P", "PA") else array.shape[2]
     except MemoryError:
         raise
+    except Image.UnidentifiedImageError:
+        raise _Undecodable("empty file" if not data else "not a format Pillow recognises") from None
     except Exception as exc:  # Pillow raises many types for bad data
         detail = str(exc) or type(exc).__name__
         raise _Undecodable(detail.splitlines()[0]) from None
@@ -435,7 +435,8 @@ def _pillow_to_float(im) -> tuple[np.ndarray, int]:
         return np.clip(np.asarray(im, np.float64), 0.0, 1.0), 16
     if mode in ("1", "L", "LA", "La"):
         return _to_float(np.asarray(im.convert("L")), 255), 8
-    has_alpha = mode in ("RGBA", "RGBa", "PA") or "transparency" in im.info
+    # tRNS counts as alpha only for palettes, as channels are reported so.
+    has_alpha = mode in ("RGBA", "RGBa", "PA") or (mode == "P" and "transparency" in im.info)
     rgb = im.convert("RGBA" if has_alpha else "RGB")
     return _to_float(np.asarray(rgb), 255), 8
 

@@ -35,7 +35,7 @@ class TexelSamples:
 
     texel: np.ndarray  # (N,) int64 flat texel index r * W + c
     face: np.ndarray  # (N,) int64 low face index
-    bary: np.ndarray  # (N, 3) float64 barycentrics on that face
+    bary: np.ndarray  # (N, 3) float32 barycentrics on that face (a view of a (3, N) array)
     stats: dict = field(default_factory=dict)
 
     def __len__(self) -> int:
@@ -98,13 +98,13 @@ class UVRasteriser:
         dx = i_start + 0.5 - self.x[pair_tri, 0]
         dy = pair_j + 0.5 - self.y[pair_tri, 0]
         k = _ranges(np.zeros_like(widths), widths)
-        bary = np.empty((len(k), 3))
+        # Stored corner-major (3, N), float32: each barycentric is one contiguous row.
+        bary = np.empty((3, len(k)), dtype=np.float32)
         for col, (ax, ay) in ((1, (0, 1)), (2, (2, 3))):
             start = a[:, ax] * dx + a[:, ay] * dy
-            np.multiply(k, np.repeat(a[:, ax], widths), out=bary[:, col])
-            bary[:, col] += np.repeat(start, widths)
-        np.subtract(1.0, bary[:, 1], out=bary[:, 0])
-        bary[:, 0] -= bary[:, 2]
+            bary[col] = k * np.repeat(a[:, ax], widths) + np.repeat(start, widths)
+        np.subtract(1.0, bary[1], out=bary[0])
+        bary[0] -= bary[2]
         s_tri = np.repeat(pair_tri, widths)
         s_j = np.repeat(pair_j, widths)
         s_i = np.repeat(i_start, widths) + k
@@ -112,8 +112,8 @@ class UVRasteriser:
         texel = (s_j // n) * self.width + (s_i // n)
         face = self.faces_used[s_tri]
         if keep is not None:
-            texel, face, bary = texel[keep], face[keep], bary[keep]
-        return TexelSamples(texel=texel, face=face, bary=bary,
+            texel, face, bary = texel[keep], face[keep], bary[:, keep]
+        return TexelSamples(texel=texel, face=face, bary=bary.T,
                             stats={"overlapping_samples": overlapped})
 
     def _spans(self, tri, yc):

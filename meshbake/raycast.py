@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .interp import CornerTable, normalised
+
 _CHUNK = 1 << 15
 _MAX_BACKFACE_SKIPS = 8
 
@@ -54,9 +56,7 @@ class HighScene:
 
         self.vertices = np.ascontiguousarray(vertices, dtype=np.float64)
         self.faces = np.ascontiguousarray(faces, dtype=np.int64)
-        # Per-face corner normals in float32: one gather per hit when encoding.
-        self.corner_normals = None if vertex_normals is None else \
-            np.asarray(vertex_normals, dtype=np.float32)[self.faces]
+        self.normal_table = None if vertex_normals is None else CornerTable(self.faces, n=vertex_normals)
         self.scene = rtcore_scene.EmbreeScene(robust=True)
         TriangleMesh(self.scene, self.vertices.astype(np.float32), self.faces.astype(np.int32))
         diag = float(np.linalg.norm(np.ptp(self.vertices, axis=0)))
@@ -76,10 +76,7 @@ class HighScene:
         face, u, v, t, ng = self._run(origins, directions, tmax.copy())
         if not keep_backfaces:
             self._skip_backfaces(origins, directions, tmax, face, u, v, t, ng)
-        bary = np.empty((len(face), 3), dtype=np.float32)
-        bary[:, 1], bary[:, 2] = u, v
-        bary[:, 0] = 1.0 - u - v
-        return face, bary, t
+        return face, np.stack([1.0 - u - v, u, v]), t
 
     def _skip_backfaces(self, origins, directions, tmax, face, u, v, t, ng):
         travelled = np.zeros(len(face), dtype=np.float32)
@@ -105,12 +102,12 @@ class HighScene:
         n = len(origins)
         tmax = np.ascontiguousarray(np.broadcast_to(np.asarray(tmax, dtype=np.float32), (n,)))
         face = np.empty(n, dtype=np.int64)
-        bary = np.empty((n, 3), dtype=np.float32)
+        bary = np.empty((3, n), dtype=np.float32)  # corner-major; exposed as (n, 3)
         t = np.empty(n, dtype=np.float32)
 
         def work(start):
             sl = slice(start, min(n, start + _CHUNK))
-            face[sl], bary[sl], t[sl] = self._cast_chunk(origins[sl], directions[sl], tmax[sl], keep_backfaces)
+            face[sl], bary[:, sl], t[sl] = self._cast_chunk(origins[sl], directions[sl], tmax[sl], keep_backfaces)
             return sl.stop - sl.start
 
         starts = range(0, n, _CHUNK)
@@ -127,15 +124,10 @@ class HighScene:
         finally:
             if threads != 1 and n > _CHUNK:
                 pool.shutdown()
-        return Hits(face=face, bary=bary, t=t)
+        return Hits(face=face, bary=bary.T, t=t)
 
-    def interpolate_normals(self, hits: Hits) -> np.ndarray:
-        """Unit high-poly normal at each hit, from its vertex normals (misses: zeros)."""
-        out = np.zeros((len(hits.face), 3), dtype=np.float32)
-        ok = hits.face >= 0
-        if self.corner_normals is None or not ok.any():
-            return out
-        n = np.einsum("ik,ikj->ij", hits.bary[ok], self.corner_normals[hits.face[ok]])
-        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
-        out[ok] = n
-        return out
+    def interpolate_normals(self, face: np.ndarray, bary: np.ndarray) -> np.ndarray:
+        """Unit high-poly normals (3, N) at hits on ``face`` (all >= 0) at ``bary`` (N, 3)."""
+        if self.normal_table is None:
+            raise ValueError("the high mesh has no vertex normals")
+        return normalised(self.normal_table.at(face, bary)["n"])

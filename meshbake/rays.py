@@ -26,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from .encode import interpolate, normalise
+from .interp import CornerTable, dot, normalised
 from .load import average_by_position
 
 RAY_NORMAL_MODES = ("averaged", "mesh")
@@ -76,37 +77,41 @@ def auto_ray_distance(scene, low, normals, count: int = 4000, threads=None, seed
 
 
 class RaySetup:
-    """Builds the rays of a batch of samples (see the module contract)."""
+    """Builds the rays of a batch of samples (see the module contract).
 
-    def __init__(self, low, normals, distance: float, cage=None):
-        faces = np.asarray(low.faces)
-        self.corner_p = np.asarray(low.vertices, dtype=np.float64)[faces]
-        self.corner_n = np.asarray(normals, dtype=np.float64)[faces]
-        self.corner_c = None if cage is None else np.asarray(cage.vertices, dtype=np.float64)[faces]
+    ``extra`` vertex attributes (name -> (V, C)) are interpolated in the same pass,
+    so a band gathers its face corners once.
+    """
+
+    def __init__(self, low, normals, distance: float, cage=None, extra=None):
+        self.table = CornerTable(low.faces, p=low.vertices, n=normals,
+                                 c=None if cage is None else cage.vertices, **(extra or {}))
+        self.has_cage = cage is not None
         self.distance = float(distance)
 
-    def rays(self, face, bary):
-        """(p, n, origins, directions, tmax) for samples on ``face`` at ``bary``."""
-        p = interpolate(self.corner_p, face, bary)
-        n = normalise(interpolate(self.corner_n, face, bary))
-        if self.corner_c is None:
-            d = self.distance
-            return p, n, p + d * n, -n, np.full(len(p), 2.0 * d)
-        c = interpolate(self.corner_c, face, bary)
-        span = c - p
-        length = np.linalg.norm(span, axis=1)
-        flat = length <= 1e-12 * max(1.0, self.distance)
-        direction = np.where(flat[:, None], -n, -span / np.where(flat, 1.0, length)[:, None])
-        # Past p by as much as the cage is in front of it (or the ray distance at a pinch).
-        reach = np.where(flat, self.distance, length)
-        origin = np.where(flat[:, None], p + self.distance * n, c)
-        return p, n, origin, direction, 2.0 * reach
+    def rays(self, face, bary) -> dict:
+        """Channel-major p, n, origin, direction (3, N), tmax (N,) and the extras."""
+        a = self.table.at(face, bary)
+        a["n"] = normalised(a["n"])
+        p, n, d = a["p"], a["n"], self.distance
+        if not self.has_cage:
+            a["origin"], a["direction"] = p + d * n, -n
+            a["tmax"] = np.full(p.shape[1], 2.0 * d, dtype=np.float32)
+            return a
+        span = a["c"] - p
+        length = np.sqrt(dot(span, span))
+        flat = length <= 1e-7 * max(1.0, d)
+        a["direction"] = np.where(flat, -n, -span / np.where(flat, 1.0, length))
+        a["origin"] = np.where(flat, p + d * n, a["c"])
+        # Past p by as much as the cage is in front of it (the ray distance where they touch).
+        a["tmax"] = 2.0 * np.where(flat, d, length)
+        return a
 
     def second_try(self, scene, p, n, keep_backfaces, threads=None):
-        """Nearest hit from p along +n and -n; returns Hits with t measured from p, and the sign."""
+        """Nearest hit from p along +n and -n (channel-major p, n): face, bary (N, 3), height."""
         reach = 2.0 * self.distance
-        up = scene.intersect(p, n, reach, keep_backfaces=keep_backfaces, threads=threads)
-        down = scene.intersect(p, -n, reach, keep_backfaces=keep_backfaces, threads=threads)
+        up = scene.intersect(p.T, n.T, reach, keep_backfaces=keep_backfaces, threads=threads)
+        down = scene.intersect(p.T, -n.T, reach, keep_backfaces=keep_backfaces, threads=threads)
         t_up = np.where(up.hit, up.t, np.inf)
         t_down = np.where(down.hit, down.t, np.inf)
         use_up = t_up <= t_down
@@ -117,6 +122,5 @@ class RaySetup:
 
 
 def heights(p, n, origins, directions, t):
-    """Signed distance from p to the hit origin + t dir, along n."""
-    hit = origins + t[:, None] * directions
-    return np.einsum("ij,ij->i", hit - p, n)
+    """Signed distance from p to the hit origin + t dir, along n (channel-major)."""
+    return dot(origins - p, n) + t * dot(directions, n)

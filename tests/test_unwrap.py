@@ -101,7 +101,6 @@ def test_charts_separated_by_padding(unwrapped):
     keys = list(samples)
     gap = min(cKDTree(samples[i]).query(samples[j], p=np.inf)[0].min()
               for n, i in enumerate(keys) for j in keys[n + 1:])
-    print('min chart gap', gap)
     assert gap >= PADDING - 0.25
 
 

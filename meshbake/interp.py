@@ -1,0 +1,56 @@
+"""Barycentric interpolation of vertex attributes at many samples, laid out for speed.
+
+Contract
+- ``CornerTable(faces, name=array, ...)`` stores each (V, C) vertex attribute
+  per face corner as one float32 table of shape (3 corners, channels, F).
+- ``table.at(face, bary)`` with face (N,) and bary (N, 3) (any strides)
+  returns {name: (C, N) array}: value = b0 * A[f0] + b1 * A[f1] + b2 * A[f2].
+  Results are channel-major ("structure of arrays"): each channel is one
+  contiguous row, which is what the per-sample vector maths wants.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class CornerTable:
+    def __init__(self, faces: np.ndarray, **attributes):
+        faces = np.asarray(faces, dtype=np.int64)
+        parts, self.slices, start = [], {}, 0
+        for name, values in attributes.items():
+            if values is None:
+                continue
+            values = np.asarray(values, dtype=np.float32)
+            values = values[:, None] if values.ndim == 1 else values
+            parts.append(values[faces].transpose(1, 2, 0))  # (3, C, F)
+            self.slices[name] = slice(start, start + values.shape[1])
+            start += values.shape[1]
+        self.table = np.ascontiguousarray(np.concatenate(parts, axis=1))
+
+    def at(self, face: np.ndarray, bary: np.ndarray) -> dict:
+        g = self.table.take(face, axis=2)  # (3, C, N)
+        b = np.asarray(bary, dtype=np.float32)
+        out = g[0] * b[:, 0]
+        out += g[1] * b[:, 1]
+        out += g[2] * b[:, 2]
+        return {name: out[sl] for name, sl in self.slices.items()}
+
+
+def dot(a, b):
+    """Row-wise dot of two (3, N) channel-major vector arrays."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def cross(a, b):
+    return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def normalised(v, fallback=(0.0, 0.0, 1.0)):
+    """Unit (3, N) vectors; zero vectors become ``fallback``."""
+    length = np.sqrt(dot(v, v))
+    bad = ~(length > 1e-30)
+    out = v / np.where(bad, 1.0, length)
+    if bad.any():
+        out[:, bad] = np.asarray(fallback, dtype=v.dtype)[:, None]
+    return out
