@@ -8,9 +8,9 @@ import traceback
 
 from meshbake.errors import MeshbakeError, UsageError
 
-from . import bake_cmd
+from . import bake_cmd, displace_cmd, height_cmd
 
-COMMANDS = {"bake": bake_cmd}
+COMMANDS = (bake_cmd, displace_cmd, height_cmd)  # each adds its sub-commands
 
 
 class _Parser(argparse.ArgumentParser):
@@ -25,7 +25,7 @@ def build_parser() -> argparse.ArgumentParser:
                      "low-poly mesh.")
     parser.add_argument("--version", action="version", version=_version())
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for name, module in COMMANDS.items():
+    for module in COMMANDS:
         module.add_parser(sub)
     return parser
 

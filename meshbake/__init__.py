@@ -5,9 +5,13 @@ The public API (see README.md, "Library"):
     tangents(mesh) -> (V, 4) array
     unwrap(mesh, ...) -> trimesh.Trimesh
     load_mesh(path) -> trimesh.Trimesh
+    height_to_normal(height, ...) -> (H, W, 3) array; normal_to_height(normals, ...) -> (H, W)
+    displace(mesh, height, ...) -> trimesh.Trimesh
 """
 
+from .displacement import displace
 from .errors import InputError, MeshbakeError, UsageError
+from .heightmap import height_to_normal, normal_to_height
 from .load import load_mesh
 from .pipeline import BakeResult, bake
 from .tangent_space import tangents
@@ -15,5 +19,6 @@ from .uv_unwrap import unwrap
 
 __version__ = "0.1.0"
 
-__all__ = ["bake", "BakeResult", "tangents", "unwrap", "load_mesh",
+__all__ = ["bake", "BakeResult", "tangents", "unwrap", "load_mesh", "height_to_normal", "normal_to_height",
+           "displace",
            "InputError", "MeshbakeError", "UsageError", "__version__"]

@@ -1,0 +1,77 @@
+"""``meshbake height2normal`` and ``meshbake normal2height``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from meshbake.errors import UsageError
+
+from .common import add_common, info
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("height2normal", help="derive a tangent-space normal map from a height map",
+                       description="Central differences n = normalize(-a dH/di, -a dH/dj, 1) (j up). For a map "
+                                   "spanning one object unit whose [0, 1] is a height range R, a = R * width / 2.")
+    p.add_argument("height", metavar="HEIGHT", help="height map (8- or 16-bit grayscale; colour is converted)")
+    p.add_argument("-o", "--out", required=True, metavar="NORMAL", help="output normal map PNG")
+    p.add_argument("--strength", type=float, default=1.0, help="a in the formula (default 1)")
+    p.add_argument("--filter", choices=("central", "sobel", "scharr"), default="central")
+    p.add_argument("--wrap", action="store_true", help="tileable map: differences wrap around the edges")
+    p.add_argument("--normal-convention", choices=("opengl", "directx"), default="opengl")
+    p.add_argument("--bit-depth", type=int, choices=(8, 16), default=8)
+    add_common(p)
+    p.set_defaults(run=run_height2normal)
+
+    q = sub.add_parser("normal2height", help="integrate a normal map back to a height map (least squares)",
+                       description="Frankot-Chellappa integration with the central difference's transfer "
+                                   "function; the output is normalised to [0, 1] (16-bit) with its range in "
+                                   "the PNG text chunks, in units of the map's texels.")
+    q.add_argument("normal", metavar="NORMAL", help="tangent-space normal map")
+    q.add_argument("-o", "--out", required=True, metavar="HEIGHT", help="output height map PNG (16-bit)")
+    q.add_argument("--wrap", action="store_true", help="tileable map")
+    q.add_argument("--normal-convention", choices=("opengl", "directx"), default="opengl")
+    add_common(q)
+    q.set_defaults(run=run_normal2height)
+
+
+def _out_png(path):
+    if not str(path).lower().endswith(".png"):
+        raise UsageError(f"{path}: output must be a .png file")
+
+
+def run_height2normal(args) -> int:
+    from meshbake.encode import vectors_to_rgb
+    from meshbake.heightmap import height_to_normal
+    from meshbake.pngio import read_png, to_luminance, write_png
+
+    _out_png(args.out)
+    if not np.isfinite(args.strength):
+        raise UsageError(f"--strength must be a finite number, got {args.strength}")
+    img, meta = read_png(args.height)
+    if img.ndim == 3:
+        info(args, f"warning: {args.height}: colour image converted to luminance")
+        img = to_luminance(img)
+    n = height_to_normal(img, strength=args.strength, filter=args.filter, wrap=args.wrap,
+                         convention=args.normal_convention)
+    # height_to_normal already applied the convention; encode without flipping again.
+    write_png(args.out, vectors_to_rgb(n, "opengl"), bit_depth=args.bit_depth)
+    info(args, f"wrote {args.out} ({img.shape[1]}x{img.shape[0]}, {meta['bit_depth']}-bit input)")
+    return 0
+
+
+def run_normal2height(args) -> int:
+    from meshbake.encode import rgb_to_vectors
+    from meshbake.heightmap import normal_to_height
+    from meshbake.pngio import read_png, write_png
+
+    _out_png(args.out)
+    rgb, _ = read_png(args.normal)
+    if rgb.ndim != 3:
+        raise UsageError(f"{args.normal}: a normal map needs RGB channels")
+    h = normal_to_height(rgb_to_vectors(rgb, "opengl"), wrap=args.wrap, convention=args.normal_convention)
+    lo, hi = float(h.min()), float(h.max())
+    img = (h - lo) / (hi - lo) if hi > lo else np.zeros_like(h)
+    write_png(args.out, img, bit_depth=16, text={"meshbake:height_min": repr(lo), "meshbake:height_max": repr(hi)})
+    info(args, f"wrote {args.out} (height range {hi - lo:.4g} texel units)")
+    return 0

@@ -1,0 +1,183 @@
+"""CPU displacement: subdivide a mesh, then move its vertices along their normals by a height map.
+
+Contract
+- ``displace(mesh, height, scale=None, midlevel=None, subdivisions=None,
+  max_edge_length=None, scheme="midpoint", height_range=None) -> trimesh.Trimesh``.
+  ``mesh`` is a path or trimesh mesh with UVs; ``height`` a path to an image
+  or an (H, W) array of values in [0, 1].
+- Subdivision first: ``subdivisions`` levels, or as many as make every edge at
+  most ``max_edge_length`` (default 0 levels), by ``scheme`` ("midpoint"
+  keeps the facets; "loop" smooths and shrinks, so a height baked from the
+  unsubdivided low no longer closes the loop).
+- Direction: the smooth vertex normal, averaged over all vertices sharing a
+  position and interpolated like every other attribute (the bake's default
+  ray normals), so a height baked along those rays is undone exactly.
+- Sampling: bilinear at the vertex UV, texel centres at ((c + 0.5) / W,
+  1 - (r + 0.5) / H) as in the bake, edges clamped.
+- Value to distance: (value - midlevel) * scale (Blender's Displace modifier,
+  midlevel 0.5, scale 1) by default; when the height PNG carries
+  ``meshbake:height_min`` / ``meshbake:height_max`` (or ``height_range`` is
+  given) and neither scale nor midlevel is set, distance = min + value * (max - min).
+- No cracks: vertices that share a position move by their mean displacement
+  along the same direction, so a watertight input stays watertight. The output
+  normals are recomputed (smooth, pooled by position).
+- Errors: ``InputError`` for an undecodable height map or a mesh without UVs;
+  ``UsageError`` for a non-finite scale or a subdivision that would not fit
+  in memory (refused with the estimate before any work).
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+
+import numpy as np
+import trimesh
+
+from .errors import InputError, UsageError
+from .load import average_by_position, load_mesh, position_groups, smooth_normals
+from .subdivide import SCHEMES, levels_for_edge_length, midpoint_level, subdivide
+
+_BYTES_PER_FACE = 220  # measured peak of a midpoint level per output face (float64 + indices + temps)
+
+
+def load_height(height, height_range=None):
+    """(values in [0, 1] as (H, W) float64, (min, max) or None, warnings)."""
+    from .pngio import read_png, to_luminance
+
+    notes = []
+    if isinstance(height, np.ndarray):
+        img = np.asarray(height, dtype=np.float64)
+        text = {}
+        name = "height array"
+    else:
+        img, info = read_png(height)
+        text = info["text"]
+        name = os.path.basename(os.fspath(height))
+    if img.ndim == 3:
+        notes.append(f"{name}: colour height map converted to luminance")
+        img = to_luminance(img)
+    if img.ndim != 2 or min(img.shape) < 1:
+        raise InputError(f"{name}: height map must be a 2-D image, got shape {img.shape}")
+    if not np.isfinite(img).all():
+        raise InputError(f"{name}: height map has NaN or infinite values")
+    if height_range is None and "meshbake:height_min" in text and "meshbake:height_max" in text:
+        try:
+            height_range = (float(text["meshbake:height_min"]), float(text["meshbake:height_max"]))
+        except ValueError:
+            raise InputError(f"{name}: unreadable meshbake:height_min/max text chunks") from None
+    return img, height_range, notes
+
+
+def sample_bilinear(img: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """Bilinear samples of (H, W) ``img`` at (N, 2) UVs; texel centres as in the bake."""
+    h, w = img.shape
+    x = uv[:, 0] * w - 0.5
+    y = (1.0 - uv[:, 1]) * h - 0.5
+    x0, y0 = np.floor(x), np.floor(y)
+    fx, fy = x - x0, y - y0
+    c0 = np.clip(x0.astype(np.int64), 0, w - 1)
+    c1 = np.clip(x0.astype(np.int64) + 1, 0, w - 1)
+    r0 = np.clip(y0.astype(np.int64), 0, h - 1)
+    r1 = np.clip(y0.astype(np.int64) + 1, 0, h - 1)
+    top = img[r0, c0] * (1 - fx) + img[r0, c1] * fx
+    bottom = img[r1, c0] * (1 - fx) + img[r1, c1] * fx
+    return top * (1 - fy) + bottom * fy
+
+
+def estimate_bytes(n_faces: int, levels: int) -> int:
+    return int(n_faces * 4 ** levels * _BYTES_PER_FACE)
+
+
+def _available_bytes() -> int:
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return 8 << 30
+
+
+def _levels(mesh, subdivisions, max_edge_length):
+    if subdivisions is not None and max_edge_length is not None:
+        raise UsageError("give either subdivisions or max edge length, not both")
+    if max_edge_length is not None:
+        if not (np.isfinite(max_edge_length) and max_edge_length > 0):
+            raise UsageError(f"max edge length must be a positive number, got {max_edge_length}")
+        return levels_for_edge_length(mesh.vertices, mesh.faces, max_edge_length)
+    levels = 0 if subdivisions is None else int(subdivisions)
+    if levels < 0:
+        raise UsageError(f"subdivisions must be >= 0, got {subdivisions}")
+    return levels
+
+
+def _check_memory(n_faces, levels):
+    need = estimate_bytes(n_faces, levels)
+    have = _available_bytes()
+    if need > 0.8 * have:
+        raise UsageError(f"{levels} subdivision levels would make {n_faces * 4 ** levels:,} triangles and need "
+                         f"about {need / 2**30:.1f} GiB, more than the {have / 2**30:.1f} GiB available; "
+                         "use fewer levels or a larger --max-edge-length")
+
+
+def _distance(values, scale, midlevel, height_range):
+    if scale is not None and not np.isfinite(scale):
+        raise UsageError(f"scale must be a finite number, got {scale}")
+    if midlevel is not None and not np.isfinite(midlevel):
+        raise UsageError(f"midlevel must be a finite number, got {midlevel}")
+    if height_range is not None and scale is None and midlevel is None:
+        lo, hi = height_range
+        return lo + values * (hi - lo)
+    return (values - (0.5 if midlevel is None else midlevel)) * (1.0 if scale is None else scale)
+
+
+def displace(mesh, height, scale=None, midlevel=None, subdivisions=None, max_edge_length=None,
+             scheme="midpoint", height_range=None, notes=None) -> trimesh.Trimesh:
+    if scheme not in SCHEMES:
+        raise UsageError(f"scheme must be midpoint or loop, got {scheme!r}")
+    _distance(np.zeros(1), scale, midlevel, None)  # validate before the work
+    mesh = load_mesh(mesh, "mesh")
+    uv = getattr(mesh.visual, "uv", None)
+    if uv is None or len(uv) != len(mesh.vertices):
+        name = mesh.metadata.get("name", "mesh")
+        raise InputError(f"{name}: has no UVs to sample the height map at (bake it with `meshbake bake`, "
+                         "which unwraps it, or unwrap it first)")
+    img, height_range, msgs = load_height(height, height_range)
+    if notes is not None:
+        notes.extend(msgs)
+    levels = _levels(mesh, subdivisions, max_edge_length)
+    _check_memory(len(mesh.faces), levels)
+    # Directions: the bake's ray normals (pooled by position), carried through subdivision.
+    directions = average_by_position(np.asarray(mesh.vertices), np.arange(len(mesh.vertices)),
+                                     np.asarray(mesh.vertex_normals))
+    v, f, t, d = _subdivide_with(mesh.vertices, mesh.faces, np.asarray(uv, dtype=np.float64), directions,
+                                 levels, scheme)
+    group = position_groups(v)
+    amount = _distance(sample_bilinear(img, t), scale, midlevel, height_range)
+    # One displacement per position: seams and split normals move together.
+    amount = np.bincount(group, weights=amount)[group] / np.bincount(group)[group]
+    d = d / np.linalg.norm(d, axis=1, keepdims=True)
+    d = d[_first_of_group(group)][group]
+    out_v = v + amount[:, None] * d
+    out = trimesh.Trimesh(out_v, f, process=False, visual=trimesh.visual.TextureVisuals(uv=t))
+    out.vertex_normals = smooth_normals(out_v, f)
+    return out
+
+
+def _first_of_group(group):
+    first = np.empty(group.max() + 1, dtype=np.int64)
+    first[group[::-1]] = np.arange(len(group))[::-1]
+    return first
+
+
+def _subdivide_with(vertices, faces, uv, directions, levels, scheme):
+    """Subdivide, carrying the displacement directions like UVs (linear per level)."""
+    v = np.asarray(vertices, dtype=np.float64)
+    f = np.asarray(faces, dtype=np.int64)
+    t, d = uv, directions
+    for _ in range(levels):
+        nv, nf, packed, edges = midpoint_level(v, f, np.column_stack([t, d]))
+        if scheme == "loop":
+            from .subdivide import loop_positions
+
+            nv = loop_positions(v, f, edges)
+        v, f, t, d = nv, nf, packed[:, :2], packed[:, 2:]
+    return v, f, t, d

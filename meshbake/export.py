@@ -1,0 +1,33 @@
+"""Write a mesh as OBJ, PLY (binary) or GLB, atomically.
+
+GLB goes through ``meshbake.gltf`` (with meshbake's tangents, so it validates and
+normal maps work on it); OBJ and PLY through trimesh's exporters.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .atomic import write_bytes
+from .errors import UsageError
+
+
+def write_mesh(path, mesh) -> Path:
+    path = Path(path)
+    ext = path.suffix.lower()
+    if ext == ".glb":
+        from .gltf import encode_glb
+        from .tangent_space import tangents
+
+        uv = mesh.visual.uv
+        data = encode_glb(mesh.vertices, mesh.vertex_normals, uv, tangents(mesh), mesh.faces)
+    elif ext == ".ply":
+        data = mesh.export(file_type="ply", encoding="binary")
+    elif ext == ".obj":
+        data = mesh.export(file_type="obj", include_normals=True, include_texture=True, write_texture=False)
+        data = data.encode() if isinstance(data, str) else data
+    else:
+        raise UsageError(f"{path}: unsupported output format {ext!r} (use .obj, .ply or .glb)")
+    return write_bytes(path, data)
