@@ -158,7 +158,7 @@ def displace(mesh, height, scale=None, midlevel=None, subdivisions=None, max_edg
     d = d[_first_of_group(group)][group]
     out_v = v + amount[:, None] * d
     out = trimesh.Trimesh(out_v, f, process=False, visual=trimesh.visual.TextureVisuals(uv=t))
-    out.vertex_normals = smooth_normals(out_v, f)
+    out.vertex_normals = smooth_normals(out_v, f, group)  # positions moved together: same groups
     return out
 
 

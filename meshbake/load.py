@@ -149,20 +149,30 @@ def _ensure_normals(mesh: trimesh.Trimesh) -> None:
 
 def position_groups(vertices: np.ndarray) -> np.ndarray:
     """Index of the group of vertices sharing one exact position, per vertex."""
-    _, inverse = np.unique(np.ascontiguousarray(vertices), axis=0, return_inverse=True)
-    return inverse.reshape(-1)
+    v = np.ascontiguousarray(vertices, dtype=np.float64) + 0.0  # + 0.0 folds -0.0 into 0.0
+    bits = v.view(np.uint64)
+    # A 64-bit hash of the exact bits sorts far faster than rows; collisions are checked.
+    key = bits[:, 0] * np.uint64(0x9E3779B97F4A7C15) ^ bits[:, 1] * np.uint64(0xC2B2AE3D27D4EB4F) \
+        ^ bits[:, 2] * np.uint64(0x165667B19E3779F9)
+    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    if not np.array_equal(bits[first[inverse]], bits):
+        _, inverse = np.unique(v, axis=0, return_inverse=True)
+        inverse = inverse.reshape(-1)
+    return inverse
 
 
-def smooth_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+def smooth_normals(vertices: np.ndarray, faces: np.ndarray, group: np.ndarray | None = None) -> np.ndarray:
     """Area-weighted vertex normals, averaged over vertices that share a position."""
     tri = vertices[faces]
     face_n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])  # length = 2 * area
-    return average_by_position(vertices, faces.reshape(-1), np.repeat(face_n, 3, axis=0))
+    return average_by_position(vertices, faces.reshape(-1), np.repeat(face_n, 3, axis=0), group)
 
 
-def average_by_position(vertices: np.ndarray, vertex_ids: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+def average_by_position(vertices: np.ndarray, vertex_ids: np.ndarray, vectors: np.ndarray,
+                        group: np.ndarray | None = None) -> np.ndarray:
     """Sum ``vectors`` onto ``vertex_ids``, pool them per shared position, normalise."""
-    group = position_groups(vertices)
+    group = position_groups(vertices) if group is None else group
     target = group[vertex_ids]
     n = group.max() + 1
     acc = np.stack([np.bincount(target, weights=vectors[:, k], minlength=n) for k in range(3)], axis=1)

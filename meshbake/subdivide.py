@@ -29,7 +29,9 @@ def _edges(faces):
     """Unique undirected edges and, per face corner edge (01, 12, 20), its edge index."""
     e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
     e.sort(axis=1)
-    unique, inverse = np.unique(e, axis=0, return_inverse=True)
+    n = np.int64(e.max() + 1)
+    keys, inverse = np.unique(e[:, 0] * n + e[:, 1], return_inverse=True)  # 1-D sort: fast
+    unique = np.column_stack([keys // n, keys % n])
     return unique, inverse.reshape(3, -1).T
 
 
