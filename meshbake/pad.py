@@ -2,8 +2,8 @@
 
 Contract
 - ``pad(image, valid, padding, fill_inside=None)``: every texel that is not
-  ``valid`` takes the value of its nearest valid texel (Euclidean distance
-  in texels) when that texel is at most ``padding`` texels away, or when it
+  ``valid`` takes the value of its nearest valid texel (chessboard distance
+  in texels, chessboard metric) when that texel is at most ``padding`` texels away, or when it
   lies in ``fill_inside`` (the charts' own texels whose rays all missed,
   which are filled however far the nearest hit is). Everything else keeps
   its background value. Works on (H, W) or (H, W, C) arrays; returns the
@@ -19,8 +19,12 @@ from scipy import ndimage
 
 
 def nearest_valid(valid: np.ndarray):
-    """(distance, row index, column index) of the nearest valid texel, per texel."""
-    dist, (rows, cols) = ndimage.distance_transform_edt(~valid, return_indices=True)
+    """(distance, row index, column index) of the nearest valid texel, per texel.
+
+    Chessboard distance: the result of ``padding`` rounds of 8-neighbour dilation (what
+    bakers' "edge padding" does), and several times faster than the Euclidean transform.
+    """
+    dist, (rows, cols) = ndimage.distance_transform_cdt(~valid, metric="chessboard", return_indices=True)
     return dist, rows, cols
 
 

@@ -1,0 +1,75 @@
+"""Rasteriser and padding on cases with known answers."""
+
+import numpy as np
+
+from meshbake.pad import pad
+from meshbake.raster import UVRasteriser, rasterise
+
+
+def test_full_square_covers_each_sample_exactly_once():
+    uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    faces = np.array([[0, 1, 2], [0, 2, 3]])
+    for samples in (1, 4, 9, 16):
+        rec = rasterise(uv, faces, 37, 23, samples)
+        assert len(rec) == 37 * 23 * samples
+        assert np.all(np.bincount(rec.texel, minlength=37 * 23) == samples)
+        assert rec.stats["overlapping_samples"] == 0
+
+
+def test_sample_positions_follow_the_texel_convention():
+    uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    faces = np.array([[0, 1, 2], [0, 2, 3]])
+    w, h, n = 16, 8, 2
+    rec = rasterise(uv, faces, w, h, n * n)
+    p = np.einsum("nk,nkc->nc", rec.bary.astype(float), uv[faces[rec.face]])
+    r, c = rec.texel // w, rec.texel % w
+    # Every sample sits at a stratum centre of its own texel: u = (c + (a + .5)/n)/W, v = 1 - (r + (b + .5)/n)/H.
+    a = p[:, 0] * w - c
+    b = (1 - p[:, 1]) * h - r
+    assert np.allclose(np.sort(np.unique(np.round(a, 6))), [0.25, 0.75])
+    assert np.allclose(np.sort(np.unique(np.round(b, 6))), [0.25, 0.75])
+
+
+def test_triangle_coverage_matches_area_and_bands_agree():
+    rng = np.random.default_rng(5)
+    uv = rng.random((30, 2))
+    faces = np.array([[i, i + 1, i + 2] for i in range(0, 27, 3)])
+    r = UVRasteriser(uv, faces, 200, 150, 4)
+    whole = r.band(0, 150)
+    parts = [r.band(a, min(150, a + 7)) for a in range(0, 150, 7)]
+    assert sum(len(p) for p in parts) == len(whole)
+    assert np.array_equal(np.sort(np.concatenate([p.texel for p in parts])), np.sort(whole.texel))
+    area = 0.5 * np.abs(np.cross(uv[faces[:, 1]] - uv[faces[:, 0]], uv[faces[:, 2]] - uv[faces[:, 0]]))
+    counts = np.bincount(whole.face, minlength=len(faces)) + 0  # overlaps make counts smaller, never larger
+    assert np.all(counts <= area * 200 * 150 * 4 + 2 * (200 + 150) * 2)
+
+
+def test_shared_edge_has_no_gap_and_no_double_cover():
+    # A fan of thin triangles around the centre: every sample owned exactly once.
+    k = 13
+    ang = np.linspace(0, 2 * np.pi, k, endpoint=False)
+    uv = np.vstack([[0.5, 0.5], np.column_stack([0.5 + 0.45 * np.cos(ang), 0.5 + 0.45 * np.sin(ang)])])
+    faces = np.array([[0, 1 + i, 1 + (i + 1) % k] for i in range(k)])
+    rec = rasterise(uv, faces, 128, 128, 1)
+    assert rec.stats["overlapping_samples"] == 0
+    assert len(np.unique(rec.texel)) == len(rec)
+    c = (np.arange(128) + 0.5) / 128
+    U, V = np.meshgrid(c, 1 - c)
+    # Inside the inscribed circle of the polygon every texel is covered.
+    inner = (U - 0.5) ** 2 + (V - 0.5) ** 2 < (0.45 * np.cos(np.pi / k) - 0.01) ** 2
+    covered = np.zeros(128 * 128, bool)
+    covered[rec.texel] = True
+    assert covered.reshape(128, 128)[inner].all()
+
+
+def test_padding_fills_from_nearest_chart_texel_up_to_the_limit():
+    img = np.zeros((20, 20, 3))
+    valid = np.zeros((20, 20), bool)
+    valid[5:8, 5:8] = True
+    img[5:8, 5:8] = [1, 2, 3]
+    img[7, 7] = [4, 5, 6]
+    out, filled = pad(img, valid, padding=3)
+    assert filled[2:11, 2:11].all() and not filled[11:, :].any() and not filled[:, 11:].any()
+    assert np.all(out[10, 10] == [4, 5, 6])  # the corner texel is the nearest to (10, 10)
+    assert np.all(out[0, 0] == 0)  # beyond the padding: background
+    assert np.all(out[valid] == img[valid])
