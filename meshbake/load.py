@@ -70,17 +70,40 @@ def _short(exc: Exception) -> str:
 
 def _flatten(obj, name: str) -> trimesh.Trimesh:
     if isinstance(obj, trimesh.Scene):
-        geoms = [g for g in obj.dump() if isinstance(g, trimesh.Trimesh)]
+        geoms = _scene_meshes(obj)
         if not geoms:
             raise InputError(f"{name}: mesh has no faces")
         if len(geoms) > 1:
             warnings.warn(f"{name}: scene with {len(geoms)} meshes merged into one", stacklevel=3)
-        return _concatenate(geoms) if len(geoms) > 1 else _copy(geoms[0])
+        return _concatenate(geoms)
     if isinstance(obj, trimesh.Trimesh):
         return _copy(obj)
     if isinstance(obj, trimesh.PointCloud) or obj is None or not hasattr(obj, "faces"):
         raise InputError(f"{name}: mesh has no faces")
     raise InputError(f"{name}: contains no triangle mesh (got {type(obj).__name__})")
+
+
+def _scene_meshes(scene: trimesh.Scene) -> list:
+    """Each mesh instance of a scene in world space, authored normals carried along.
+
+    ``Scene.dump`` would drop the file's normals when it applies the node transforms.
+    """
+    out = []
+    for node in scene.graph.nodes_geometry:
+        matrix, geom_name = scene.graph[node]
+        geom = scene.geometry.get(geom_name)
+        if not isinstance(geom, trimesh.Trimesh) or len(geom.faces) == 0:
+            continue
+        m = np.asarray(matrix, dtype=np.float64)
+        vertices = np.asarray(geom.vertices) @ m[:3, :3].T + m[:3, 3]
+        normals = _authored_normals(geom)
+        faces = np.asarray(geom.faces, dtype=np.int64)
+        if normals is not None:
+            normals = normals @ np.linalg.inv(m[:3, :3])  # inverse transpose, row vectors
+        if np.linalg.det(m[:3, :3]) < 0:
+            faces = faces[:, ::-1]  # a mirroring node flips the winding
+        out.append(_make(vertices, faces, _uv(geom), normals))
+    return out
 
 
 def _authored_normals(mesh: trimesh.Trimesh):
@@ -113,6 +136,8 @@ def _copy(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
 
 
 def _concatenate(geoms) -> trimesh.Trimesh:
+    if len(geoms) == 1:
+        return geoms[0]
     # Keep UVs / normals only when every part has them, so indices stay aligned.
     uvs = [_uv(g) for g in geoms]
     normals = [_authored_normals(g) for g in geoms]

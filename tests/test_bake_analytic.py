@@ -138,3 +138,23 @@ def test_sphere_authored_normals_reach_glb(sphere_bake):
     assert np.abs(pos - low.vertices[nearest]).max() < 1e-6
     assert np.abs(glb["NORMAL"] - low.vertex_normals[nearest]).max() < 1e-6
     assert len(vmap) >= len(low.vertices)
+
+
+def test_back_faces_are_skipped_unless_kept():
+    import trimesh
+
+    # A plate hovering just above the heightfield, facing down: rays from above meet its back
+    # face first. Skipped by default (the bake sees the field); kept, it hides the field.
+    field = heightfield_mesh(120)
+    lid = flat_grid(2)
+    lid = trimesh.Trimesh(lid.vertices + [0, 0, 0.045], lid.faces[:, ::-1], process=False)
+    high = trimesh.util.concatenate([field, lid])
+    high = trimesh.Trimesh(high.vertices, high.faces,
+                           vertex_normals=np.concatenate([field.vertex_normals, np.tile([0, 0, -1.0], (4, 1))]),
+                           process=False)
+    kw = dict(size=64, samples=1, maps=("object_normal",), ray_distance=0.05)
+    skipped = meshbake.bake(high, flat_grid(2), **kw)
+    truth = true_field_normal(64, 64)
+    assert angle_deg(skipped.maps["object_normal"], truth).mean() < 0.5
+    kept = meshbake.bake(high, flat_grid(2), keep_backfaces=True, **kw)
+    assert angle_deg(kept.maps["object_normal"], np.array([0, 0, -1.0])).mean() < 0.5
