@@ -79,6 +79,24 @@ def peak_memory_4096():
     return float(out.stdout.strip().splitlines()[-1])
 
 
+def whole_process(high, low, samples):
+    """Wall time of ``meshbake bake`` as a whole process (start-up, load, bake, write)."""
+    import tempfile
+    from pathlib import Path
+
+    from meshbake.export import write_mesh
+
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        high.export(tmp / "case_high.ply")
+        write_mesh(tmp / "case_low.obj", low)
+        cmd = [sys.executable, "-m", "meshbake_cli.main", "bake", str(tmp / "case_high.ply"),
+               str(tmp / "case_low.obj"), "-o", str(tmp / "out"), "--samples", str(samples), "--quiet"]
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True)
+        return time.perf_counter() - t0
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--size", type=int, default=1024)
@@ -100,6 +118,7 @@ def main():
             "floor_build_s": round(build, 3), "floor_cast_s": round(cast, 3),
             "bake_rays_per_s": round(rays / bake_s), "floor_rays_per_s": round(len(o) / cast),
             "ratio_vs_floor": round(bake_s / floor_s, 3),
+            "whole_process_s": round(whole_process(high, low, samples), 3),
             "stages_s": result.report["timings_s"],
         }))
     if args.big:

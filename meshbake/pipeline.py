@@ -160,7 +160,7 @@ class _Accumulator:
             if acc is not None:  # val is channel-major (3, hits)
                 for k in range(3):
                     acc[sl, k] += np.bincount(lh, weights=val[k], minlength=count)
-        if self.height is not None:
+        if self.height is not None and h is not None:
             self.height[sl] += np.bincount(lh, weights=h, minlength=count)
 
 
@@ -220,19 +220,24 @@ class _BandBaker:
         p, n, origins, directions = a["p"], a["n"], a["origin"], a["direction"]
         hits = self.scene.intersect(origins.T, directions.T, a["tmax"], keep_backfaces=keep, threads=1)
         face, bary = hits.face, hits.bary
-        h = heights(p, n, origins, directions, hits.t)
+        want_height = self.acc.height is not None
+        h = heights(p, n, origins, directions, hits.t) if want_height else None
         miss = np.flatnonzero(face < 0)
         if len(miss):
             f2, b2, h2 = self.rays.second_try(self.scene, p[:, miss], n[:, miss], keep, threads=1)
             face, bary = face.copy(), np.array(bary)
-            face[miss], bary[miss], h[miss] = f2, b2, h2
+            face[miss], bary[miss] = f2, b2
+            if want_height:
+                h[miss] = h2
         t2 = time.perf_counter()
         hit = np.flatnonzero(face >= 0)
-        normal_high = self.scene.interpolate_normals(face[hit], bary[hit])
+        every = len(hit) == len(face)  # the common case: skip the gathers
+        pick = (lambda x: x) if every else (lambda x: x[..., hit])
+        normal_high = self.scene.interpolate_normals(face if every else face[hit], bary if every else bary[hit])
         ts = None
         if self.acc.ts is not None:
-            ts = to_tangent_space(normal_high, a["N"][:, hit], a["T"][:, hit], self.face_w[rec.face[hit]])
-        self.acc.add(row0, row1, rec.texel, hit, normal_high, ts, h[hit])
+            ts = to_tangent_space(normal_high, pick(a["N"]), pick(a["T"]), pick(self.face_w[rec.face]))
+        self.acc.add(row0, row1, rec.texel, hit, normal_high, ts, None if h is None else pick(h))
         t3 = time.perf_counter()
         self.timer.add("rasterise", t1 - t0)
         self.timer.add("cast", t2 - t1)
@@ -283,7 +288,11 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
     width, height = settings.size
     rasteriser = UVRasteriser(low_mesh.visual.uv, low_mesh.faces, width, height, settings.samples)
     acc = _Accumulator(width, height, settings.maps)
-    extra = {"N": low_mesh.vertex_normals, "T": frames[:, :3]} if "normal" in settings.maps else None
+    extra = None
+    if "normal" in settings.maps:
+        # When the ray normals are the vertex normals (smooth meshes), interpolate them once.
+        same = np.array_equal(normals, np.asarray(low_mesh.vertex_normals))
+        extra = {"T": frames[:, :3]} if same else {"N": low_mesh.vertex_normals, "T": frames[:, :3]}
     baker = _BandBaker(scene, low_mesh, frames, RaySetup(low_mesh, normals, distance, cage_mesh, extra),
                        rasteriser, settings, acc, timer, progress)
     rows = max(1, _BAND_SAMPLES // (width * settings.samples))

@@ -92,6 +92,7 @@ class RaySetup:
     def rays(self, face, bary) -> dict:
         """Channel-major p, n, origin, direction (3, N), tmax (N,) and the extras."""
         a = self.table.at(face, bary)
+        a.setdefault("N", a["n"])  # the unnormalised interpolation, as a viewer's N
         a["n"] = normalised(a["n"])
         p, n, d = a["p"], a["n"], self.distance
         if not self.has_cage:
