@@ -25,6 +25,9 @@ usable UVs), "always" or "never".  ``has_uvs(mesh) -> bool``.
 
 Packing
 -------
+xatlas packs on a grid of ``R = min(width, height, PACK_MAX_RES)`` texels: its packing time
+grows ~R^2 (icosphere(3), padding 12: 0.1 s at 1024, 0.5 s at 2048, 1.7 s at 4096) while
+chart coverage did not improve, and only padding / R matters for the layout.
 xatlas 0.0.11 with ``texels_per_unit = 0`` does not honour ``resolution`` exactly: it
 guesses a texel density for ~75 % utilisation and the atlas comes out e.g. 1380x1157 for
 resolution 1024.  Its UVs are normalised by that atlas size, so they fill [0, 1]^2 and the
@@ -33,11 +36,15 @@ keep that: forcing an exact 1024^2 atlas with the random packer wastes ~30-45 % 
 texels.  The cost is that xatlas's padding shrinks by ``s = min(width / atlas_w,
 height / atlas_h)``.  xatlas dilates every chart (8-neighbour) by ``p`` texels and padded
 charts never overlap, so charts are >= ``2 p`` atlas texels apart (Chebyshev), i.e.
->= ``2 p s`` texture texels.  We start with ``p = ceil(padding / 1.6)`` (expects s >= 0.8)
-and, while ``2 p s < padding``, raise ``p`` and re-pack the same charts from their UVs
-(packing only, no re-charting: ~0.05-0.1 s).  Result: charts are separated by at least
+>= ``2 p s`` texture texels.  We start with ``p = ceil(padding / (1.4 k))``, ``k =
+min(width, height) / R`` (expects s >= 0.7 k, true for most meshes measured) and, while
+``2 p s < padding``, raise ``p`` and re-pack the same charts from their UVs (packing
+only, no re-charting: ~0.05-0.1 s).  Result: charts are separated by at least
 ``padding`` texels of the final texture in both axes.  ChartOptions are xatlas defaults
-(``max_iterations`` is already 1, the fastest); ``bruteForce`` is off.
+(``max_iterations`` is already 1, the fastest); ``bruteForce`` is off.  Charts may come out
+mirrored (xatlas "rotates" charts by swapping u and v, and its planar/ortho projections pick
+either handedness); orientation is consistent inside each chart, so tangent frames need a
+per-vertex handedness sign, as MikkTSpace provides.
 
 Isolation
 ---------
@@ -65,6 +72,7 @@ import numpy as np
 from .errors import InputError, MeshbakeError, UsageError
 
 UNWRAP_MODES = ("auto", "always", "never")
+PACK_MAX_RES = 1024  # see "Packing" above
 
 # Runs in the child.  Reads a JSON header line + raw arrays on stdin, writes a JSON header
 # line + raw arrays on stdout.  Kept import-light on purpose: start-up time is the floor of
@@ -98,10 +106,10 @@ def generate(add, pad, tpu, res):
     return vmap, idx, uv, atlas.width, atlas.height, atlas.chart_count, atlas.atlas_count
 
 W, H = job["size"]
-need = job["padding"]
-pad = math.ceil(need / 1.4)  # expects s >= 0.7: usually no re-pack needed
+need, res = job["padding"], job["pack_res"]
+pad = math.ceil(need * res / min(W, H) / 1.4)  # expects s >= 0.7: usually no re-pack needed
 vmap, idx, uv, aw, ah, charts, atlases = generate(
-    lambda a: a.add_mesh(verts, faces), pad, 0.0, min(W, H))
+    lambda a: a.add_mesh(verts, faces), pad, 0.0, res)
 for _ in range(10):
     s = min(W / aw, H / ah)
     if 2 * pad * s >= need:
@@ -194,8 +202,8 @@ def unwrap(mesh, size=(1024, 1024), padding: int = 16, timeout: float = 120.0,
         raise InputError("cannot unwrap a mesh with non-finite vertex positions")
     normals = np.asarray(mesh.vertex_normals)  # computed now if the input has none
 
-    header = dict(nv=len(verts), nf=len(faces), size=[width, height],
-                  padding=int(padding), crash=bool(_crash_for_test))
+    header = dict(nv=len(verts), nf=len(faces), size=[width, height], padding=int(padding),
+                  pack_res=min(width, height, PACK_MAX_RES), crash=bool(_crash_for_test))
     payload = (np.ascontiguousarray(verts, np.float32).tobytes()
                + np.ascontiguousarray(faces, np.uint32).tobytes())
     t0 = time.perf_counter()
