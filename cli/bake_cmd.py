@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from meshbake.errors import UsageError
-
 from .common import add_common, info, show_progress
 
 
@@ -55,8 +53,6 @@ def run(args) -> int:
     from meshbake import bake
     from meshbake.output import stem_of
 
-    if args.threads is not None and args.threads < 1:
-        raise UsageError("--threads must be >= 1")
     result = bake(args.high, args.low, progress=show_progress(args), **bake_kwargs(args))
     files = result.save(args.out, stem=stem_of(args.low))
     r = result.report

@@ -29,14 +29,13 @@ Contract
 from __future__ import annotations
 
 import os
-import warnings
 
 import numpy as np
 import trimesh
 
 from .errors import InputError, UsageError
 from .load import average_by_position, load_mesh, position_groups, smooth_normals
-from .subdivide import SCHEMES, levels_for_edge_length, midpoint_level, subdivide
+from .subdivide import SCHEMES, levels_for_edge_length, loop_positions, midpoint_level
 
 _BYTES_PER_FACE = 220  # measured peak of a midpoint level per output face (float64 + indices + temps)
 
@@ -176,8 +175,6 @@ def _subdivide_with(vertices, faces, uv, directions, levels, scheme):
     for _ in range(levels):
         nv, nf, packed, edges = midpoint_level(v, f, np.column_stack([t, d]))
         if scheme == "loop":
-            from .subdivide import loop_positions
-
             nv = loop_positions(v, f, edges)
         v, f, t, d = nv, nf, packed[:, :2], packed[:, 2:]
     return v, f, t, d

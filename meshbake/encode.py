@@ -82,14 +82,3 @@ def rgb_to_vectors(rgb: np.ndarray, convention: str = "opengl") -> np.ndarray:
     if check_convention(convention) == "directx":
         v[..., 1] = -v[..., 1]
     return normalise(v)
-
-
-def normalise_height(height: np.ndarray, valid: np.ndarray):
-    """Heights in object units -> ([0, 1] image, min, max) over the valid texels."""
-    if valid.any():
-        lo, hi = float(height[valid].min()), float(height[valid].max())
-    else:
-        lo = hi = 0.0
-    span = hi - lo
-    img = (height - lo) / span if span > 0 else np.zeros_like(height)
-    return np.clip(img, 0.0, 1.0), lo, hi

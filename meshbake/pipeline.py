@@ -25,12 +25,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .encode import check_convention, to_tangent_space
-from .errors import InputError, MeshbakeError, UsageError
+from .errors import InputError, UsageError
 from .load import load_mesh
-from .pad import apply_padding, padding_plan
 from .raster import VALID_SAMPLES, UVRasteriser
 from .raycast import HighScene, default_threads
-from .rays import RAY_NORMAL_MODES, RaySetup, auto_ray_distance, heights, ray_normals
+from .rays import RAY_NORMAL_MODES, RaySetup, auto_ray_distance, heights
+from .rays import ray_normals as low_ray_normals  # bake() has a ray_normals option
 from .tangent_space import split_handedness, tangents
 from .uv_unwrap import has_uvs, needs_unwrap, unwrap
 
@@ -282,7 +282,7 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
     threads = settings.threads or default_threads()
     with timer.stage("scene"):
         scene = HighScene.from_mesh(high_mesh)
-    normals = ray_normals_for(low_mesh, settings.ray_normals)
+    normals = low_ray_normals(low_mesh, settings.ray_normals)
     with timer.stage("ray_distance"):
         distance, source = _ray_distance(settings, scene, low_mesh, normals, cage_mesh, threads)
     width, height = settings.size
@@ -329,10 +329,6 @@ def _progress_bar(progress, rasteriser):
     total = rasteriser.estimated_samples()
     return tqdm(total=total, unit="ray", unit_scale=True, desc="casting rays", leave=False,
                 dynamic_ncols=True)
-
-
-def ray_normals_for(low_mesh, mode):
-    return ray_normals(low_mesh, mode)
 
 
 def _remap_cage(cage_mesh, low_mesh, vertex_map):

@@ -48,13 +48,6 @@ def face_derivatives(positions, uv, faces):
     return dpdu, dpdv, np.where(ok, det, 0.0)
 
 
-def _scatter(faces, values, n):
-    """Sum per-face (F, 3) vectors onto the face's three vertices."""
-    idx = faces.reshape(-1)
-    rep = np.repeat(values, 3, axis=0)
-    return np.stack([np.bincount(idx, weights=rep[:, k], minlength=n) for k in range(3)], axis=1)
-
-
 def vertex_handedness(faces, det, n_vertices):
     """+1/-1 per vertex: the sign of the larger summed UV area around it."""
     signed = np.bincount(faces.reshape(-1), weights=np.repeat(det, 3), minlength=n_vertices)

@@ -61,7 +61,6 @@ makes the child SIGSEGV itself instead of running xatlas.
 from __future__ import annotations
 
 import json
-import math
 import signal
 import subprocess
 import sys

@@ -10,7 +10,7 @@ from meshbake.gltf import read_glb
 from meshbake.pngio import read_png
 
 from analytic import (angle_deg, bumps, decode_rgb, decode_tangent_space, flat_grid, glb_texel_frames,
-                      heightfield_mesh, quantise, smooth_sphere, texel_uv, unit)
+                      heightfield_mesh, smooth_sphere, texel_uv, unit)
 
 SIZE = 256
 

@@ -1,0 +1,79 @@
+"""``meshbake preview MESH [--normal-map PNG] [--height-map PNG] [--mode M] (--out PNG | --window)``."""
+
+from __future__ import annotations
+
+import argparse
+
+from meshbake.errors import UsageError
+
+from .common import add_common, info
+
+MODES = ("phong", "bump", "normal", "parallax", "pom", "displacement", "compare")  # = meshbake.preview.MODES
+
+
+def vector(text: str):
+    """"X,Y,Z" -> three floats (argparse turns the error into a one-line usage error)."""
+    try:
+        v = [float(p) for p in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y,Z numbers, got {text!r}") from None
+    if len(v) != 3:
+        raise argparse.ArgumentTypeError(f"expected three numbers X,Y,Z, got {text!r}")
+    return tuple(v)
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("preview", help="render a mesh with its baked maps (OpenGL)",
+                       description="Render MESH with a normal and/or height map using real OpenGL: "
+                                   "headless to a PNG (--out, through EGL; no display needed) or in a "
+                                   "window (--window: drag to orbit, scroll to zoom, keys 1-6 switch modes).")
+    p.add_argument("mesh", metavar="MESH", help="mesh (OBJ, PLY, glTF, GLB; a GLB's TANGENT and embedded "
+                                                "normal texture are used)")
+    p.add_argument("--normal-map", metavar="PNG", help="tangent-space normal map (OpenGL convention, green = +B)")
+    p.add_argument("--height-map", metavar="PNG",
+                   help="height map; its meshbake:height_min/max give the physical depth")
+    p.add_argument("--albedo", metavar="PNG|checker", help="colour texture, or 'checker' for a UV checker "
+                                                           "(default: plain light grey)")
+    p.add_argument("--mode", choices=MODES, default=None,
+                   help="technique (default: normal with a normal map, bump with only a height map, else phong)")
+    p.add_argument("--out", metavar="PNG", help="render one frame headless to this PNG")
+    p.add_argument("--window", action="store_true", help="open an interactive window")
+    p.add_argument("--size", default="960x720", metavar="WxH", help="image size: N or WxH (default 960x720)")
+    p.add_argument("--eye", type=vector, metavar="X,Y,Z", help="camera position (default: frames the mesh)")
+    p.add_argument("--target", type=vector, metavar="X,Y,Z", help="point looked at (default: the mesh's centre)")
+    p.add_argument("--up", type=vector, metavar="X,Y,Z",
+                   help="up vector (default +Y; +Z when looking within 10 degrees of the Y axis)")
+    p.add_argument("--light", type=vector, metavar="X,Y,Z",
+                   help="direction from the surface toward the (directional) light")
+    p.add_argument("--height-scale", type=float, metavar="S",
+                   help="object units per unit of height value (default: the map's max - min, else "
+                        "Welsh's 0.04 in texture units)")
+    add_common(p)
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    import time
+
+    from meshbake.pipeline import parse_size
+
+    if args.out is None and not args.window:
+        raise UsageError("give --out FILE.png to render headless, or --window")
+    if args.out is not None and args.window:
+        raise UsageError("give either --out or --window, not both")
+    size = parse_size(args.size)
+    kwargs = dict(mode=args.mode, normal_map=args.normal_map, height_map=args.height_map, albedo=args.albedo,
+                  eye=args.eye, target=args.target, up=args.up, light=args.light, height_scale=args.height_scale)
+    if args.window:
+        from meshbake.preview.window import run_window
+
+        run_window(args.mesh, size=size, **kwargs)
+        return 0
+    from meshbake.pngio import write_png
+    from meshbake.preview import render
+
+    t0 = time.perf_counter()
+    image = render(args.mesh, size=size, **kwargs)
+    write_png(args.out, image)
+    info(args, f"wrote {args.out}: {size[0]}x{size[1]} in {time.perf_counter() - t0:.2f} s")
+    return 0
