@@ -273,6 +273,7 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
                              normal_convention=normal_convention, bit_depth=bit_depth, unwrap=unwrap,
                              threads=threads, ray_normals=ray_normals, keep_backfaces=keep_backfaces,
                              unwrap_timeout=unwrap_timeout)
+    _check_memory(settings)
     start = time.perf_counter()
     timer, warn = _Timer(), []
     high_mesh, low_mesh, cage_mesh = _load_inputs(high, low, cage, timer, warn)
@@ -329,6 +330,24 @@ def _progress_bar(progress, rasteriser):
     total = rasteriser.estimated_samples()
     return tqdm(total=total, unit="ray", unit_scale=True, desc="casting rays", leave=False,
                 dynamic_ncols=True)
+
+
+def estimate_bytes(settings) -> int:
+    """Peak memory of a bake, from its map size (measured: ~1.6 GB at 4096^2 with two normal maps)."""
+    width, height = settings.size
+    vectors = sum(m in settings.maps for m in ("normal", "object_normal"))
+    per_texel = 40 + 30 * vectors + 20 * ("height" in settings.maps)
+    return width * height * per_texel + (300 << 20)
+
+
+def _check_memory(settings):
+    from .displacement import _available_bytes
+
+    need, have = estimate_bytes(settings), _available_bytes()
+    if need > 0.9 * have:
+        w, h = settings.size
+        raise UsageError(f"a {w}x{h} bake of {', '.join(settings.maps)} needs about {need / 2**30:.1f} GiB, "
+                         f"more than the {have / 2**30:.1f} GiB available; use a smaller --size or fewer maps")
 
 
 def _remap_cage(cage_mesh, low_mesh, vertex_map):

@@ -137,3 +137,10 @@ def test_degenerate_and_overlapping_uvs_warn_not_crash(tmp_path):
     assert proc.returncode == 0, proc.stderr
     warnings = json.loads((tmp_path / "out" / "l_report.json").read_text())["warnings"]
     assert any("zero UV area" in w for w in warnings)
+
+
+def test_bake_too_big_for_memory_is_refused_up_front(pair, tmp_path):
+    proc = run_cli("bake", *pair, "-o", tmp_path / "out", "--size", "16384",
+                   "--maps", "normal,object-normal,height")
+    assert_one_line_error(proc, 2, "GiB", "--size")
+    assert not (tmp_path / "out").exists()
