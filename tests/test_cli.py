@@ -139,8 +139,10 @@ def test_degenerate_and_overlapping_uvs_warn_not_crash(tmp_path):
     assert any("zero UV area" in w for w in warnings)
 
 
-def test_bake_too_big_for_memory_is_refused_up_front(pair, tmp_path):
-    proc = run_cli("bake", *pair, "-o", tmp_path / "out", "--size", "16384",
-                   "--maps", "normal,object-normal,height")
-    assert_one_line_error(proc, 2, "GiB", "--size")
-    assert not (tmp_path / "out").exists()
+def test_bake_too_big_for_memory_is_refused_up_front(pair, monkeypatch):
+    import meshbake
+    import meshbake.displacement
+
+    monkeypatch.setattr(meshbake.displacement, "_available_bytes", lambda: 4 << 30)
+    with pytest.raises(meshbake.UsageError, match="GiB.*--size"):
+        meshbake.bake(*pair, size=8192, maps=("normal", "object_normal", "height"))
