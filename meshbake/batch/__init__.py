@@ -146,7 +146,7 @@ def run(jobs, executor: str = "local", *, workers: int | None = None, scheduler:
     entries += [_report.problem_entry(p) for p in problems]
     prog = _report.Progress(len(jobs), len(jobs) - len(todo), progress)
     if todo:
-        prog.log(f"meshbake: {len(todo)} of {len(jobs)} assets to bake ({executor}, {n_workers} workers)")
+        prog.log(f"meshbake: {len(todo)} of {len(jobs)} assets to bake ({executor}, workers: {n_workers})")
     for p in problems:
         prog.log(f"meshbake: {p['status']} {p['id']}: {p['reason']}")
 
@@ -171,7 +171,8 @@ def run(jobs, executor: str = "local", *, workers: int | None = None, scheduler:
         prog.close()
     bake_s = time.perf_counter() - t0
     plan_s = getattr(the_plan, "seconds", 0.0)
-    rep = _report.build(entries, getattr(the_plan, "root", None), out, info, started,
+    root = the_plan.root if the_plan is not None else jobs[0].root if jobs else None
+    rep = _report.build(entries, root, out, info, started,
                         {"plan": plan_s, "bake": bake_s, "total": plan_s + bake_s})
     if out is not None:
         _report.write(out, rep)

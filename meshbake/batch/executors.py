@@ -49,7 +49,8 @@ def cores() -> int:
 
 
 def _failed(task, reason, t0=None, **extra) -> dict:
-    res = {"id": task["id"], "status": "failed", "reason": reason, "pid": os.getpid(), "host": socket.gethostname()}
+    res = {"id": task["id"], "status": "failed", "reason": reason, "pid": os.getpid(),
+           "host": socket.gethostname()}
     if t0 is not None:
         res["wall_s"] = round(time.perf_counter() - t0, 4)
     res.update(extra)
@@ -73,7 +74,7 @@ def bake_task(task: dict) -> dict:
     except MeshbakeError as exc:
         return _failed(task, " ".join(str(exc).split()), t0)
     except Exception as exc:  # a bug or an unforeseen input: one line, like the CLI
-        import traceback; traceback.print_exc(); return _failed(task, f"internal error: {type(exc).__name__}: {' '.join(str(exc).split())}", t0)
+        return _failed(task, f"internal error: {type(exc).__name__}: {' '.join(str(exc).split())}", t0)
     return {"id": task["id"], "status": "baked", "reason": None, "timings_s": r["timings_s"],
             "rays": int(r["rays"]), "samples": int(r.get("samples", 0)), "hit_fraction": float(r["hit_fraction"]),
             "coverage": float(r["coverage"]), "warnings": list(r["warnings"]),
@@ -120,13 +121,16 @@ def _mp_context():
 
 
 def run_local(tasks, workers: int, on_result) -> dict:
+    if sys.version_info < (3, 11):  # no max_tasks_per_child: one child interpreter per asset instead
+        return _run_subprocesses(tasks, workers, on_result)
     queue, attempts, started = list(tasks), {}, 0
     while queue:
         ctx = _mp_context()
         news = ctx.SimpleQueue()
         pool = ProcessPoolExecutor(max_workers=max(1, min(workers, len(queue))), mp_context=ctx,
                                    max_tasks_per_child=1, initializer=_init_worker, initargs=(news,))
-        procs = pool._processes  # pid -> Process; crashed ones stay in it (their exit code tells why)
+        # pid -> Process (private, but the only way to a dead worker's exit code); crashed ones stay in it.
+        procs = getattr(pool, "_processes", None) or {}
         running = {}  # asset id -> Process
         futures = {pool.submit(_pool_task, t): t for t in queue}
         queue, broken = [], []
@@ -160,6 +164,16 @@ def run_local(tasks, workers: int, on_result) -> dict:
             else:
                 queue.append(task)
     return {"executor": "local", "workers": workers, "processes": started}
+
+
+def _run_subprocesses(tasks, workers: int, on_result) -> dict:
+    from concurrent.futures import ThreadPoolExecutor, as_completed
+
+    with ThreadPoolExecutor(max_workers=workers) as pool:  # threads only wait for their child processes
+        futures = {pool.submit(run_in_subprocess, t): t for t in tasks}
+        for fut in as_completed(futures):
+            on_result(futures[fut], fut.result())
+    return {"executor": "local", "workers": workers, "processes": len(futures)}
 
 
 def _drain(news, procs, running) -> int:
@@ -247,7 +261,8 @@ def run_dask(tasks, workers: int, scheduler: str | None, on_result) -> dict:
             host_slots[host] = host_slots.get(host, 0) + int(w.get("nthreads", 1))
         futures = {}
         for t in tasks:  # pure=False: a rerun must bake again, not reuse a cached result
-            futures[client.submit(dask_task, t, host_slots, pure=False, key=f"meshbake-{t['id']}-{time.time_ns()}")] = t
+            key = f"meshbake-{t['id']}-{time.time_ns()}"
+            futures[client.submit(dask_task, t, host_slots, pure=False, key=key)] = t
         for fut in as_completed(list(futures)):
             task = futures[fut]
             try:

@@ -90,7 +90,8 @@ def entry(job, status: str, reason: str | None, result: dict | None = None, outp
     if status != "skipped":
         e["trigger"] = job.reason  # why it had to be baked (new, low changed, ...)
     if result is not None:
-        for key in ("timings_s", "wall_s", "rays", "samples", "hit_fraction", "coverage", "warnings", "host", "pid"):
+        for key in ("timings_s", "wall_s", "rays", "samples", "hit_fraction", "coverage", "warnings", "host",
+                    "pid"):
             if key in result:
                 e[key] = result[key]
     e.setdefault("warnings", [])
@@ -138,7 +139,7 @@ def summary_table(report: dict) -> str:
         lines.append(f"{c['skipped']} unchanged asset{'s' * (c['skipped'] != 1)} skipped")
     lines.append(f"{c['total']} assets: {c['baked']} baked, {c['failed']} failed, {c['skipped']} skipped, "
                  f"{c['unpaired']} unpaired in {report['timings_s']['total']:.2f} s "
-                 f"({report['executor']}, {report['workers']} workers)")
+                 f"({report['executor']}, workers: {report['workers']})")
     return "\n".join(lines)
 
 

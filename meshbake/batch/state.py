@@ -14,7 +14,7 @@ Contract
   nothing. A file's size and mtime are kept next to its hash, and the hash is
   reused when both are unchanged and the file was already older than
   ``RACY_S`` seconds when it was hashed (so an edit within the same mtime
-  tick can never be mistaken for "unchanged").
+  tick can never be mistaken for "unchanged"); a .gltf is always rehashed.
 - ``save()`` rewrites the file atomically (``meshbake.atomic.write_text``);
   a missing or unreadable state file means every asset is new.
 """
@@ -83,8 +83,9 @@ class State:
             st = path.stat()
             rel = path.relative_to(root).as_posix()
             prev = old.get(role) or {}
-            if (prev.get("path") == rel and prev.get("size") == st.st_size and prev.get("mtime_ns") == st.st_mtime_ns
-                    and st.st_mtime_ns < prev.get("hashed_ns", 0) - RACY_S * 1e9 and prev.get("sha256")):
+            same_stat = prev.get("size") == st.st_size and prev.get("mtime_ns") == st.st_mtime_ns
+            if (prev.get("path") == rel and same_stat and prev.get("sha256") and path.suffix.lower() != ".gltf"
+                    and st.st_mtime_ns < prev.get("hashed_ns", 0) - RACY_S * 1e9):  # .gltf: its buffers may change
                 out[role] = prev
                 continue
             hashed_ns = time.time_ns()
@@ -129,7 +130,8 @@ class State:
 
     def save(self) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        write_text(self.path, json.dumps({"format": FORMAT, "assets": self.assets}, indent=1, sort_keys=True) + "\n")
+        text = json.dumps({"format": FORMAT, "assets": self.assets}, indent=1, sort_keys=True)
+        write_text(self.path, text + "\n")
 
 
 def _changed_inputs(old: dict, new: dict) -> str | None:

@@ -9,4 +9,4 @@ See ``renderer`` (GL and the contract), ``scene`` (inputs, tangents, height unit
 
 from .renderer import MODES, TECHNIQUES, render
 
-__all__ = ["render", "MODES", "TECHNIQUES"]
+__all__ = ["MODES", "TECHNIQUES", "render"]

@@ -6,7 +6,8 @@ Contract
   ``renderer.TECHNIQUES`` (row by row), the image exactly ``size``; leftover
   pixels are background. Each cell is labelled with its technique in its top
   left corner; a technique the inputs cannot draw (no height map, no UVs, ...)
-  is an empty cell labelled with the reason.
+  is an empty cell with the reason written in its middle. Labels are clipped
+  to their cell.
 """
 
 from __future__ import annotations
@@ -17,14 +18,13 @@ COLUMNS, ROWS = 3, 2
 
 
 def compare_grid(renderer, gpu, camera, light, size):
-    from .renderer import BACKGROUND, TECHNIQUES
+    from .renderer import BACKGROUND_RGB, TECHNIQUES
 
     w, h = size
     cw, ch = max(1, w // COLUMNS), max(1, h // ROWS)
     out = np.empty((h, w, 3), np.uint8)
-    out[:] = np.round(np.asarray(BACKGROUND) * 255).astype(np.uint8)
+    out[:] = BACKGROUND_RGB
     cov = np.zeros((h, w), bool)
-    labels = []
     for i, technique in enumerate(TECHNIQUES):
         r, c = divmod(i, COLUMNS)
         y, x = r * ch, c * cw
@@ -33,24 +33,31 @@ def compare_grid(renderer, gpu, camera, light, size):
             rgb, mask = renderer.frame(gpu, technique, camera, light, (cw, ch))
             out[y:y + ch, x:x + cw] = rgb
             cov[y:y + ch, x:x + cw] = mask
-            labels.append((x, y, technique))
-        else:
-            labels.append((x, y, f"{technique}: {why}"))
-    return _label(out, labels, ch), cov
+        out[y:y + ch, x:x + cw] = _label(out[y:y + ch, x:x + cw], technique, why)
+    return out, cov
 
 
-def _label(img, labels, cell_height):
-    from PIL import Image, ImageDraw, ImageFont
+def _font(cell_height):
+    from PIL import ImageFont
 
-    im = Image.fromarray(img)
-    draw = ImageDraw.Draw(im)
     px = int(np.clip(cell_height // 18, 10, 28))
     try:
-        font = ImageFont.load_default(size=px)
+        return ImageFont.load_default(size=px)
     except TypeError:  # Pillow < 10.1: the fixed bitmap font
-        font = ImageFont.load_default()
-    for x, y, text in labels:
-        box = draw.textbbox((x + 6, y + 4), text, font=font)
-        draw.rectangle((box[0] - 3, box[1] - 2, box[2] + 3, box[3] + 2), fill=(0, 0, 0))
-        draw.text((x + 6, y + 4), text, fill=(255, 255, 255), font=font)
-    return np.asarray(im).copy()
+        return ImageFont.load_default()
+
+
+def _label(cell, technique, why):
+    """The technique's name in the top left corner, the reason it is missing in the middle (clipped)."""
+    from PIL import Image, ImageDraw
+
+    im = Image.fromarray(cell)
+    draw = ImageDraw.Draw(im)
+    font = _font(cell.shape[0])
+    box = draw.textbbox((6, 4), technique, font=font)
+    draw.rectangle((box[0] - 3, box[1] - 2, box[2] + 3, box[3] + 2), fill=(0, 0, 0))
+    draw.text((6, 4), technique, fill=(255, 255, 255), font=font)
+    if why is not None:
+        w = draw.textlength(why, font=font)
+        draw.text((max(4, (cell.shape[1] - w) / 2), cell.shape[0] / 2), why, fill=(170, 170, 170), font=font)
+    return np.asarray(im)

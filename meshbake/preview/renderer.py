@@ -34,6 +34,7 @@ from .scene import prepare
 TECHNIQUES = ("phong", "bump", "normal", "parallax", "pom", "displacement")
 MODES = TECHNIQUES + ("compare",)
 BACKGROUND = (0.16, 0.17, 0.19)
+BACKGROUND_RGB = tuple(int(round(c * 255)) for c in BACKGROUND)  # what the clear writes
 ALBEDO_GREY = (0.78, 0.78, 0.78)
 POM_STEPS = (24, 128)  # (face-on, grazing)
 _HERE = Path(__file__).resolve().parent
@@ -247,9 +248,8 @@ def renderer_for(ctx) -> Renderer:
 
 
 def resolve_mode(scene, mode):
-    if mode is None:
-        return "normal" if scene.normal_map is not None and scene.uv is not None else \
-            "bump" if scene.height_map is not None and scene.uv is not None else "phong"
+    if mode is None:  # a map given to a mesh without UVs is an error below, not silently ignored
+        return "normal" if scene.normal_map is not None else "bump" if scene.height_map is not None else "phong"
     if mode not in MODES:
         raise UsageError(f"unknown mode {mode!r} (choose from {', '.join(MODES)})")
     return mode

@@ -105,9 +105,8 @@ class Scene:
             raise InputError(f"--mode {mode} needs a normal map (--normal-map PNG)")
         if why == "needs a height map":
             raise InputError(f"--mode {mode} needs a height map (--height-map PNG)")
-        if self.albedo == "checker" or isinstance(self.albedo, Map):
-            if self.uv is None:
-                raise InputError(f"{self.name}: has no UVs, which a checker or texture albedo needs")
+        if (self.albedo == "checker" or isinstance(self.albedo, Map)) and self.uv is None:
+            raise InputError(f"{self.name}: has no UVs, which a checker or texture albedo needs")
 
     def tessellated(self):
         """(positions, normals, tangents, uv, directions, displacement uv, faces) of the subdivided copy."""
