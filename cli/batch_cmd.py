@@ -24,6 +24,8 @@ class _GivenOnly:
 
     def add_argument(self, *args, **kw):
         kw["default"] = argparse.SUPPRESS
+        if "--cage" in args:  # cages are per asset (NAME_cage.EXT); given anyway, plan() says so
+            kw["help"] = argparse.SUPPRESS
         return self._target.add_argument(*args, **kw)
 
     def add_mutually_exclusive_group(self, **kw):

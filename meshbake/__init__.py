@@ -7,6 +7,8 @@ The public API (see README.md, "Library"):
     load_mesh(path) -> trimesh.Trimesh
     height_to_normal(height, ...) -> (H, W, 3) array; normal_to_height(normals, ...) -> (H, W)
     displace(mesh, height, ...) -> trimesh.Trimesh
+    batch.plan(assets, out, ...) / batch.run(jobs, ...)   (loaded on first use)
+    preview.render(mesh, ...) -> (H, W, 3) uint8           (loaded on first use)
 """
 
 from .displacement import displace
@@ -18,6 +20,15 @@ from .tangent_space import tangents
 from .uv_unwrap import unwrap
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name):
+    # ``meshbake.batch`` and ``meshbake.preview`` load on first use (preview needs OpenGL).
+    if name in ("batch", "preview"):
+        import importlib
+
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module 'meshbake' has no attribute {name!r}")
 
 __all__ = ["bake", "BakeResult", "tangents", "unwrap", "load_mesh", "height_to_normal", "normal_to_height",
            "displace",

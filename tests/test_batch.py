@@ -146,6 +146,9 @@ def test_crashed_worker_fails_only_its_asset(meshes, tmp_path):
     assert "Traceback" not in proc.stderr
     assert [j.reason for j in batch.plan(a, out, options={"size": 32}) if j.action == "bake"] == \
         ["failed last time: worker crashed (signal SIGSEGV)"]
+    from meshbake.batch.executors import crash_reason
+
+    assert "out of memory" in crash_reason(-9) and crash_reason(-6) == "worker crashed (signal SIGABRT)"
 
 
 def test_dask_executor_matches_local(meshes, tmp_path):

@@ -146,7 +146,8 @@ def run(jobs, executor: str = "local", *, workers: int | None = None, scheduler:
     entries += [_report.problem_entry(p) for p in problems]
     prog = _report.Progress(len(jobs), len(jobs) - len(todo), progress)
     if todo:
-        prog.log(f"meshbake: {len(todo)} of {len(jobs)} assets to bake ({executor}, workers: {n_workers})")
+        where = f"dask scheduler {scheduler}" if scheduler else f"{executor}, workers: {n_workers}"
+        prog.log(f"meshbake: {len(todo)} of {len(jobs)} assets to bake ({where})")
     for p in problems:
         prog.log(f"meshbake: {p['status']} {p['id']}: {p['reason']}")
 

@@ -91,13 +91,13 @@ def read_toml(path: Path) -> dict:
         raise UsageError(f"{path}: cannot read: {exc.strerror or exc}") from None
 
 
-def check_patterns(patterns: dict, where: str) -> dict:
-    out = dict(DEFAULT_PATTERNS)
+def check_patterns(patterns: dict, where: str, base: dict = DEFAULT_PATTERNS, label="discover.{}") -> dict:
+    out = dict(base)
     for role, pattern in patterns.items():
         if role not in DEFAULT_PATTERNS:
-            raise UsageError(f"{where}: unknown key 'discover.{role}' (allowed: high, low, cage)")
+            raise UsageError(f"{where}: unknown key '{label.format(role)}' (allowed: high, low, cage)")
         if not isinstance(pattern, str) or pattern.count("*") != 1 or "/" in pattern or os.sep in pattern:
-            raise UsageError(f"{where}: 'discover.{role}' must be a file stem with one '*' for the asset "
+            raise UsageError(f"{where}: '{label.format(role)}' must be a file stem with one '*' for the asset "
                              f"name, e.g. \"*_{role}\", got {pattern!r}")
         out[role] = pattern
     if len({p.lower() for p in out.values()}) != len(out):
@@ -127,8 +127,8 @@ class Config:
                 raise UsageError(f"{path}: 'discover' must be a table")
             self.base = check_options(data, str(path))
             self.base_file = path if path.is_file() else None
-        self.patterns = check_patterns({**raw_patterns, **(patterns or {})},
-                                       str(self.base_file or "command line"))
+        self.patterns = check_patterns(raw_patterns, str(self.base_file or "config"))
+        self.patterns = check_patterns(patterns or {}, "command line", self.patterns, label="--{}-pattern")
         self.overrides = check_options(overrides or {}, "command line")
 
     def _folder_file(self, folder: Path) -> dict:

@@ -130,15 +130,16 @@ def run_local(tasks, workers: int, on_result) -> dict:
         pool = ProcessPoolExecutor(max_workers=max(1, min(workers, len(queue))), mp_context=ctx,
                                    max_tasks_per_child=1, initializer=_init_worker, initargs=(news,))
         # pid -> Process (private, but the only way to a dead worker's exit code); crashed ones stay in it.
-        procs = getattr(pool, "_processes", None) or {}
-        running = {}  # asset id -> Process
+        procs = getattr(pool, "_processes", None)
+        procs = {} if procs is None else procs
+        running, pids = {}, {}  # asset id -> Process, asset id -> pid
         futures = {pool.submit(_pool_task, t): t for t in queue}
         queue, broken = [], []
         try:
             pending = set(futures)
             while pending:
                 done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
-                started += _drain(news, procs, running)
+                started += _drain(news, procs, running, pids)
                 for fut in done:
                     try:
                         on_result(futures[fut], fut.result())
@@ -150,9 +151,9 @@ def run_local(tasks, workers: int, on_result) -> dict:
             pool.shutdown(wait=False, cancel_futures=True)
             raise
         pool.shutdown(wait=True)  # joins the workers, so their exit codes are known
-        started += _drain(news, procs, running)
+        started += _drain(news, procs, running, pids)
         for task in broken:
-            proc = running.get(task["id"])
+            proc = running.get(task["id"]) or procs.get(pids.get(task["id"]))
             code = proc.exitcode if proc is not None else None
             # The pool SIGTERMs the survivors when one worker dies; those are victims, not culprits.
             if code not in (None, 0, -signal.SIGTERM):
@@ -176,13 +177,14 @@ def _run_subprocesses(tasks, workers: int, on_result) -> dict:
     return {"executor": "local", "workers": workers, "processes": len(futures)}
 
 
-def _drain(news, procs, running) -> int:
+def _drain(news, procs, running, pids) -> int:
+    """Read the workers' "started" messages; keep each asset's Process (finished ones leave ``procs``)."""
     n = 0
     while not news.empty():
         aid, pid = news.get()
-        proc = procs.get(pid)
-        if proc is not None:
-            running[aid] = proc
+        pids[aid] = pid
+        if pid in procs:  # a replacement worker can report before the pool has filed it: matched again later
+            running[aid] = procs[pid]
         n += 1
     return n
 
