@@ -2,8 +2,11 @@
 
 Case (issue 2): a 327,680-triangle bumpy sphere (high) onto a 1,280-triangle icosphere (low,
 unwrapped once before timing) at 1024^2 with 4 samples, and with 1 sample. Prints wall times,
-rays/s, the ratio bake / floor, and the peak memory of a 4096^2 bake with 4 samples (in a child
-process, so its peak is its own).
+rays/s and two ratios: the one-shot bake against building the same Embree scene and casting
+the same rays (``ratio_vs_floor``), and a bake with a prepared high (``prepare_high``, the BVH
+already built) against the cast alone (``ratio_prepared_vs_cast_only``). ``--big`` adds the
+peak memory of a 4096^2 bake with 4 samples (in a child process, so its peak is its own), and
+each line the whole ``meshbake bake`` process time.
 
     python benchmarks/bench_bake.py [--size 1024] [--big]
 """
@@ -113,11 +116,17 @@ def main():
         bake_s = time.perf_counter() - t0
         rays = result.report["rays"]
         floor_s = build + cast
+        prepared = meshbake.prepare_high(high)
+        t0 = time.perf_counter()
+        meshbake.bake(prepared, low, size=args.size, samples=samples)
+        prepared_s = time.perf_counter() - t0
         print(json.dumps({
             "samples": samples, "rays": rays, "bake_s": round(bake_s, 3),
             "floor_build_s": round(build, 3), "floor_cast_s": round(cast, 3),
             "bake_rays_per_s": round(rays / bake_s), "floor_rays_per_s": round(len(o) / cast),
             "ratio_vs_floor": round(bake_s / floor_s, 3),
+            "bake_prepared_high_s": round(prepared_s, 3),
+            "ratio_prepared_vs_cast_only": round(prepared_s / cast, 3),
             "whole_process_s": round(whole_process(high, low, samples), 3),
             "stages_s": result.report["timings_s"],
         }))

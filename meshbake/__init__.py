@@ -1,7 +1,7 @@
 """meshbake: bake normal and height maps from a high-poly mesh onto a low-poly mesh.
 
 The public API (see README.md, "Library"):
-    bake(high, low, ...) -> BakeResult
+    bake(high, low, ...) -> BakeResult     (high: a path, a mesh, or prepare_high(path))
     tangents(mesh) -> (V, 4) array
     unwrap(mesh, ...) -> trimesh.Trimesh
     load_mesh(path) -> trimesh.Trimesh
@@ -16,6 +16,7 @@ from .errors import InputError, MeshbakeError, UsageError
 from .heightmap import height_to_normal, normal_to_height
 from .load import load_mesh
 from .pipeline import BakeResult, bake
+from .raycast import HighScene, prepare_high
 from .tangent_space import tangents
 from .uv_unwrap import unwrap
 
@@ -30,6 +31,6 @@ def __getattr__(name):
         return importlib.import_module(f".{name}", __name__)
     raise AttributeError(f"module 'meshbake' has no attribute {name!r}")
 
-__all__ = ["bake", "BakeResult", "tangents", "unwrap", "load_mesh", "height_to_normal", "normal_to_height",
+__all__ = ["bake", "BakeResult", "prepare_high", "HighScene", "tangents", "unwrap", "load_mesh", "height_to_normal", "normal_to_height",
            "displace",
            "InputError", "MeshbakeError", "UsageError", "__version__"]

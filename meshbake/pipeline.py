@@ -11,6 +11,8 @@ Contract
 - The map is processed in bands of texel rows over a thread pool (one band
   per thread, each band's rays cast on that thread), so memory stays flat
   for large maps and numpy and Embree both keep every core busy.
+- ``high`` may also be a prepared :class:`meshbake.raycast.HighScene`
+  (``meshbake.prepare_high``): its scene is reused, not rebuilt.
 - Errors: ``UsageError`` for invalid options, ``InputError`` for bad files,
   ``MeshbakeError`` when the bake cannot succeed (for example no ray hits).
 """
@@ -255,7 +257,7 @@ class _BandBaker:
 def _load_inputs(high, low, cage, timer, warn):
     with timer.stage("load"), warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        high_mesh = load_mesh(high, "high")
+        high_mesh = high.mesh if isinstance(high, HighScene) else load_mesh(high, "high")
         low_mesh = load_mesh(low, "low")
         cage_mesh = load_mesh(cage, "cage") if cage is not None else None
     warn.extend(str(w.message) for w in caught)
@@ -282,7 +284,7 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
         cage_mesh = _remap_cage(cage_mesh, low_mesh, vertex_map)
     threads = settings.threads or default_threads()
     with timer.stage("scene"):
-        scene = HighScene.from_mesh(high_mesh)
+        scene = high if isinstance(high, HighScene) else HighScene.from_mesh(high_mesh)
     normals = low_ray_normals(low_mesh, settings.ray_normals)
     with timer.stage("ray_distance"):
         distance, source = _ray_distance(settings, scene, low_mesh, normals, cage_mesh, threads)

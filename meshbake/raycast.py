@@ -13,6 +13,9 @@ Contract
 - Rays go in chunks over a thread pool: embreex releases the GIL inside
   ``rtcIntersect1``, so ``threads`` cores run at once.
 - Embree works in float32; origins and directions are converted once.
+- ``prepare_high(high)`` loads a high (path or mesh) and builds its scene once;
+  ``meshbake.bake`` takes the result in place of the high, so several lows,
+  sizes or settings bake against one BVH.
 """
 
 from __future__ import annotations
@@ -66,7 +69,14 @@ class HighScene:
 
     @classmethod
     def from_mesh(cls, mesh) -> "HighScene":
-        return cls(mesh.vertices, mesh.faces, mesh.vertex_normals)
+        scene = cls(mesh.vertices, mesh.faces, mesh.vertex_normals)
+        scene.mesh = mesh
+        return scene
+
+    def commit(self) -> "HighScene":
+        """Build the BVH now (Embree otherwise builds it on the first cast)."""
+        self.scene.run(self.vertices[:1].astype(np.float32), np.array([[0, 0, 1]], np.float32))
+        return self
 
     def _run(self, origins, directions, tmax):
         out = self.scene.run(origins, directions, dists=tmax, output=True)
@@ -131,3 +141,10 @@ class HighScene:
         if self.normal_table is None:
             raise ValueError("the high mesh has no vertex normals")
         return normalised(self.normal_table.at(face, bary)["n"])
+
+
+def prepare_high(high) -> HighScene:
+    """Load ``high`` (path or trimesh mesh) and build its Embree scene and BVH once."""
+    from .load import load_mesh
+
+    return HighScene.from_mesh(load_mesh(high, "high")).commit()

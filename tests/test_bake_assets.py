@@ -63,3 +63,17 @@ def test_cage_bake_matches_sphere_normals():
     h = result.maps["height"].reshape(-1)[rec.texel]
     # Height along the ray normal from the low to the unit sphere: about 1 - |p|.
     assert np.abs(h - (1.0 - np.linalg.norm(p, axis=1))).max() < 0.01
+
+
+def test_prepared_high_gives_the_same_bake():
+    high = smooth_sphere(4)
+    low = trimesh.Trimesh(*(lambda s: (s.vertices, s.faces))(trimesh.creation.icosphere(subdivisions=1)),
+                          process=False)
+    low = meshbake.unwrap(meshbake.load_mesh(low), size=(64, 64))
+    prepared = meshbake.prepare_high(high)
+    a = meshbake.bake(high, low, size=64, samples=4, maps=("normal", "height"))
+    for _ in range(2):  # reused, not consumed
+        b = meshbake.bake(prepared, low, size=64, samples=4, maps=("normal", "height"))
+        for name in ("normal", "height"):
+            assert np.array_equal(a.maps[name], b.maps[name])
+    assert b.report["high"]["faces"] == len(high.faces)
