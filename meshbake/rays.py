@@ -15,8 +15,8 @@ Contract
   each way, nearest (front-facing) hit wins.
 - Height = signed distance from p to the hit measured along n.
 - Auto ray distance: rays from a few thousand points on the low along +n
-  and -n find the nearest high surface (any facing); d is 1.25 times the
-  99.9th percentile of those distances, at least 0.1 % of the low's
+  and -n find the nearest high surface (any facing); d is 1.5 times the
+  99th percentile of those distances, at least 0.1 % of the low's
   bounding-box diagonal. It is reported, so a user can pin it with
   ``ray_distance`` when the auto value is too short or too long.
 """
@@ -72,7 +72,9 @@ def auto_ray_distance(scene, low, normals, count: int = 4000, threads=None, seed
     floor = 1e-3 * float(np.linalg.norm(np.ptp(np.asarray(low.vertices), axis=0)))
     if not found.any():
         return max(floor, 0.01 * diag), 0.0
-    d = 1.25 * float(np.quantile(best[found], 0.999))
+    # The 99th percentile, not the max: a few far outliers (concave spots) would push every
+    # ray start far out, where it can hit the wrong part; the second try covers them.
+    d = 1.5 * float(np.quantile(best[found], 0.99))
     return max(d, floor), float(found.mean())
 
 
