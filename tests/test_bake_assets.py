@@ -14,6 +14,19 @@ from analytic import angle_deg, decode_rgb, decode_tangent_space, glb_texel_fram
 DATA = Path(__file__).resolve().parent.parent / "data"
 
 
+def assert_valid_gltf(path):
+    """The Khronos validator (npm gltf-validator) finds no error in a baked GLB."""
+    import pytest
+
+    from gltf_validator import ValidatorUnavailable, format_messages, validate
+
+    try:
+        issues = validate(path)
+    except ValidatorUnavailable as exc:
+        pytest.skip(str(exc))
+    assert issues["numErrors"] == 0, format_messages(issues)
+
+
 def test_spot_baked_onto_itself_is_flat():
     # Real authored UVs with seams and mirrored charts: the flat map is the strongest check.
     low = meshbake.load_mesh(DATA / "spot_low.obj")
@@ -30,6 +43,7 @@ def test_spot_high_round_trip_through_glb(tmp_path):
     assert result.report["hit_fraction"] > 0.999
     files = result.save(tmp_path)
     assert files["glb"].name == "spot.glb"
+    assert_valid_gltf(files["glb"])
     glb = read_glb(files["glb"])
     rows, cols, P, N, T, w = glb_texel_frames(glb, 256, 256)
     ts, _ = read_png(files["normal"])
