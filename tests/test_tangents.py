@@ -102,3 +102,52 @@ def test_agrees_with_authored_tangents_of_khronos_mirror_test():
     angle = np.degrees(np.arccos(np.clip(np.sum(ours[:, :3] * unit(ref[:, :3]), axis=1), -1, 1)))
     # Lengyel and the authoring tool weight faces differently; directions agree closely.
     assert np.median(angle) < 0.5 and np.percentile(angle, 90) < 5
+
+
+def test_khronos_normal_tangent_test_decodes_as_domes(tmp_path):
+    # NormalTangentTest's flat panels carry an authored map of round bumps, with their UVs
+    # rotated and mirrored differently per panel and no TANGENT: viewers must generate
+    # tangents. Decoded through ours, every bump must tilt outward from its own centre in
+    # world space; a flipped bitangent would tilt half of them inward.
+    from scipy import ndimage
+
+    from meshbake.pngio import read_png
+    from meshbake.raster import rasterise
+
+    g = read_glb(DATA / "NormalTangentTest.glb")
+    uv = g["TEXCOORD_0"].astype(np.float64).copy()
+    uv[:, 1] = 1.0 - uv[:, 1]
+    mesh = trimesh.Trimesh(g["POSITION"], g["indices"], vertex_normals=g["NORMAL"], process=False,
+                           visual=trimesh.visual.TextureVisuals(uv=uv))
+    mesh, _ = split_handedness(mesh)
+    t = meshbake.tangents(mesh)
+    png = tmp_path / "authored_normal.png"
+    png.write_bytes(g["normal_texture_png"])
+    img = read_png(png)[0][::4, ::4]  # 512^2 is plenty for the bumps
+    f = mesh.faces
+    flat = np.all(np.abs(mesh.vertex_normals[f][:, :, 2]) > 0.999, axis=1)  # not the real domes
+    rec = rasterise(mesh.visual.uv, f, 512, 512, 1)
+    keep = flat[rec.face]
+    face, bary = rec.face[keep], rec.bary[keep].astype(np.float64)
+
+    def at(a):
+        return np.einsum("nk,nkc->nc", bary, a[f[face]])
+
+    P, N, T = at(mesh.vertices), at(mesh.vertex_normals), at(t[:, :3])
+    w = t[f[face, 0], 3]
+    ts = img.reshape(-1, 3)[rec.texel[keep]] * 2 - 1
+    n = unit(ts[:, :1] * T + ts[:, 1:2] * (w[:, None] * np.cross(N, T)) + ts[:, 2:] * N)
+    tilted = np.linalg.norm(n[:, :2], axis=1) > 0.3
+    xy, nxy = P[tilted, :2], n[tilted, :2]
+    cells = np.floor((xy - xy.min(0)) / 0.01).astype(int) + 3  # a margin for the closing
+    grid = np.zeros(cells.max(0) + 4, bool)
+    grid[cells[:, 0], cells[:, 1]] = True
+    labels, count = ndimage.label(ndimage.binary_closing(grid, iterations=2))
+    assert count >= 12  # one cluster per normal-mapped bump
+    label = labels[cells[:, 0], cells[:, 1]]
+    outward = np.zeros(len(xy))
+    for k in range(1, count + 1):
+        m = label == k
+        d = xy[m] - xy[m].mean(axis=0)
+        outward[m] = np.sum(unit(d) * unit(nxy[m]), axis=1)
+    assert outward.mean() > 0.95 and (outward > 0).mean() > 0.97
