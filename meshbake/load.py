@@ -163,13 +163,17 @@ def _check(mesh: trimesh.Trimesh, name: str) -> None:
 
 def _ensure_normals(mesh: trimesh.Trimesh) -> None:
     normals = _authored_normals(mesh)
-    if normals is not None and np.isfinite(normals).all():
-        lengths = np.linalg.norm(normals, axis=1)
-        if (lengths > 1e-12).all():
-            mesh.vertex_normals = normals / lengths[:, None]
-            return
-    mesh.metadata["normals_authored"] = False
-    mesh.vertex_normals = smooth_normals(mesh.vertices, mesh.faces)
+    if normals is None:
+        mesh.metadata["normals_authored"] = False
+        mesh.vertex_normals = smooth_normals(mesh.vertices, mesh.faces)
+        return
+    lengths = np.linalg.norm(normals, axis=1)
+    bad = ~(np.isfinite(lengths) & (lengths > 1e-12))
+    normals = normals / np.where(bad, 1.0, lengths)[:, None]
+    if bad.any():  # zero or NaN normals in the file: only those are recomputed
+        normals[bad] = smooth_normals(mesh.vertices, mesh.faces)[bad]
+        mesh.metadata["normals_repaired"] = int(bad.sum())
+    mesh.vertex_normals = normals
 
 
 def position_groups(vertices: np.ndarray) -> np.ndarray:

@@ -19,6 +19,7 @@ Contract
 
 from __future__ import annotations
 
+import threading
 import time
 import warnings
 from concurrent.futures import ThreadPoolExecutor
@@ -211,6 +212,7 @@ class _BandBaker:
         # After split_handedness every vertex of a face has the face's handedness.
         self.face_w = np.where(frames[faces, 3].sum(axis=1) < 0, -1.0, 1.0).astype(np.float32)
         self.counts = {"rays": 0, "second_try": 0, "hits": 0, "samples": 0, "overlap": 0}
+        self._lock = threading.Lock()  # bands finish on several threads; += is not atomic
 
     def run(self, band):
         row0, row1 = band
@@ -241,17 +243,18 @@ class _BandBaker:
             ts = to_tangent_space(normal_high, pick(a["N"]), pick(a["T"]), pick(self.face_w[rec.face]))
         self.acc.add(row0, row1, rec.texel, hit, normal_high, ts, None if h is None else pick(h))
         t3 = time.perf_counter()
-        self.timer.add("rasterise", t1 - t0)
-        self.timer.add("cast", t2 - t1)
-        self.timer.add("encode", t3 - t2)
-        c = self.counts
-        c["rays"] += len(rec) + 2 * len(miss)
-        c["second_try"] += len(miss)
-        c["hits"] += len(hit)
-        c["samples"] += len(rec)
-        c["overlap"] += rec.stats.get("overlapping_samples", 0)
-        if self.progress is not None:
-            self.progress(len(rec))
+        with self._lock:
+            self.timer.add("rasterise", t1 - t0)
+            self.timer.add("cast", t2 - t1)
+            self.timer.add("encode", t3 - t2)
+            c = self.counts
+            c["rays"] += len(rec) + 2 * len(miss)
+            c["second_try"] += len(miss)
+            c["hits"] += len(hit)
+            c["samples"] += len(rec)
+            c["overlap"] += rec.stats.get("overlapping_samples", 0)
+            if self.progress is not None:
+                self.progress(len(rec))
 
 
 def _load_inputs(high, low, cage, timer, warn):
