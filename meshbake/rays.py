@@ -12,7 +12,11 @@ Contract
   at the same face and barycentrics and runs toward p, on to as far beyond
   p as the cage is in front of it.
 - The second try for a missed ray: from p along +n and along -n, up to 2 d
-  each way, nearest (front-facing) hit wins.
+  or a quarter of the low's bounding-box diagonal each way (whichever is
+  longer), nearest hit wins. Outward (+n) a hit from behind counts: it means
+  the high surface lies further out than d there (a spike taller than the
+  ray distance), and its point and normal are the right answer; inward the
+  back-face rule applies as for the first ray.
 - Height = signed distance from p to the hit measured along n.
 - Auto ray distance: rays from a few thousand points on the low along +n
   and -n find the nearest high surface (any facing); d is 1.5 times the
@@ -90,6 +94,9 @@ class RaySetup:
                                  c=None if cage is None else cage.vertices, **(extra or {}))
         self.has_cage = cage is not None
         self.distance = float(distance)
+        # The second try reaches past the ray distance: misses are where d was too short.
+        self.retry_reach = max(2.0 * self.distance,
+                               0.25 * float(np.linalg.norm(np.ptp(np.asarray(low.vertices), axis=0))))
 
     def rays(self, face, bary) -> dict:
         """Channel-major p, n, origin, direction (3, N), tmax (N,) and the extras."""
@@ -112,8 +119,10 @@ class RaySetup:
 
     def second_try(self, scene, p, n, keep_backfaces, threads=None):
         """Nearest hit from p along +n and -n (channel-major p, n): face, bary (N, 3), height."""
-        reach = 2.0 * self.distance
-        up = scene.intersect(p.T, n.T, reach, keep_backfaces=keep_backfaces, threads=threads)
+        reach = self.retry_reach
+        # Going out, a hit from behind is expected: p lies under high surface that is more than
+        # d out (a tall spike), and that surface point and its normal are the right answer.
+        up = scene.intersect(p.T, n.T, reach, keep_backfaces=True, threads=threads)
         down = scene.intersect(p.T, -n.T, reach, keep_backfaces=keep_backfaces, threads=threads)
         t_up = np.where(up.hit, up.t, np.inf)
         t_down = np.where(down.hit, down.t, np.inf)

@@ -158,3 +158,23 @@ def test_back_faces_are_skipped_unless_kept():
     assert angle_deg(skipped.maps["object_normal"], truth).mean() < 0.5
     kept = meshbake.bake(high, flat_grid(2), keep_backfaces=True, **kw)
     assert angle_deg(kept.maps["object_normal"], np.array([0, 0, -1.0])).mean() < 0.5
+
+
+def spikes(x, y):
+    """A gentle field with a few tall, narrow bumps (under 1 % of the area), exact derivatives."""
+    h, hx, hy = bumps(x, y, amp=0.01)
+    for cx, cy in ((0.3, 0.3), (0.7, 0.6), (0.45, 0.8)):
+        g = 0.12 * np.exp(-((x - cx) ** 2 + (y - cy) ** 2) / (2 * 0.02 ** 2))
+        h, hx, hy = h + g, hx - g * (x - cx) / 0.02 ** 2, hy - g * (y - cy) / 0.02 ** 2
+    return h, hx, hy
+
+
+def test_spikes_taller_than_the_auto_ray_distance():
+    result = meshbake.bake(heightfield_mesh(400, field=spikes), flat_grid(2), size=128, samples=1,
+                           maps=("object_normal",))
+    assert result.report["hit_fraction"] >= 0.999
+    U, V = texel_uv(128, 128)
+    _, hx, hy = spikes(U, V)
+    truth = unit(np.dstack([-hx, -hy, np.ones_like(U)]))
+    err = angle_deg(result.maps["object_normal"], truth)
+    assert np.percentile(err, 99.9) < 3.0  # the spike flanks are steep; coarse texels there
