@@ -33,6 +33,7 @@ import os
 import numpy as np
 import trimesh
 
+from . import memory
 from .errors import InputError, UsageError
 from .load import average_by_position, load_mesh, position_groups, smooth_normals
 from .subdivide import SCHEMES, levels_for_edge_length, loop_positions, midpoint_level
@@ -88,13 +89,6 @@ def estimate_bytes(n_faces: int, levels: int) -> int:
     return int(n_faces * 4 ** levels * _BYTES_PER_FACE)
 
 
-def _available_bytes() -> int:
-    try:
-        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (ValueError, OSError, AttributeError):
-        return 8 << 30
-
-
 def _levels(mesh, subdivisions, max_edge_length):
     if subdivisions is not None and max_edge_length is not None:
         raise UsageError("give either subdivisions or max edge length, not both")
@@ -110,7 +104,7 @@ def _levels(mesh, subdivisions, max_edge_length):
 
 def _check_memory(n_faces, levels):
     need = estimate_bytes(n_faces, levels)
-    have = _available_bytes()
+    have = memory.available_bytes()
     if need > 0.8 * have:
         raise UsageError(f"{levels} subdivision levels would make {n_faces * 4 ** levels:,} triangles and need "
                          f"about {need / 2**30:.1f} GiB, more than the {have / 2**30:.1f} GiB available; "
@@ -149,22 +143,16 @@ def displace(mesh, height, scale=None, midlevel=None, subdivisions=None, max_edg
                                      np.asarray(mesh.vertex_normals))
     v, f, t, d = _subdivide_with(mesh.vertices, mesh.faces, np.asarray(uv, dtype=np.float64), directions,
                                  levels, scheme)
-    group = position_groups(v)
+    group, first = position_groups(v, return_first=True)
     amount = _distance(sample_bilinear(img, t), scale, midlevel, height_range)
     # One displacement per position: seams and split normals move together.
     amount = np.bincount(group, weights=amount)[group] / np.bincount(group)[group]
     d = d / np.linalg.norm(d, axis=1, keepdims=True)
-    d = d[_first_of_group(group)][group]
+    d = d[first][group]
     out_v = v + amount[:, None] * d
     out = trimesh.Trimesh(out_v, f, process=False, visual=trimesh.visual.TextureVisuals(uv=t))
     out.vertex_normals = smooth_normals(out_v, f, group)  # positions moved together: same groups
     return out
-
-
-def _first_of_group(group):
-    first = np.empty(group.max() + 1, dtype=np.int64)
-    first[group[::-1]] = np.arange(len(group))[::-1]
-    return first
 
 
 def _subdivide_with(vertices, faces, uv, directions, levels, scheme):

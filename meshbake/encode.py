@@ -23,20 +23,6 @@ from .interp import cross, dot, normalised
 CONVENTIONS = ("opengl", "directx")
 
 
-def interpolate(corners: np.ndarray, face: np.ndarray, bary: np.ndarray) -> np.ndarray:
-    """Barycentric interpolation of per-face corner values (F, 3, C) at samples."""
-    return np.einsum("nk,nkc->nc", bary, corners[face])
-
-
-def normalise(v: np.ndarray, fallback=(0.0, 0.0, 1.0)) -> np.ndarray:
-    length = np.linalg.norm(v, axis=-1, keepdims=True)
-    bad = ~(length > 1e-30)
-    out = v / np.where(bad, 1.0, length)
-    if bad.any():
-        out[bad[..., 0]] = fallback
-    return out
-
-
 def to_tangent_space(n, normal, tangent, w):
     """ts = [T B N]^-1 n with B = w cross(N, T), normalised.
 
@@ -81,4 +67,4 @@ def rgb_to_vectors(rgb: np.ndarray, convention: str = "opengl") -> np.ndarray:
     v = np.asarray(rgb, dtype=np.float64)[..., :3] * 2.0 - 1.0
     if check_convention(convention) == "directx":
         v[..., 1] = -v[..., 1]
-    return normalise(v)
+    return normalised(v, axis=-1)

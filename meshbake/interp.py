@@ -46,11 +46,18 @@ def cross(a, b):
     return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
-def normalised(v, fallback=(0.0, 0.0, 1.0)):
-    """Unit (3, N) vectors; zero vectors become ``fallback``."""
+def normalised(v, fallback=(0.0, 0.0, 1.0), axis=0):
+    """Unit vectors along ``axis`` (0: channel-major (3, N); -1: (..., 3)); zero ones become ``fallback``."""
+    v = np.moveaxis(np.asarray(v), axis, 0)
     length = np.sqrt(dot(v, v))
     bad = ~(length > 1e-30)
     out = v / np.where(bad, 1.0, length)
     if bad.any():
-        out[:, bad] = np.asarray(fallback, dtype=v.dtype)[:, None]
-    return out
+        out[:, bad] = np.asarray(fallback, dtype=out.dtype)[:, None]
+    return np.moveaxis(out, 0, axis)
+
+
+def scatter_sum(index: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
+    """Sum the rows of (N, C) ``values`` into (n, C) by ``index`` (a bincount per channel)."""
+    return np.stack([np.bincount(index, weights=values[:, k], minlength=n) for k in range(values.shape[1])],
+                    axis=1)

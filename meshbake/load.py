@@ -24,6 +24,7 @@ import numpy as np
 import trimesh
 
 from .errors import InputError
+from .interp import normalised, scatter_sum
 
 SUPPORTED = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
 
@@ -176,8 +177,9 @@ def _ensure_normals(mesh: trimesh.Trimesh) -> None:
     mesh.vertex_normals = normals
 
 
-def position_groups(vertices: np.ndarray) -> np.ndarray:
-    """Index of the group of vertices sharing one exact position, per vertex."""
+def position_groups(vertices: np.ndarray, return_first: bool = False):
+    """Index of the group of vertices sharing one exact position, per vertex
+    (and, with ``return_first``, the first vertex of each group)."""
     v = np.ascontiguousarray(vertices, dtype=np.float64) + 0.0  # + 0.0 folds -0.0 into 0.0
     bits = v.view(np.uint64)
     # A 64-bit hash of the exact bits sorts far faster than rows; collisions are checked.
@@ -186,9 +188,9 @@ def position_groups(vertices: np.ndarray) -> np.ndarray:
     _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
     inverse = inverse.reshape(-1)
     if not np.array_equal(bits[first[inverse]], bits):
-        _, inverse = np.unique(v, axis=0, return_inverse=True)
+        _, first, inverse = np.unique(v, axis=0, return_index=True, return_inverse=True)
         inverse = inverse.reshape(-1)
-    return inverse
+    return (inverse, first) if return_first else inverse
 
 
 def smooth_normals(vertices: np.ndarray, faces: np.ndarray, group: np.ndarray | None = None) -> np.ndarray:
@@ -202,15 +204,6 @@ def average_by_position(vertices: np.ndarray, vertex_ids: np.ndarray, vectors: n
                         group: np.ndarray | None = None) -> np.ndarray:
     """Sum ``vectors`` onto ``vertex_ids``, pool them per shared position, normalise."""
     group = position_groups(vertices) if group is None else group
-    target = group[vertex_ids]
-    n = group.max() + 1
-    acc = np.stack([np.bincount(target, weights=vectors[:, k], minlength=n) for k in range(3)], axis=1)
-    return _normalise_or_z(acc[group])
-
-
-def _normalise_or_z(v: np.ndarray) -> np.ndarray:
-    length = np.linalg.norm(v, axis=1)
-    bad = length < 1e-20
-    out = v / np.where(bad, 1.0, length)[:, None]
-    out[bad] = (0.0, 0.0, 1.0)  # isolated or degenerate vertex: any unit vector is fine
-    return out
+    acc = scatter_sum(group[vertex_ids], vectors, group.max() + 1)
+    # An isolated or degenerate vertex gets +z: any unit vector is fine there.
+    return normalised(acc[group], axis=-1)

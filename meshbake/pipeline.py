@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import memory
 from .encode import check_convention, to_tangent_space
 from .errors import InputError, UsageError
 from .load import load_mesh
@@ -346,9 +347,7 @@ def estimate_bytes(settings) -> int:
 
 
 def _check_memory(settings):
-    from .displacement import _available_bytes
-
-    need, have = estimate_bytes(settings), _available_bytes()
+    need, have = estimate_bytes(settings), memory.available_bytes()
     if need > 0.9 * have:
         w, h = settings.size
         raise UsageError(f"a {w}x{h} bake of {', '.join(settings.maps)} needs about {need / 2**30:.1f} GiB, "

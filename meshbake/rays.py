@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .encode import interpolate, normalise
 from .interp import CornerTable, dot, normalised
 from .load import average_by_position
 
@@ -55,11 +54,10 @@ def _probe_points(low, normals, count: int, rng):
     flip = r.sum(axis=1) > 1
     r[flip] = 1 - r[flip]
     bary = np.column_stack([1 - r.sum(axis=1), r])
-    corners_p = np.asarray(low.vertices)[faces]
-    corners_n = normals[faces]
-    p = np.concatenate([interpolate(corners_p, face, bary), np.asarray(low.vertices)])
-    n = np.concatenate([interpolate(corners_n, face, bary), normals])
-    return p, normalise(n)
+    at = CornerTable(faces, p=low.vertices, n=normals).at(face, bary)
+    p = np.concatenate([at["p"].T, np.asarray(low.vertices)])
+    n = np.concatenate([at["n"].T, normals])
+    return p, normalised(n, axis=-1)
 
 
 def auto_ray_distance(scene, low, normals, count: int = 4000, threads=None, seed: int = 0):

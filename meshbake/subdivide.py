@@ -22,6 +22,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import sparse
 
+from .load import position_groups
+
 SCHEMES = ("midpoint", "loop")
 
 
@@ -51,14 +53,9 @@ def midpoint_level(vertices, faces, uv):
     return new_v, _split_faces(faces, edge_of, len(vertices)), new_uv, edges
 
 
-def _weld(vertices):
-    _, first, group = np.unique(vertices, axis=0, return_index=True, return_inverse=True)
-    return group.reshape(-1), first
-
-
 def loop_positions(vertices, faces, edges_split):
     """Loop-subdivided positions for the old vertices and the edge midpoints, welded by position."""
-    group, first = _weld(vertices)
+    group, first = position_groups(vertices, return_first=True)
     n = len(first)
     wf = group[faces]
     we = np.concatenate([wf[:, [0, 1]], wf[:, [1, 2]], wf[:, [2, 0]]])

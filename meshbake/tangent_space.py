@@ -24,6 +24,8 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
+from .interp import scatter_sum
+
 _DET_EPS = 1e-20
 
 
@@ -74,11 +76,8 @@ def tangent_frames(positions, normals, uv, faces) -> np.ndarray:
     face_sign = np.where(det < 0, -1.0, 1.0)
     agree = (w[faces] == face_sign[:, None]) & (det != 0)[:, None]
     idx = faces[agree]
-    sums = []
-    for d in (dpdu, dpdv):
-        rep = np.repeat(d, 3, axis=0)[agree.reshape(-1)]
-        sums.append(np.stack([np.bincount(idx, weights=rep[:, k], minlength=n) for k in range(3)], axis=1))
-    t_acc, b_acc = sums
+    keep = agree.reshape(-1)
+    t_acc, b_acc = (scatter_sum(idx, np.repeat(d, 3, axis=0)[keep], n) for d in (dpdu, dpdv))
     # Gram-Schmidt: t' = normalize(t - n (n.t)).
     t = t_acc - normals * np.sum(normals * t_acc, axis=1, keepdims=True)
     length = np.linalg.norm(t, axis=1)

@@ -141,8 +141,8 @@ def test_degenerate_and_overlapping_uvs_warn_not_crash(tmp_path):
 
 def test_bake_too_big_for_memory_is_refused_up_front(pair, monkeypatch):
     import meshbake
-    import meshbake.displacement
+    import meshbake.memory
 
-    monkeypatch.setattr(meshbake.displacement, "_available_bytes", lambda: 4 << 30)
+    monkeypatch.setattr(meshbake.memory, "available_bytes", lambda: 4 << 30)
     with pytest.raises(meshbake.UsageError, match="GiB.*--size"):
         meshbake.bake(*pair, size=8192, maps=("normal", "object_normal", "height"))
