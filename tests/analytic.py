@@ -121,3 +121,27 @@ def decode_tangent_space(ts, N, T, w):
     """normalize(x T + y B + z N), B = w cross(N, T): the glTF viewer's per-pixel decode."""
     B = w[:, None] * np.cross(N, T)
     return unit(ts[:, 0:1] * T + ts[:, 1:2] * B + ts[:, 2:3] * N)
+
+
+def decode_baked(glb_path, normal_png, size, keep=None):
+    """Decode a baked tangent-space PNG through its GLB's own tangents, texel by texel.
+
+    Returns (P, N, T, w, rows, cols, decoded) for the texel centres the GLB's UV triangles
+    cover (only faces whose centroid passes ``keep``, when given).
+    """
+    from meshbake.gltf import read_glb
+    from meshbake.pngio import read_png
+
+    glb = read_glb(glb_path)
+    if keep is not None:
+        faces = glb["indices"]
+        glb = dict(glb, indices=faces[keep(glb["POSITION"][faces].mean(axis=1))])
+    rows, cols, P, N, T, w = glb_texel_frames(glb, size, size)
+    ts, _ = read_png(normal_png)
+    return P, N, T, w, rows, cols, decode_tangent_space(decode_rgb(ts[rows, cols]), N, T, w)
+
+
+def field_normal(field, P):
+    """The exact normal of heightfield ``field`` above points P (uses x, y only)."""
+    _, hx, hy = field(P[:, 0], P[:, 1])
+    return unit(np.column_stack([-hx, -hy, np.ones(len(P))]))

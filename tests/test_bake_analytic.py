@@ -9,7 +9,8 @@ import meshbake
 from meshbake.gltf import read_glb
 from meshbake.pngio import read_png
 
-from analytic import (angle_deg, bumps, decode_rgb, decode_tangent_space, flat_grid, glb_texel_frames,
+from analytic import (angle_deg, bumps, decode_baked, decode_rgb, decode_tangent_space, field_normal, flat_grid,
+                      glb_texel_frames,
                       heightfield_mesh, smooth_sphere, texel_uv, unit)
 
 SIZE = 256
@@ -67,12 +68,8 @@ def swirled_grid(n=4, twist=2.0):
 def test_rotated_uvs_decode_through_glb(high_field, tmp_path):
     result = meshbake.bake(high_field, swirled_grid(), size=SIZE, samples=4, maps=("normal",))
     files = result.save(tmp_path, stem="rot")
-    glb = read_glb(files["glb"])
-    rows, cols, P, N, T, w = glb_texel_frames(glb, SIZE, SIZE)
-    ts, _ = read_png(files["normal"])
-    decoded = decode_tangent_space(decode_rgb(ts[rows, cols]), N, T, w)
-    _, hx, hy = bumps(P[:, 0], P[:, 1])
-    truth = unit(np.column_stack([-hx, -hy, np.ones(len(P))]))
+    P, N, T, w, _, _, decoded = decode_baked(files["glb"], files["normal"], SIZE)
+    truth = field_normal(bumps, P)
     err = angle_deg(decoded, truth)
     assert err.mean() < 0.3 and np.percentile(err, 99) < 0.8
     # The case discriminates: storing the transpose (the orthonormal shortcut) would fail it.

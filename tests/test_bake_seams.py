@@ -7,18 +7,15 @@ import meshbake
 from meshbake.gltf import read_glb
 from meshbake.pngio import read_png
 
-from analytic import (angle_deg, bumps, decode_rgb, decode_tangent_space, flat_grid, glb_texel_frames, grid_faces,
-                      heightfield_mesh, smooth_sphere, unit)
+from analytic import (angle_deg, bumps, decode_baked, decode_rgb, field_normal, flat_grid, grid_faces,
+                      heightfield_mesh, smooth_sphere)
 
 SIZE = 256
 
 
 def decoded_vs_object(files, size):
-    glb = read_glb(files["glb"])
-    rows, cols, P, N, T, w = glb_texel_frames(glb, size, size)
-    ts, _ = read_png(files["normal"])
+    P, _, _, w, rows, cols, decoded = decode_baked(files["glb"], files["normal"], size)
     obj, _ = read_png(files["object_normal"])
-    decoded = decode_tangent_space(decode_rgb(ts[rows, cols]), N, T, w)
     return P, w, decoded, decode_rgb(obj[rows, cols])
 
 
@@ -48,9 +45,7 @@ def test_mirrored_island_decodes_like_object_space(tmp_path):
     assert err.mean() < 0.3 and np.percentile(err, 99) < 1.0
     near_axis = np.abs(P[:, 0] - 0.5) < 0.05
     assert near_axis.sum() > 100 and np.percentile(err[near_axis], 99) < 1.0
-    _, hx, hy = bumps(P[:, 0], P[:, 1])
-    truth = unit(np.column_stack([-hx, -hy, np.ones(len(P))]))
-    assert np.percentile(angle_deg(decoded, truth), 99) < 1.0
+    assert np.percentile(angle_deg(decoded, field_normal(bumps, P)), 99) < 1.0
 
 
 def symmetric_bumps(x, y, amp=0.04):
@@ -70,22 +65,10 @@ def test_mirrored_halves_sharing_texels(tmp_path):
     result = meshbake.bake(high, low, size=SIZE, samples=4, maps=("normal",))
     assert any("overlapping UVs" in w for w in result.report["warnings"])
     files = result.save(tmp_path, stem="shared")
-    glb = read_glb(files["glb"])
     for keep in (lambda p: p[:, 0] < 0.5, lambda p: p[:, 0] > 0.5):
-        rows, cols, P, N, T, w = glb_texel_frames_where(glb, SIZE, keep)
-        ts, _ = read_png(files["normal"])
-        decoded = decode_tangent_space(decode_rgb(ts[rows, cols]), N, T, w)
-        _, hx, hy = symmetric_bumps(P[:, 0], P[:, 1])
-        truth = unit(np.column_stack([-hx, -hy, np.ones(len(P))]))
-        err = angle_deg(decoded, truth)
+        P, _, _, _, _, _, decoded = decode_baked(files["glb"], files["normal"], SIZE, keep)
+        err = angle_deg(decoded, field_normal(symmetric_bumps, P))
         assert err.mean() < 0.3 and np.percentile(err, 99) < 1.0
-
-
-def glb_texel_frames_where(glb, size, keep):
-    """glb_texel_frames restricted to the faces whose centroid passes ``keep``."""
-    faces = glb["indices"]
-    mask = keep(glb["POSITION"][faces].mean(axis=1))
-    return glb_texel_frames(dict(glb, indices=faces[mask]), size, size)
 
 
 def test_uv_seams_decode_like_object_space(tmp_path):
