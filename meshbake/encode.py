@@ -27,18 +27,20 @@ def to_tangent_space(n, normal, tangent, w):
     """ts = [T B N]^-1 n with B = w cross(N, T), normalised.
 
     Channel-major inputs: n, normal, tangent (3, N); w (N,). Returns (3, N).
+    The inverse's rows are B x N, N x T and T x B over det; with B = w (N x T) they
+    expand (triple products) to w (T |N|^2 - N (N.T)), w B and w (N |T|^2 - T (N.T)),
+    and det = w (|N|^2 |T|^2 - (N.T)^2) >= 0 up to w. The common positive factor
+    drops out in the final normalisation, which leaves five dot products and one
+    triple product per sample instead of three cross products.
     """
-    bitangent = w * cross(normal, tangent)
-    # Rows of the inverse of [T B N] are the cross products of its columns over det;
-    # cross(N, T) = w * B since w = +-1.
-    c0 = cross(bitangent, normal)
-    c2 = cross(tangent, bitangent)
-    det = dot(tangent, c0)
-    ok = np.abs(det) > 1e-30
-    inv_det = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-    ts = np.stack([dot(c0, n), w * dot(bitangent, n), dot(c2, n)]) * inv_det
+    nn, tt, nt = dot(normal, normal), dot(tangent, tangent), dot(normal, tangent)
+    n_t, n_n = dot(n, tangent), dot(n, normal)
+    gram = nn * tt - nt * nt  # det / w
+    ts = np.stack([nn * n_t - nt * n_n, w * dot(cross(normal, tangent), n), tt * n_n - nt * n_t])
     # A collapsed basis (T parallel to N) cannot express n; the flat normal is the safe answer.
-    ts[2, ~ok] = 1.0
+    bad = ~(gram > 1e-12 * nn * tt)
+    if bad.any():
+        ts[:, bad] = np.array([[0.0], [0.0], [1.0]], dtype=ts.dtype)
     return normalised(ts)
 
 
