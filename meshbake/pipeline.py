@@ -29,7 +29,7 @@ import numpy as np
 
 from . import memory
 from .encode import check_convention, to_tangent_space
-from .errors import InputError, UsageError
+from .errors import InputError, MeshbakeError, UsageError
 from .load import load_mesh
 from .raster import VALID_SAMPLES, UVRasteriser
 from .raycast import HighScene, default_threads
@@ -191,7 +191,10 @@ class _Timer:
 def _prepare_low(low, settings, timer, warn):
     if needs_unwrap(low, settings.unwrap):
         with timer.stage("unwrap"):
-            low = unwrap(low, size=settings.size, padding=settings.padding, timeout=settings.unwrap_timeout)
+            try:
+                low = unwrap(low, size=settings.size, padding=settings.padding, timeout=settings.unwrap_timeout)
+            except MeshbakeError as exc:  # name the file: xatlas's own message cannot
+                raise type(exc)(f"{low.metadata.get('name', 'low mesh')}: {exc}") from None
     elif not has_uvs(low):
         name = low.metadata.get("name", "low mesh")
         raise InputError(f"{name}: has no UVs and unwrap is 'never' (add UVs, or use --unwrap auto)")

@@ -115,7 +115,7 @@ def test_xatlas_crash_is_a_clear_error(pair, tmp_path):
     ico.export(tmp_path / "ball.ply")
     proc = run_cli("bake", pair[0], tmp_path / "ball.ply", "-o", tmp_path / "out", "--size", "32",
                    env={"MESHBAKE_TEST_XATLAS_CRASH": "1"})
-    assert_one_line_error(proc, 1, "xatlas")
+    assert_one_line_error(proc, 1, "ball.ply", "xatlas crashed")
     assert not (tmp_path / "out").exists()
 
 
