@@ -91,3 +91,12 @@ def test_prepared_high_gives_the_same_bake():
         for name in ("normal", "height"):
             assert np.array_equal(a.maps[name], b.maps[name])
     assert b.report["high"]["faces"] == len(high.faces)
+
+
+def test_thread_count_does_not_change_the_maps():
+    kw = dict(size=128, samples=4, maps=("normal", "object_normal", "height"))
+    one = meshbake.bake(DATA / "spot_high.ply", DATA / "spot_low.obj", threads=1, **kw)
+    two = meshbake.bake(DATA / "spot_high.ply", DATA / "spot_low.obj", threads=2, **kw)
+    for name in kw["maps"]:
+        assert np.array_equal(one.maps[name], two.maps[name])
+    assert one.report["rays"] == two.report["rays"]
