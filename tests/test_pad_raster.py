@@ -39,7 +39,8 @@ def test_triangle_coverage_matches_area_and_bands_agree():
     parts = [r.band(a, min(150, a + 7)) for a in range(0, 150, 7)]
     assert sum(len(p) for p in parts) == len(whole)
     assert np.array_equal(np.sort(np.concatenate([p.texel for p in parts])), np.sort(whole.texel))
-    area = 0.5 * np.abs(np.cross(uv[faces[:, 1]] - uv[faces[:, 0]], uv[faces[:, 2]] - uv[faces[:, 0]]))
+    e1, e2 = uv[faces[:, 1]] - uv[faces[:, 0]], uv[faces[:, 2]] - uv[faces[:, 0]]
+    area = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
     counts = np.bincount(whole.face, minlength=len(faces)) + 0  # overlaps make counts smaller, never larger
     assert np.all(counts <= area * 200 * 150 * 4 + 2 * (200 + 150) * 2)
 

@@ -55,8 +55,8 @@ def test_sphere_tangents_match_longitude_derivative():
                            visual=trimesh.visual.TextureVisuals(uv=uv))
     t = meshbake.tangents(mesh)
     interior = (np.abs(v[:, 2]) < 0.9) & (u > 0.05) & (u < 0.95)
-    expected = unit(np.column_stack([-v[:, 1], v[:, 0], np.zeros(len(v))]))
-    cosang = np.sum(t[interior, :3] * expected[interior], axis=1)
+    expected = unit(np.column_stack([-v[interior, 1], v[interior, 0], np.zeros(interior.sum())]))
+    cosang = np.sum(t[interior, :3] * expected, axis=1)
     assert cosang.min() > np.cos(np.radians(1.0))
     assert np.all(t[interior, 3] == 1)
     assert np.allclose(np.sum(t[:, :3] * unit(v), axis=1), 0, atol=1e-9)  # orthogonal to N
