@@ -177,6 +177,12 @@ def _ensure_normals(mesh: trimesh.Trimesh) -> None:
     mesh.vertex_normals = normals
 
 
+def bounding_diagonal(*vertex_arrays) -> float:
+    """Length of the diagonal of the bounding box of all given (N, 3) vertex arrays."""
+    v = np.concatenate([np.asarray(a, dtype=np.float64) for a in vertex_arrays])
+    return float(np.linalg.norm(np.ptp(v, axis=0)))
+
+
 def position_groups(vertices: np.ndarray, return_first: bool = False):
     """Index of the group of vertices sharing one exact position, per vertex
     (and, with ``return_first``, the first vertex of each group)."""

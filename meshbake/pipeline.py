@@ -19,6 +19,7 @@ Contract
 
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
 import warnings
@@ -36,7 +37,7 @@ from .raycast import HighScene, default_threads
 from .rays import RAY_NORMAL_MODES, RaySetup, auto_ray_distance, heights
 from .rays import ray_normals as low_ray_normals  # bake() has a ray_normals option
 from .tangent_space import split_handedness, tangents
-from .uv_unwrap import has_uvs, needs_unwrap, unwrap
+from .uv_unwrap import UNWRAP_MODES, has_uvs, needs_unwrap, unwrap
 
 MAP_NAMES = ("normal", "object_normal", "height", "misses")
 MAX_SIZE = 16384
@@ -109,7 +110,7 @@ def make_settings(**kw) -> BakeSettings:
         raise UsageError(f"bit depth must be 8 or 16, got {s.bit_depth}")
     if s.padding < 0:
         raise UsageError(f"padding must be >= 0, got {s.padding}")
-    if s.unwrap not in ("auto", "always", "never"):
+    if s.unwrap not in UNWRAP_MODES:
         raise UsageError(f"unwrap must be auto, always or never, got {s.unwrap!r}")
     if s.ray_normals not in RAY_NORMAL_MODES:
         raise UsageError(f"ray normals must be averaged or mesh, got {s.ray_normals!r}")
@@ -175,20 +176,16 @@ class _Timer:
     def add(self, name, seconds):
         self.t[name] = self.t.get(name, 0.0) + seconds
 
+    @contextlib.contextmanager
     def stage(self, name):
-        timer = self
-
-        class _Ctx:
-            def __enter__(self):
-                self.start = time.perf_counter()
-
-            def __exit__(self, *exc):
-                timer.add(name, time.perf_counter() - self.start)
-
-        return _Ctx()
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.add(name, time.perf_counter() - start)
 
 
-def _prepare_low(low, settings, timer, warn):
+def _prepare_low(low, settings, timer):
     if needs_unwrap(low, settings.unwrap):
         with timer.stage("unwrap"):
             try:
@@ -286,7 +283,7 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
     start = time.perf_counter()
     timer, warn = _Timer(), []
     high_mesh, low_mesh, cage_mesh = _load_inputs(high, low, cage, timer, warn)
-    low_mesh, vertex_map, frames = _prepare_low(low_mesh, settings, timer, warn)
+    low_mesh, vertex_map, frames = _prepare_low(low_mesh, settings, timer)
     if cage_mesh is not None:
         cage_mesh = _remap_cage(cage_mesh, low_mesh, vertex_map)
     threads = settings.threads or default_threads()
@@ -305,8 +302,7 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
         extra = {"T": frames[:, :3]} if same else {"N": low_mesh.vertex_normals, "T": frames[:, :3]}
     baker = _BandBaker(scene, low_mesh, frames, RaySetup(low_mesh, normals, distance, cage_mesh, extra),
                        rasteriser, settings, acc, timer, progress)
-    rows = max(1, _BAND_SAMPLES // (width * settings.samples))
-    bands = [(r, min(height, r + rows)) for r in range(0, height, rows)]
+    bands = rasteriser.band_rows(_BAND_SAMPLES)
     bar = _progress_bar(progress, rasteriser)
     if bar is not None:
         baker.progress = bar.update
@@ -372,5 +368,5 @@ def _ray_distance(settings, scene, low_mesh, normals, cage_mesh, threads):
         return float(max(span.max(), 1e-9)), "cage"
     if settings.ray_distance is not None:
         return float(settings.ray_distance), "user"
-    d, found = auto_ray_distance(scene, low_mesh, normals, threads=threads)
+    d, _ = auto_ray_distance(scene, low_mesh, normals, threads=threads)
     return d, "auto"

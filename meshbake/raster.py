@@ -16,8 +16,8 @@ Contract
   half-open span rule); where UV triangles overlap, the later face wins and
   the count of such samples is reported. Triangles with zero UV area produce
   no samples and are counted.
-- ``rasterise_bands`` yields the records band by band (groups of texel rows)
-  so a 4096^2 bake with 16 samples never holds all samples at once.
+- ``band_rows`` splits the map into bands of texel rows and ``band`` rasterises
+  one, so a 4096^2 bake with 16 samples never holds all samples at once.
 """
 
 from __future__ import annotations
@@ -77,9 +77,7 @@ class UVRasteriser:
         # Sample rows j whose centre lies in [ymin, ymax).
         self.j_lo = np.ceil(y.min(axis=1) - 0.5).astype(np.int64)
         self.j_hi = np.ceil(y.max(axis=1) - 0.5).astype(np.int64)
-        self.sample_rows = self.height * n
         self.sample_cols = self.width * n
-        self._owner = None
 
     def band(self, row0: int, row1: int) -> TexelSamples:
         """Samples of texel rows [row0, row1)."""
@@ -153,12 +151,10 @@ class UVRasteriser:
         area = 0.5 / np.abs(e[:, 0] * e[:, 3] - e[:, 1] * e[:, 2])
         return int(area.sum())
 
-    def bands(self, max_samples: int = 1 << 21):
-        """Yield (row0, row1, TexelSamples) over the whole map in bands of ~max_samples."""
+    def band_rows(self, max_samples: int = 1 << 17) -> list:
+        """(row0, row1) texel-row ranges covering the map, each of at most ~max_samples samples."""
         rows = max(1, max_samples // max(1, self.sample_cols * self.n))
-        for row0 in range(0, self.height, rows):
-            row1 = min(self.height, row0 + rows)
-            yield row0, row1, self.band(row0, row1)
+        return [(row0, min(self.height, row0 + rows)) for row0 in range(0, self.height, rows)]
 
 
 def _ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:

@@ -20,6 +20,7 @@ Contract
 
 from __future__ import annotations
 
+import contextlib
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -27,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .interp import CornerTable, normalised
+from .load import bounding_diagonal, load_mesh
 
 _CHUNK = 1 << 15
 _MAX_BACKFACE_SKIPS = 8
@@ -62,7 +64,7 @@ class HighScene:
         self.normal_table = None if vertex_normals is None else CornerTable(self.faces, n=vertex_normals)
         self.scene = rtcore_scene.EmbreeScene(robust=True)
         TriangleMesh(self.scene, self.vertices.astype(np.float32), self.faces.astype(np.int32))
-        diag = float(np.linalg.norm(np.ptp(self.vertices, axis=0)))
+        diag = bounding_diagonal(self.vertices)
         self.diagonal = diag if diag > 0 else 1.0
         # Step past a rejected back face by a few float32 ulps of the scene's size.
         self._step = 1e-6 * self.diagonal
@@ -122,18 +124,11 @@ class HighScene:
 
         starts = range(0, n, _CHUNK)
         threads = threads or default_threads()
-        if threads == 1 or n <= _CHUNK:
-            done = map(work, starts)
-        else:
-            pool = ThreadPoolExecutor(max_workers=threads)
-            done = pool.map(work, starts)
-        try:
-            for count in done:
+        serial = threads == 1 or n <= _CHUNK
+        with contextlib.nullcontext() if serial else ThreadPoolExecutor(threads) as pool:
+            for count in (map(work, starts) if serial else pool.map(work, starts)):
                 if progress is not None:
                     progress(count)
-        finally:
-            if threads != 1 and n > _CHUNK:
-                pool.shutdown()
         return Hits(face=face, bary=bary.T, t=t)
 
     def interpolate_normals(self, face: np.ndarray, bary: np.ndarray) -> np.ndarray:
@@ -145,6 +140,4 @@ class HighScene:
 
 def prepare_high(high) -> HighScene:
     """Load ``high`` (path or trimesh mesh) and build its Embree scene and BVH once."""
-    from .load import load_mesh
-
     return HighScene.from_mesh(load_mesh(high, "high")).commit()

@@ -30,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from .interp import CornerTable, dot, normalised
-from .load import average_by_position
+from .load import average_by_position, bounding_diagonal
 
 RAY_NORMAL_MODES = ("averaged", "mesh")
 
@@ -64,14 +64,14 @@ def auto_ray_distance(scene, low, normals, count: int = 4000, threads=None, seed
     """(distance, fraction of probes that found the high) for the ray setup above."""
     rng = np.random.default_rng(seed)
     p, n = _probe_points(low, normals, count, rng)
-    diag = float(np.linalg.norm(np.ptp(np.concatenate([np.asarray(low.vertices), scene.vertices]), axis=0)))
+    diag = bounding_diagonal(low.vertices, scene.vertices)
     reach = 0.25 * diag
     best = np.full(len(p), np.inf)
     for sign in (1.0, -1.0):
         hits = scene.intersect(p, sign * n, reach, keep_backfaces=True, threads=threads)
         best = np.where(hits.hit, np.minimum(best, hits.t), best)
     found = np.isfinite(best)
-    floor = 1e-3 * float(np.linalg.norm(np.ptp(np.asarray(low.vertices), axis=0)))
+    floor = 1e-3 * bounding_diagonal(low.vertices)
     if not found.any():
         return max(floor, 0.01 * diag), 0.0
     # The 99th percentile, not the max: a few far outliers (concave spots) would push every
@@ -93,8 +93,7 @@ class RaySetup:
         self.has_cage = cage is not None
         self.distance = float(distance)
         # The second try reaches past the ray distance: misses are where d was too short.
-        self.retry_reach = max(2.0 * self.distance,
-                               0.25 * float(np.linalg.norm(np.ptp(np.asarray(low.vertices), axis=0))))
+        self.retry_reach = max(2.0 * self.distance, 0.25 * bounding_diagonal(low.vertices))
 
     def rays(self, face, bary) -> dict:
         """Channel-major p, n, origin, direction (3, N), tmax (N,) and the extras."""
