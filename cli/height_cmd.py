@@ -42,21 +42,20 @@ def _out_png(path):
 
 def run_height2normal(args) -> int:
     from meshbake.encode import vectors_to_rgb
-    from meshbake.heightmap import height_to_normal
-    from meshbake.pngio import read_png, to_luminance, write_png
+    from meshbake.heightmap import height_to_normal, read_height_map
+    from meshbake.pngio import write_png
 
     _out_png(args.out)
     if not np.isfinite(args.strength):
         raise UsageError(f"--strength must be a finite number, got {args.strength}")
-    img, meta = read_png(args.height)
-    if img.ndim == 3:
-        info(args, f"warning: {args.height}: colour image converted to luminance")
-        img = to_luminance(img)
+    img, _, notes = read_height_map(args.height)
+    for note in notes:
+        info(args, f"warning: {note}")
     n = height_to_normal(img, strength=args.strength, filter=args.filter, wrap=args.wrap,
                          convention=args.normal_convention)
     # height_to_normal already applied the convention; encode without flipping again.
     write_png(args.out, vectors_to_rgb(n, "opengl"), bit_depth=args.bit_depth)
-    info(args, f"wrote {args.out} ({img.shape[1]}x{img.shape[0]}, {meta['bit_depth']}-bit input)")
+    info(args, f"wrote {args.out} ({img.shape[1]}x{img.shape[0]})")
     return 0
 
 

@@ -28,45 +28,17 @@ Contract
 
 from __future__ import annotations
 
-import os
 
 import numpy as np
 import trimesh
 
 from . import memory
 from .errors import InputError, UsageError
+from .heightmap import read_height_map
 from .load import average_by_position, load_mesh, position_groups, smooth_normals
 from .subdivide import SCHEMES, levels_for_edge_length, loop_positions, midpoint_level
 
 _BYTES_PER_FACE = 220  # measured peak of a midpoint level per output face (float64 + indices + temps)
-
-
-def load_height(height, height_range=None):
-    """(values in [0, 1] as (H, W) float64, (min, max) or None, warnings)."""
-    from .pngio import read_png, to_luminance
-
-    notes = []
-    if isinstance(height, np.ndarray):
-        img = np.asarray(height, dtype=np.float64)
-        text = {}
-        name = "height array"
-    else:
-        img, info = read_png(height)
-        text = info["text"]
-        name = os.path.basename(os.fspath(height))
-    if img.ndim == 3:
-        notes.append(f"{name}: colour height map converted to luminance")
-        img = to_luminance(img)
-    if img.ndim != 2 or min(img.shape) < 1:
-        raise InputError(f"{name}: height map must be a 2-D image, got shape {img.shape}")
-    if not np.isfinite(img).all():
-        raise InputError(f"{name}: height map has NaN or infinite values")
-    if height_range is None and "meshbake:height_min" in text and "meshbake:height_max" in text:
-        try:
-            height_range = (float(text["meshbake:height_min"]), float(text["meshbake:height_max"]))
-        except ValueError:
-            raise InputError(f"{name}: unreadable meshbake:height_min/max text chunks") from None
-    return img, height_range, notes
 
 
 def sample_bilinear(img: np.ndarray, uv: np.ndarray) -> np.ndarray:
@@ -133,7 +105,7 @@ def displace(mesh, height, scale=None, midlevel=None, subdivisions=None, max_edg
         name = mesh.metadata.get("name", "mesh")
         raise InputError(f"{name}: has no UVs to sample the height map at (bake it with `meshbake bake`, "
                          "which unwraps it, or unwrap it first)")
-    img, height_range, msgs = load_height(height, height_range)
+    img, height_range, msgs = read_height_map(height, height_range)
     if notes is not None:
         notes.extend(msgs)
     levels = _levels(mesh, subdivisions, max_edge_length)

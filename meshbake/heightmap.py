@@ -14,6 +14,9 @@ Contract
   neighbouring rows (columns), so all three agree on smooth input.
 - Edges: clamp (the edge texel repeats) by default; ``wrap`` for tileable maps.
 - ``convention="directx"`` flips green (y), as for baked maps.
+- ``read_height_map(path_or_array)`` reads a height map for any tool: colour
+  becomes luminance with a warning, and a baked map's physical range comes from
+  its ``meshbake:height_min/max`` text chunks.
 - ``normal_to_height(normals, wrap=False) -> (H, W)`` integrates a normal map
   back to heights in "strength 1" units (the inverse of ``height_to_normal``
   with a = 1) by least squares in the Fourier domain (Frankot-Chellappa, with
@@ -24,7 +27,11 @@ Contract
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
+
+from .errors import InputError
 
 FILTERS = {"central": None, "sobel": (1.0, 2.0, 1.0), "scharr": (3.0, 10.0, 3.0)}
 
@@ -84,6 +91,40 @@ def height_to_normal(height, strength: float = 1.0, filter: str = "central", wra
     np.multiply(ny, inv, out=out[..., 1])
     out[..., 2] = inv
     return out
+
+
+def height_range_from_text(text: dict, name: str):
+    """(min, max) in object units from a baked PNG's meshbake:height_min/max chunks, or None."""
+    if "meshbake:height_min" not in text or "meshbake:height_max" not in text:
+        return None
+    try:
+        return float(text["meshbake:height_min"]), float(text["meshbake:height_max"])
+    except ValueError:
+        raise InputError(f"{name}: unreadable meshbake:height_min/max text chunks") from None
+
+
+def read_height_map(height, height_range=None):
+    """A height map path or array -> ((H, W) values in [0, 1], (min, max) or None, warnings).
+
+    Colour images are converted to luminance (with a warning); a baked map's range comes
+    from its text chunks unless ``height_range`` is given.
+    """
+    from .pngio import read_png, to_luminance
+
+    notes = []
+    if isinstance(height, np.ndarray):
+        img, text, name = np.asarray(height, dtype=np.float64), {}, "height array"
+    else:
+        img, info = read_png(height)
+        text, name = info["text"], os.path.basename(os.fspath(height))
+    if img.ndim == 3:
+        notes.append(f"{name}: colour height map converted to luminance")
+        img = to_luminance(img)
+    if img.ndim != 2 or min(img.shape) < 1:
+        raise InputError(f"{name}: height map must be a 2-D image, got shape {img.shape}")
+    if not np.isfinite(img).all():
+        raise InputError(f"{name}: height map has NaN or infinite values")
+    return img, height_range if height_range is not None else height_range_from_text(text, name), notes
 
 
 def normal_to_height(normals, wrap: bool = False, convention: str = "opengl") -> np.ndarray:

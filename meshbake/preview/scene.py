@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError, UsageError
+from ..heightmap import height_range_from_text
 
 WELSH_SCALE = 0.04  # Welsh's s (texture units); b = -s / 2, i.e. mid = 0.5
 NEEDS_UV = {"normal", "bump", "parallax", "pom", "displacement"}
@@ -187,11 +188,8 @@ def load_map(source, role: str, channels: int) -> Map:
 
 def _set_height(scene: Scene, source, height_range, height_scale) -> None:
     m = scene.height_map = load_map(source, "height map", channels=1)
-    if height_range is None and "meshbake:height_min" in m.text and "meshbake:height_max" in m.text:
-        try:
-            height_range = (float(m.text["meshbake:height_min"]), float(m.text["meshbake:height_max"]))
-        except ValueError:
-            raise InputError(f"{m.name}: unreadable meshbake:height_min/max text chunks") from None
+    if height_range is None:
+        height_range = height_range_from_text(m.text, m.name)
     if height_range is not None:
         lo, hi = (float(x) for x in height_range)
         span = hi - lo
