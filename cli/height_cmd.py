@@ -62,6 +62,7 @@ def run_height2normal(args) -> int:
 def run_normal2height(args) -> int:
     from meshbake.encode import rgb_to_vectors
     from meshbake.heightmap import normal_to_height
+    from meshbake.output import height_image
     from meshbake.pngio import read_png, write_png
 
     _out_png(args.out)
@@ -70,7 +71,7 @@ def run_normal2height(args) -> int:
         raise UsageError(f"{args.normal}: a normal map needs RGB channels")
     h = normal_to_height(rgb_to_vectors(rgb, "opengl"), wrap=args.wrap, convention=args.normal_convention)
     lo, hi = float(h.min()), float(h.max())
-    img = (h - lo) / (hi - lo) if hi > lo else np.zeros_like(h)
-    write_png(args.out, img, bit_depth=16, text={"meshbake:height_min": repr(lo), "meshbake:height_max": repr(hi)})
+    img, text = height_image(h, lo, hi)
+    write_png(args.out, img, bit_depth=16, text=text)
     info(args, f"wrote {args.out} (height range {hi - lo:.4g} texel units)")
     return 0

@@ -21,10 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import write_text
+from .atomic import write_bytes, write_text
 from .encode import vectors_to_rgb
 from .gltf import write_glb
-from .pngio import encode_png, write_png
+from .pngio import encode_png
 
 FILE_SUFFIX = {"normal": "_normal.png", "object_normal": "_normal_object.png",
                "height": "_height.png", "misses": "_misses.png"}
@@ -46,18 +46,30 @@ def map_image(result, name: str, convention: str | None = None) -> tuple:
         return vectors_to_rgb(m, "opengl"), s.bit_depth, None
     if name == "height":
         info = result.report["maps"]["height"]
-        lo, hi = info["min"], info["max"]
-        img = (m - lo) / (hi - lo) if hi > lo else np.zeros_like(m)
-        text = {"meshbake:height_min": repr(lo), "meshbake:height_max": repr(hi)}
-        return np.clip(img, 0.0, 1.0), 16, text
+        img, text = height_image(m, info["min"], info["max"])
+        return img, 16, text
     return m, 8, None
 
 
-def _glb_texture(result) -> bytes:
-    if "normal" not in result.maps:
-        return None
-    img, bits, _ = map_image(result, "normal", "opengl")
-    return encode_png(img, bit_depth=bits)
+def height_image(height: np.ndarray, lo: float, hi: float) -> tuple:
+    """Heights -> ([0, 1] image over [lo, hi], the meshbake:height_min/max text chunks)."""
+    img = (height - lo) / (hi - lo) if hi > lo else np.zeros_like(height)
+    return np.clip(img, 0.0, 1.0), {"meshbake:height_min": repr(float(lo)), "meshbake:height_max": repr(float(hi))}
+
+
+def _encoded_maps(result) -> dict:
+    """{name: PNG bytes}, plus "glb_normal": the GLB's OpenGL-convention map (shared when it is the same)."""
+    out = {}
+    for name in result.maps:
+        img, bits, text = map_image(result, name)
+        out[name] = encode_png(img, bit_depth=bits, text=text)
+    if "normal" in result.maps:
+        if result.settings.normal_convention == "opengl":
+            out["glb_normal"] = out["normal"]
+        else:
+            img, bits, _ = map_image(result, "normal", "opengl")
+            out["glb_normal"] = encode_png(img, bit_depth=bits)
+    return out
 
 
 def save_result(result, out_dir, stem: str = "bake") -> dict:
@@ -65,14 +77,14 @@ def save_result(result, out_dir, stem: str = "bake") -> dict:
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     files = {}
+    encoded = _encoded_maps(result)
     for name in result.maps:
-        img, bits, text = map_image(result, name)
-        path = write_png(out / f"{stem}{FILE_SUFFIX[name]}", img, bit_depth=bits, text=text)
+        path = write_bytes(out / f"{stem}{FILE_SUFFIX[name]}", encoded[name])
         files[name] = path
         result.report["maps"].setdefault(name, {})["file"] = path.name
     low = result.low
     glb = write_glb(out / f"{stem}.glb", low.vertices, low.vertex_normals, low.visual.uv,
-                    result.tangents, low.faces, normal_texture_png=_glb_texture(result), name=stem)
+                    result.tangents, low.faces, normal_texture_png=encoded.get("glb_normal"), name=stem)
     files["glb"] = glb
     result.report["glb"] = glb.name
     result.report["timings_s"]["write"] = round(time.perf_counter() - t0, 4)
