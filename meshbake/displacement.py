@@ -35,8 +35,10 @@ import trimesh
 from . import memory
 from .errors import InputError, UsageError
 from .heightmap import read_height_map
-from .load import average_by_position, load_mesh, position_groups, smooth_normals
-from .subdivide import SCHEMES, levels_for_edge_length, loop_positions, midpoint_level
+from .interp import normalised
+from .load import load_mesh, position_groups, smooth_normals
+from .rays import ray_normals
+from .subdivide import SCHEMES, levels_for_edge_length, subdivide
 
 _BYTES_PER_FACE = 220  # measured peak of a midpoint level per output face (float64 + indices + temps)
 
@@ -110,31 +112,16 @@ def displace(mesh, height, scale=None, midlevel=None, subdivisions=None, max_edg
         notes.extend(msgs)
     levels = _levels(mesh, subdivisions, max_edge_length)
     _check_memory(len(mesh.faces), levels)
-    # Directions: the bake's ray normals (pooled by position), carried through subdivision.
-    directions = average_by_position(np.asarray(mesh.vertices), np.arange(len(mesh.vertices)),
-                                     np.asarray(mesh.vertex_normals))
-    v, f, t, d = _subdivide_with(mesh.vertices, mesh.faces, np.asarray(uv, dtype=np.float64), directions,
-                                 levels, scheme)
+    # Directions: the bake's ray normals, interpolated through subdivision like the UVs.
+    carried = np.column_stack([np.asarray(uv, dtype=np.float64), ray_normals(mesh, "averaged")])
+    v, f, carried = subdivide(mesh.vertices, mesh.faces, carried, levels, scheme)
+    t, d = carried[:, :2], carried[:, 2:]
     group, first = position_groups(v, return_first=True)
     amount = _distance(sample_bilinear(img, t), scale, midlevel, height_range)
     # One displacement per position: seams and split normals move together.
     amount = np.bincount(group, weights=amount)[group] / np.bincount(group)[group]
-    d = d / np.linalg.norm(d, axis=1, keepdims=True)
-    d = d[first][group]
+    d = normalised(d, axis=-1)[first][group]
     out_v = v + amount[:, None] * d
     out = trimesh.Trimesh(out_v, f, process=False, visual=trimesh.visual.TextureVisuals(uv=t))
     out.vertex_normals = smooth_normals(out_v, f, group)  # positions moved together: same groups
     return out
-
-
-def _subdivide_with(vertices, faces, uv, directions, levels, scheme):
-    """Subdivide, carrying the displacement directions like UVs (linear per level)."""
-    v = np.asarray(vertices, dtype=np.float64)
-    f = np.asarray(faces, dtype=np.int64)
-    t, d = uv, directions
-    for _ in range(levels):
-        nv, nf, packed, edges = midpoint_level(v, f, np.column_stack([t, d]))
-        if scheme == "loop":
-            nv = loop_positions(v, f, edges)
-        v, f, t, d = nv, nf, packed[:, :2], packed[:, 2:]
-    return v, f, t, d

@@ -3,7 +3,8 @@
 Contract
 - ``subdivide(vertices, faces, uv, levels, scheme)`` -> (vertices, faces, uv):
   each level splits every triangle into four at its edge midpoints.
-  UVs are interpolated linearly per face corner, so UV seams stay seams.
+  UVs are interpolated linearly per face corner, so UV seams stay seams; ``uv``
+  may carry any number of columns (displacement carries its directions there).
 - "midpoint" keeps every new vertex on the original facets (the surface a
   height map baked from those facets measures from).
 - "loop" moves vertices by Loop's rules (Warren's weights; boundary edges
