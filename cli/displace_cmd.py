@@ -8,9 +8,6 @@ from meshbake.errors import UsageError
 
 from .common import add_common, info
 
-FORMATS = (".obj", ".ply", ".glb")
-
-
 def add_parser(sub) -> None:
     p = sub.add_parser("displace", help="subdivide a mesh and displace it by a height map",
                        description="Subdivide MESH, then move each vertex along its smooth normal by the height "
@@ -39,8 +36,10 @@ def run(args) -> int:
     from meshbake.displacement import displace
     from meshbake.export import write_mesh
 
+    from meshbake.export import FORMATS
+
     out = Path(args.out)
-    if out.suffix.lower() not in FORMATS:
+    if out.suffix.lower() not in FORMATS:  # before the work, not after it
         raise UsageError(f"{out}: output format must be one of {', '.join(FORMATS)}")
     t0 = time.perf_counter()
     notes = []

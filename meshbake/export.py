@@ -12,6 +12,9 @@ from .atomic import write_bytes
 from .errors import UsageError
 
 
+FORMATS = (".obj", ".ply", ".glb")
+
+
 def write_mesh(path, mesh) -> Path:
     path = Path(path)
     ext = path.suffix.lower()
@@ -27,5 +30,5 @@ def write_mesh(path, mesh) -> Path:
         data = mesh.export(file_type="obj", include_normals=True, include_texture=True, write_texture=False)
         data = data.encode() if isinstance(data, str) else data
     else:
-        raise UsageError(f"{path}: unsupported output format {ext!r} (use .obj, .ply or .glb)")
+        raise UsageError(f"{path}: unsupported output format {ext!r} (use {', '.join(FORMATS)})")
     return write_bytes(path, data)
