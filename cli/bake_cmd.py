@@ -28,13 +28,16 @@ def add_bake_options(p) -> None:
                    help="ray directions: normals averaged over vertices sharing a position (default) or as is")
     p.add_argument("--keep-backfaces", action="store_true", help="accept hits on back faces of HIGH")
     p.add_argument("--threads", type=int, default=None, metavar="N", help="threads (default: all cores)")
+    p.add_argument("--unwrap-timeout", type=float, default=300.0, metavar="S",
+                   help="seconds xatlas may take to unwrap LOW before the bake fails (default 300)")
 
 
 def bake_kwargs(args) -> dict:
     return dict(size=args.size, samples=args.samples, maps=args.maps, ray_distance=args.ray_distance,
                 cage=args.cage, padding=args.padding, normal_convention=args.normal_convention,
                 bit_depth=args.bit_depth, unwrap=args.unwrap, threads=args.threads,
-                ray_normals=args.ray_normals, keep_backfaces=args.keep_backfaces)
+                ray_normals=args.ray_normals, keep_backfaces=args.keep_backfaces,
+                unwrap_timeout=args.unwrap_timeout)
 
 
 def add_parser(sub) -> None:
@@ -49,12 +52,24 @@ def add_parser(sub) -> None:
     p.set_defaults(run=run)
 
 
+def check_paths(args, stem: str) -> None:
+    """Before any work: -o is a folder, and no output would overwrite an input."""
+    from meshbake.output import output_files
+    from meshbake.paths import check_output_folder, check_outputs
+    from meshbake.pipeline import normalise_maps
+
+    check_output_folder(args.out)
+    check_outputs(output_files(args.out, stem, normalise_maps(args.maps)).values(), [args.high, args.low, args.cage])
+
+
 def run(args) -> int:
     from meshbake import bake
     from meshbake.output import stem_of
 
+    stem = stem_of(args.low)
+    check_paths(args, stem)
     result = bake(args.high, args.low, progress=show_progress(args), **bake_kwargs(args))
-    files = result.save(args.out, stem=stem_of(args.low))
+    files = result.save(args.out, stem=stem)
     r = result.report
     for w in r["warnings"]:
         info(args, f"warning: {w}")

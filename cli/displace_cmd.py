@@ -37,10 +37,12 @@ def run(args) -> int:
     from meshbake.export import write_mesh
 
     from meshbake.export import FORMATS
+    from meshbake.paths import check_outputs
 
     out = Path(args.out)
     if out.suffix.lower() not in FORMATS:  # before the work, not after it
         raise UsageError(f"{out}: output format must be one of {', '.join(FORMATS)}")
+    check_outputs([out], [args.mesh, args.height])
     t0 = time.perf_counter()
     notes = []
     mesh = displace(args.mesh, args.height, scale=args.scale, midlevel=args.midlevel,

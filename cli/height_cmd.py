@@ -35,9 +35,12 @@ def add_parser(sub) -> None:
     q.set_defaults(run=run_normal2height)
 
 
-def _out_png(path):
+def _out_png(path, source):
+    from meshbake.paths import check_outputs
+
     if not str(path).lower().endswith(".png"):
         raise UsageError(f"{path}: output must be a .png file")
+    check_outputs([path], [source])
 
 
 def run_height2normal(args) -> int:
@@ -45,7 +48,7 @@ def run_height2normal(args) -> int:
     from meshbake.heightmap import height_to_normal, read_height_map
     from meshbake.pngio import write_png
 
-    _out_png(args.out)
+    _out_png(args.out, args.height)
     if not np.isfinite(args.strength):
         raise UsageError(f"--strength must be a finite number, got {args.strength}")
     img, _, notes = read_height_map(args.height)
@@ -65,7 +68,7 @@ def run_normal2height(args) -> int:
     from meshbake.output import height_image
     from meshbake.pngio import read_png, write_png
 
-    _out_png(args.out)
+    _out_png(args.out, args.normal)
     rgb, _ = read_png(args.normal)
     if rgb.ndim != 3:
         raise UsageError(f"{args.normal}: a normal map needs RGB channels")

@@ -25,6 +25,7 @@ import trimesh
 
 from .errors import InputError
 from .interp import normalised, scatter_sum
+from .paths import regular_file
 
 SUPPORTED = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
 
@@ -45,15 +46,16 @@ def load_mesh(source, role: str = "mesh") -> trimesh.Trimesh:
 
 
 def _read(path: Path):
-    if not path.exists():
-        raise InputError(f"{path}: no such file")
-    if path.is_dir():
-        raise InputError(f"{path}: is a folder, not a mesh file")
+    regular_file(path, "mesh file")  # a FIFO or device could block the read forever
     if path.stat().st_size == 0:
         raise InputError(f"{path}: file is empty")
     ext = path.suffix.lower()
     if ext not in SUPPORTED:
         raise InputError(f"{path}: unsupported mesh format '{ext}' (use {', '.join(SUPPORTED)})")
+    if ext in (".gltf", ".glb"):
+        return _gltf_scene(path)
+    if ext == ".stl":
+        _check_binary_stl(path)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -62,6 +64,39 @@ def _read(path: Path):
             return trimesh.load(str(path), process=False)
     except Exception as exc:  # trimesh raises many types on garbage input
         raise InputError(f"{path}: could not read mesh ({_short(exc)})") from exc
+
+
+def _gltf_scene(path: Path):
+    """meshbake's own strict glTF reader (trimesh drops UVs without a material and ignores sparse data)."""
+    from .gltf_read import read_gltf
+
+    parts = read_gltf(path)
+    if not parts:
+        raise InputError(f"{path.name}: mesh has no faces")
+    meshes = [_make(p.vertices, p.faces, p.uv, p.normals) for p in parts]
+    if len(meshes) > 1:
+        warnings.warn(f"{path.name}: scene with {len(meshes)} meshes merged into one", stacklevel=3)
+    return _concatenate(meshes)
+
+
+def _check_binary_stl(path: Path) -> None:
+    """A binary STL is 84 bytes + 50 per triangle: say so when the file is cut short."""
+    size = path.stat().st_size
+    with open(path, "rb") as f:
+        head = f.read(84)
+    if head[:5].lower() == b"solid" and b"facet" in _peek(path, 4096):
+        return  # ASCII STL: trimesh parses it
+    if len(head) < 84:
+        raise InputError(f"{path}: truncated binary STL ({size} bytes, the header alone is 84)")
+    count = int.from_bytes(head[80:84], "little")
+    if size < 84 + 50 * count:
+        raise InputError(f"{path}: truncated binary STL (declares {count} triangles, "
+                         f"the file holds {(size - 84) // 50})")
+
+
+def _peek(path: Path, n: int) -> bytes:
+    with open(path, "rb") as f:
+        return f.read(n)
 
 
 def _short(exc: Exception) -> str:

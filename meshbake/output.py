@@ -21,9 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import write_bytes, write_text
+from .atomic import ensure_folder, write_bytes, write_text
 from .encode import vectors_to_rgb
 from .gltf import write_glb
+from .paths import check_outputs, output_stem
 from .pngio import encode_png
 
 FILE_SUFFIX = {"normal": "_normal.png", "object_normal": "_normal_object.png",
@@ -34,6 +35,16 @@ def stem_of(path) -> str:
     """LOW's file name without extension and without a trailing ``_low``."""
     stem = Path(str(path)).stem
     return stem[:-4] if stem.lower().endswith("_low") and len(stem) > 4 else stem
+
+
+def output_files(out_dir, stem: str, maps) -> dict:
+    """{name: path} of every file ``save_result`` writes for these maps (checked before any work)."""
+    out = Path(out_dir)
+    stem = output_stem(stem)
+    files = {name: out / f"{stem}{FILE_SUFFIX[name]}" for name in maps}
+    files["glb"] = out / f"{stem}.glb"
+    files["report"] = out / f"{stem}_report.json"
+    return files
 
 
 def map_image(result, name: str, convention: str | None = None) -> tuple:
@@ -73,22 +84,23 @@ def _encoded_maps(result) -> dict:
 
 
 def save_result(result, out_dir, stem: str = "bake") -> dict:
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    planned = output_files(out_dir, stem, result.maps)
+    check_outputs(planned.values(), result.inputs)
+    out = ensure_folder(out_dir)
     t0 = time.perf_counter()
     files = {}
     encoded = _encoded_maps(result)
     for name in result.maps:
-        path = write_bytes(out / f"{stem}{FILE_SUFFIX[name]}", encoded[name])
+        path = write_bytes(planned[name], encoded[name])
         files[name] = path
         result.report["maps"].setdefault(name, {})["file"] = path.name
     low = result.low
-    glb = write_glb(out / f"{stem}.glb", low.vertices, low.vertex_normals, low.visual.uv,
+    glb = write_glb(planned["glb"], low.vertices, low.vertex_normals, low.visual.uv,
                     result.tangents, low.faces, normal_texture_png=encoded.get("glb_normal"), name=stem)
     files["glb"] = glb
     result.report["glb"] = glb.name
     result.report["timings_s"]["write"] = round(time.perf_counter() - t0, 4)
-    report_path = out / f"{stem}_report.json"
+    report_path = planned["report"]
     write_text(report_path, json.dumps(result.report, indent=2, default=_jsonable) + "\n")
     files["report"] = report_path
     return files

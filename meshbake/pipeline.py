@@ -20,6 +20,7 @@ Contract
 from __future__ import annotations
 
 import contextlib
+import os
 import threading
 import time
 import warnings
@@ -28,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import memory
+from . import memory, validate
 from .encode import check_convention, to_tangent_space
 from .errors import InputError, MeshbakeError, UsageError
 from .load import load_mesh
@@ -66,6 +67,11 @@ class BakeSettings:
         return d
 
 
+MAX_PADDING = 1024
+MAX_THREADS = 256
+MAX_UNWRAP_TIMEOUT = 86400.0
+
+
 def parse_size(size) -> tuple:
     """N, (W, H), "N" or "WxH" -> (W, H), validated."""
     if isinstance(size, str):
@@ -75,11 +81,11 @@ def parse_size(size) -> tuple:
         except ValueError:
             raise UsageError(f"--size: expected N or WxH, got {size!r}") from None
         size = vals[0] if len(vals) == 1 else tuple(vals)
-    if np.isscalar(size):
+    if isinstance(size, (int, np.integer)) and not isinstance(size, bool):
         size = (size, size)
-    if len(size) != 2:
+    if not isinstance(size, (tuple, list)) or len(size) != 2:
         raise UsageError(f"size: expected N or WxH, got {size!r}")
-    w, h = (int(s) for s in size)
+    w, h = (validate.integer("size", s) for s in size)
     if not (0 < w <= MAX_SIZE and 0 < h <= MAX_SIZE):
         raise UsageError(f"size {w}x{h} out of range: each side must be 1 to {MAX_SIZE}")
     return w, h
@@ -88,6 +94,8 @@ def parse_size(size) -> tuple:
 def normalise_maps(maps) -> tuple:
     if isinstance(maps, str):
         maps = [m for m in maps.split(",") if m.strip()]
+    if not isinstance(maps, (list, tuple)) or not all(isinstance(m, str) for m in maps):
+        raise UsageError(f"maps must be a comma list or a list of map names, got {maps!r}")
     out = []
     for m in maps:
         key = m.strip().replace("-", "_")
@@ -104,23 +112,25 @@ def make_settings(**kw) -> BakeSettings:
     s = BakeSettings(**kw)
     s.size = parse_size(s.size)
     s.maps = normalise_maps(s.maps)
+    s.samples = validate.integer("samples", s.samples)
     if s.samples not in VALID_SAMPLES:
         raise UsageError(f"samples must be one of {', '.join(map(str, VALID_SAMPLES))}, got {s.samples}")
+    s.bit_depth = validate.integer("bit depth", s.bit_depth)
     if s.bit_depth not in (8, 16):
         raise UsageError(f"bit depth must be 8 or 16, got {s.bit_depth}")
-    if s.padding < 0:
-        raise UsageError(f"padding must be >= 0, got {s.padding}")
-    if s.unwrap not in UNWRAP_MODES:
-        raise UsageError(f"unwrap must be auto, always or never, got {s.unwrap!r}")
-    if s.ray_normals not in RAY_NORMAL_MODES:
-        raise UsageError(f"ray normals must be averaged or mesh, got {s.ray_normals!r}")
-    if s.ray_distance is not None and not (np.isfinite(s.ray_distance) and s.ray_distance > 0):
-        raise UsageError(f"ray distance must be a positive number, got {s.ray_distance}")
-    if s.threads is not None and s.threads < 1:
-        raise UsageError(f"threads must be >= 1, got {s.threads}")
+    s.padding = validate.integer("padding", s.padding, 0, MAX_PADDING)
+    validate.choice("unwrap", s.unwrap, UNWRAP_MODES)
+    validate.choice("ray normals", s.ray_normals, RAY_NORMAL_MODES)
+    if s.ray_distance is not None:
+        s.ray_distance = validate.number("ray distance", s.ray_distance, hi=validate.LIMIT, positive=True)
+    if s.threads is not None:
+        s.threads = validate.integer("threads", s.threads, 1, MAX_THREADS)
+    if not isinstance(s.keep_backfaces, bool):
+        raise UsageError(f"keep_backfaces must be True or False, got {s.keep_backfaces!r}")
+    s.unwrap_timeout = validate.number("unwrap timeout", s.unwrap_timeout, hi=MAX_UNWRAP_TIMEOUT, positive=True)
     try:
         check_convention(s.normal_convention)
-    except ValueError as exc:
+    except (ValueError, TypeError) as exc:
         raise UsageError(str(exc)) from None
     return s
 
@@ -133,6 +143,7 @@ class BakeResult:
     report: dict
     valid: np.ndarray  # (H, W) texels holding baked (or padded) data
     settings: BakeSettings = field(default_factory=BakeSettings)
+    inputs: tuple = ()  # the input file paths, which save() never overwrites
 
     def save(self, out_dir, stem: str | None = None) -> dict:
         """Write the maps, the GLB and the report into ``out_dir``; returns {name: path}."""
@@ -275,6 +286,10 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
          padding=16, normal_convention="opengl", bit_depth=8, unwrap="auto", threads=None,
          ray_normals="averaged", keep_backfaces=False, progress=None, unwrap_timeout=300.0) -> BakeResult:
     """Bake maps from ``high`` onto ``low``; see the module contract."""
+    validate.mesh_source("high", high, extra=(HighScene,))
+    validate.mesh_source("low", low)
+    if cage is not None:
+        validate.mesh_source("cage", cage)
     settings = make_settings(size=size, samples=samples, maps=maps, ray_distance=ray_distance, padding=padding,
                              normal_convention=normal_convention, bit_depth=bit_depth, unwrap=unwrap,
                              threads=threads, ray_normals=ray_normals, keep_backfaces=keep_backfaces,
@@ -317,6 +332,7 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
     result = finish(acc, baker, rasteriser, settings, low_mesh, frames, timer, warn, start,
                     distance=distance, distance_source=source, high_mesh=high_mesh)
     result.report["low"]["stem"] = _stem(low)
+    result.inputs = tuple(p for p in (getattr(high, "path", high), low, cage) if isinstance(p, (str, os.PathLike)))
     return result
 
 

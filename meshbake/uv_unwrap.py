@@ -40,7 +40,7 @@ charts never overlap, so charts are >= ``2 p`` atlas texels apart (Chebyshev), i
 min(width, height) / R`` (expects s >= 0.7 k, true for most meshes measured) and, while
 ``2 p s < padding``, raise ``p`` and re-pack the same charts from their UVs (packing
 only, no re-charting: ~0.05-0.1 s).  Result: charts are separated by at least
-``padding`` texels of the final texture in both axes.  ChartOptions are xatlas defaults
+``min(padding, MAX_CHART_GAP)`` texels of the final texture in both axes.  ChartOptions are xatlas defaults
 (``max_iterations`` is already 1, the fastest); ``bruteForce`` is off.  Charts may come out
 mirrored (xatlas "rotates" charts by swapping u and v, and its planar/ortho projections pick
 either handedness); orientation is consistent inside each chart, so tangent frames need a
@@ -72,6 +72,9 @@ from .errors import InputError, MeshbakeError, UsageError
 
 UNWRAP_MODES = ("auto", "always", "never")
 PACK_MAX_RES = 1024  # see "Packing" above
+# xatlas's packing time grows steeply with its padding (minutes at 256): charts are separated by
+# at most this many texels; a larger --padding still dilates that far into the empty texels.
+MAX_CHART_GAP = 32
 
 # Runs in the child.  Reads a JSON header line + raw arrays on stdin, writes a JSON header
 # line + raw arrays on stdout.  Kept import-light on purpose: start-up time is the floor of
@@ -167,7 +170,7 @@ def _run_worker(header: dict, payload: bytes, timeout: float, n_faces: int):
         proc.communicate()  # reap: no zombie, pipes closed
         raise MeshbakeError(
             f"xatlas did not finish within {timeout:g} s while unwrapping {n_faces} faces; "
-            f"{hint}, or raise the unwrap timeout") from None
+            f"{hint}, or raise --unwrap-timeout") from None
     except BaseException:  # e.g. KeyboardInterrupt: never leave the child running
         proc.kill()
         proc.wait()
@@ -190,9 +193,11 @@ def unwrap(mesh, size=(1024, 1024), padding: int = 16, timeout: float = 120.0,
     """UV-unwrap ``mesh`` with xatlas in a child process; see the module docstring."""
     import trimesh  # lazy: keeps `import meshbake.uv_unwrap` cheap for the CLI
 
-    width, height = (int(s) for s in size)
-    if width < 1 or height < 1 or padding < 0:
-        raise UsageError(f"bad texture size {size!r} or padding {padding!r}")
+    from . import validate
+
+    width, height = (validate.integer("size", s, 1, 1 << 16) for s in size)
+    padding = min(validate.integer("padding", padding, 0), MAX_CHART_GAP)
+    timeout = validate.number("unwrap timeout", timeout, positive=True)
     faces = np.asarray(mesh.faces)
     verts = np.asarray(mesh.vertices)
     if len(faces) == 0:

@@ -272,23 +272,20 @@ def test_dask_executor_without_distributed_is_a_usage_error(meshes, tmp_path, mo
         batch.run(jobs, scheduler="tcp://127.0.0.1:8786")
 
 
-def test_hashes_are_reused_only_for_old_unchanged_files(meshes, tmp_path, monkeypatch):
+def test_a_change_that_keeps_size_and_mtime_still_rebakes(meshes, tmp_path):
     from meshbake.batch import state as state_mod
 
     put(meshes, tmp_path, "rock")
     files = {"high": tmp_path / "rock_high.ply", "low": tmp_path / "rock_low.obj"}
-    calls = []
-    real = state_mod.file_digest
-    monkeypatch.setattr(state_mod, "file_digest", lambda p: calls.append(p.name) or real(p))
     st = state_mod.State(tmp_path / "out")
-    st.assets["rock"] = {"inputs": st.inputs("rock", files, tmp_path)}  # just written: too recent to trust
-    st.assets["rock"] = {"inputs": st.inputs("rock", files, tmp_path)}
-    assert len(calls) == 4
-    old = time.time() - 3600
-    for p in files.values():
-        os.utime(p, (old, old))
-    st.assets["rock"] = {"inputs": st.inputs("rock", files, tmp_path)}
-    again = st.inputs("rock", files, tmp_path)
-    assert len(calls) == 6 and again == st.assets["rock"]["inputs"]
-    files["low"].write_bytes(meshes["low"] + b"# edited\n")
-    assert st.inputs("rock", files, tmp_path)["low"]["sha256"] != again["low"]["sha256"] and len(calls) == 7
+    before = st.inputs("rock", files, tmp_path)
+    low = files["low"]
+    stat = low.stat()
+    data = bytearray(low.read_bytes())
+    data[-2:-1] = b"7" if data[-2:-1] != b"7" else b"8"  # same size, other content
+    low.write_bytes(bytes(data))
+    os.utime(low, ns=(stat.st_atime_ns, stat.st_mtime_ns))
+    after = st.inputs("rock", files, tmp_path)
+    assert after["low"]["size"] == before["low"]["size"] and after["low"]["mtime_ns"] == before["low"]["mtime_ns"]
+    assert after["low"]["sha256"] != before["low"]["sha256"]
+    assert state_mod._changed_inputs(before, after) == "low changed"

@@ -10,13 +10,17 @@ Contract
   its last bake succeeded with the same input hashes, settings and meshbake
   version and all its output files still exist; otherwise the reason says
   what changed ("new", "low changed", "settings changed: size", ...).
-- Hashes are by content: touching a file without changing it rebakes
-  nothing. A file's size and mtime are kept next to its hash, and the hash is
-  reused when both are unchanged and the file was already older than
-  ``RACY_S`` seconds when it was hashed (so an edit within the same mtime
-  tick can never be mistaken for "unchanged"); a .gltf is always rehashed.
+- Hashes are by content, every run: touching a file without changing it
+  rebakes nothing, and a change that keeps size and mtime still rebakes. A
+  .gltf's hash covers exactly the buffer files the loader reads
+  (``meshbake.gltf_read.resources``); only regular files are opened.
+- The state file is input from disk and not trusted: a file of the wrong
+  shape is ignored with a note in ``State.problem`` (every asset rebakes);
+  an asset entry of the wrong shape is dropped; output paths that are not
+  relative paths inside OUT are dropped, so they are never checked,
+  deleted or rewritten.
 - ``save()`` rewrites the file atomically (``meshbake.atomic.write_text``);
-  a missing or unreadable state file means every asset is new.
+  a missing state file means every asset is new.
 """
 
 from __future__ import annotations
@@ -28,69 +32,75 @@ import time
 from pathlib import Path
 
 from meshbake.atomic import write_text
+from meshbake.paths import inside, is_regular
 
 STATE_NAME = ".meshbake-batch-state.json"
 FORMAT = 1
-RACY_S = 2.0
 _CHUNK = 1 << 20
 
 
 def file_digest(path: Path) -> str:
+    """SHA-256 of a mesh file and of the buffer files its loader reads (regular files only)."""
+    from meshbake.gltf_read import resources
+
     h = hashlib.sha256()
-    for p in [path] + _gltf_resources(path):
+    extra = resources(path) if path.suffix.lower() == ".gltf" else []
+    for p in [path] + extra:
         h.update(p.name.encode() + b"\0")
+        if not is_regular(p):  # a FIFO or device would block; the bake reports the file
+            h.update(b"<not a regular file>")
+            continue
         try:
             with open(p, "rb") as f:
                 while chunk := f.read(_CHUNK):
                     h.update(chunk)
         except OSError:
-            h.update(b"<missing>")  # the bake will report it; the hash just has to differ
+            h.update(b"<unreadable>")  # the bake will report it; the hash just has to differ
     return h.hexdigest()
 
 
-def _gltf_resources(path: Path) -> list:
-    """External files a .gltf references (buffers, images), which are part of its content."""
-    if path.suffix.lower() != ".gltf":
-        return []
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-        uris = [x.get("uri") for key in ("buffers", "images") for x in doc.get(key, [])]
-    except (OSError, ValueError, AttributeError, TypeError):
-        return []
-    from urllib.parse import unquote
-
-    return [path.parent / unquote(u) for u in uris if isinstance(u, str) and u and not u.startswith("data:")]
+def _clean_entry(entry, out: Path):
+    """An asset entry as read from disk, or None when its shape is wrong; outputs outside OUT dropped."""
+    if not isinstance(entry, dict) or not isinstance(entry.get("inputs", {}), dict):
+        return None
+    if not all(isinstance(v, dict) for v in entry.get("inputs", {}).values()):
+        return None
+    if not isinstance(entry.get("settings", {}), dict) or not isinstance(entry.get("outputs", []), list):
+        return None
+    entry = dict(entry)
+    entry["outputs"] = [o for o in entry.get("outputs", []) if inside(out, o) is not None]
+    return entry
 
 
 class State:
     def __init__(self, out):
         self.path = Path(out) / STATE_NAME
         self.assets: dict = {}
+        self.problem = None  # why the file on disk was ignored, if it was
+        if not self.path.exists():
+            return
         try:
-            data = json.loads(self.path.read_text(encoding="utf-8"))
-            if data.get("format") == FORMAT and isinstance(data.get("assets"), dict):
-                self.assets = data["assets"]
-        except (OSError, ValueError, AttributeError):
-            pass
+            data = json.loads(self.path.read_bytes().decode("utf-8"))
+        except (OSError, ValueError) as exc:
+            self.problem = f"{self.path}: unreadable batch state ignored, every asset rebakes ({exc})"
+            return
+        if not isinstance(data, dict) or data.get("format") != FORMAT or not isinstance(data.get("assets"), dict):
+            self.problem = f"{self.path}: batch state of an unknown shape ignored, every asset rebakes"
+            return
+        for aid, entry in data["assets"].items():
+            clean = _clean_entry(entry, Path(out))
+            if clean is not None:
+                self.assets[str(aid)] = clean
 
     def inputs(self, aid: str, files: dict, root: Path) -> dict:
-        """{role: {path, sha256, size, mtime_ns, hashed_ns}} for the files of one asset."""
-        old = self.assets.get(aid, {}).get("inputs", {})
+        """{role: {path, sha256, size, mtime_ns}} for the files of one asset, hashed by content."""
         out = {}
         for role, path in files.items():
             if path is None:
                 continue
             st = path.stat()
-            rel = path.relative_to(root).as_posix()
-            prev = old.get(role) or {}
-            same_stat = prev.get("size") == st.st_size and prev.get("mtime_ns") == st.st_mtime_ns
-            if (prev.get("path") == rel and same_stat and prev.get("sha256") and path.suffix.lower() != ".gltf"
-                    and st.st_mtime_ns < prev.get("hashed_ns", 0) - RACY_S * 1e9):  # .gltf: its buffers may change
-                out[role] = prev
-                continue
-            hashed_ns = time.time_ns()
-            out[role] = {"path": rel, "sha256": file_digest(path), "size": st.st_size,
-                         "mtime_ns": st.st_mtime_ns, "hashed_ns": hashed_ns}
+            out[role] = {"path": path.relative_to(root).as_posix(), "sha256": file_digest(path),
+                         "size": st.st_size, "mtime_ns": st.st_mtime_ns}
         return out
 
     def decide(self, aid: str, inputs: dict, key: dict, version: str, out: Path, force: bool) -> tuple:
@@ -110,7 +120,7 @@ class State:
             return "bake", f"settings changed: {', '.join(diff)}"
         if prev.get("status") != "baked":
             return "bake", f"failed last time: {prev.get('reason') or 'unknown error'}"
-        missing = [f for f in prev.get("outputs", []) if not (out / f).is_file()]
+        missing = [f for f in prev.get("outputs", []) if not _is_output(out, f)]
         if missing or not prev.get("outputs"):
             return "bake", f"outputs missing: {', '.join(Path(m).name for m in missing[:3])}" + \
                 (" ..." if len(missing) > 3 else "")
@@ -120,6 +130,7 @@ class State:
         """Remember the outcome of a bake; returns the outputs of the previous bake no longer written."""
         prev = self.assets.get(aid, {})
         stale = sorted(set(prev.get("outputs", [])) - set(outputs)) if status == "baked" else []
+        stale = [s for s in stale if inside(self.path.parent, s) is not None]
         entry = {"status": status, "meshbake": version, "inputs": inputs, "settings": key,
                  "outputs": list(outputs) if status == "baked" else prev.get("outputs", []),
                  "time": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
@@ -132,6 +143,11 @@ class State:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         text = json.dumps({"format": FORMAT, "assets": self.assets}, indent=1, sort_keys=True)
         write_text(self.path, text + "\n")
+
+
+def _is_output(out: Path, rel) -> bool:
+    path = inside(out, rel)
+    return path is not None and path.is_file()
 
 
 def _changed_inputs(old: dict, new: dict) -> str | None:
@@ -152,7 +168,10 @@ def _changed_inputs(old: dict, new: dict) -> str | None:
 def remove_stale(out: Path, names) -> None:
     """Delete outputs an earlier bake of an asset wrote and this one did not (e.g. a map no longer asked for)."""
     for name in names:
+        path = inside(out, name)  # never outside OUT, whatever the state file said
+        if path is None or not path.is_file() or path.is_symlink():
+            continue
         try:
-            os.unlink(out / name)
+            os.unlink(path)
         except OSError:
             pass

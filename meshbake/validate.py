@@ -1,0 +1,66 @@
+"""Checks on the values users pass, shared by the library and the CLI.
+
+Contract
+- ``integer(name, value, lo, hi)`` -> int: a true integer (not bool, not
+  1.5, not "x") within [lo, hi], else ``UsageError`` naming the option.
+- ``number(name, value, lo=None, hi=None, positive=False)`` -> float: a
+  finite real number (not bool, NaN or inf) within the bounds (``lo``/``hi``
+  inclusive; ``positive`` excludes 0). Bounds keep every computation finite
+  in float32, so nothing overflows into inf or NaN downstream.
+- ``choice(name, value, options)`` -> str; ``mesh_source(name, value)``:
+  a path, a ``trimesh.Trimesh`` or ``trimesh.Scene`` (or ``extra`` types).
+- ``LIMIT`` is the largest magnitude accepted for a scale-like option:
+  far inside float32's range (3.4e38) even after squaring map gradients.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+import os
+
+from .errors import UsageError
+
+LIMIT = 1e12
+
+
+def integer(name: str, value, lo: int | None = None, hi: int | None = None) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise UsageError(f"{name} must be a whole number, got {value!r}")
+    value = int(value)
+    if (lo is not None and value < lo) or (hi is not None and value > hi):
+        raise UsageError(f"{name} must be {_range(lo, hi)}, got {value}")
+    return value
+
+
+def number(name: str, value, lo: float | None = None, hi: float | None = None, positive: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise UsageError(f"{name} must be a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise UsageError(f"{name} must be a finite number, got {value}")
+    if positive and value <= 0:
+        raise UsageError(f"{name} must be greater than 0, got {value:g}")
+    if (lo is not None and value < lo) or (hi is not None and value > hi):
+        raise UsageError(f"{name} must be {_range(lo, hi)}, got {value:g}")
+    return value
+
+
+def choice(name: str, value, options) -> str:
+    if not isinstance(value, str) or value not in options:
+        raise UsageError(f"{name} must be one of {', '.join(options)}, got {value!r}")
+    return value
+
+
+def mesh_source(name: str, value, extra=()) -> None:
+    import trimesh
+
+    if isinstance(value, (str, os.PathLike, trimesh.Trimesh, trimesh.Scene) + tuple(extra)):
+        return
+    raise UsageError(f"{name} must be a file path or a trimesh mesh, got {type(value).__name__}")
+
+
+def _range(lo, hi) -> str:
+    if lo is not None and hi is not None:
+        return f"between {lo:g} and {hi:g}"
+    return f">= {lo:g}" if lo is not None else f"<= {hi:g}"
