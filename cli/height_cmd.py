@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from meshbake.errors import UsageError
+from meshbake import validate
+from meshbake.errors import InputError, UsageError
 
 from .common import add_common, info
 
@@ -49,9 +50,11 @@ def run_height2normal(args) -> int:
     from meshbake.pngio import write_png
 
     _out_png(args.out, args.height)
-    if not np.isfinite(args.strength):
-        raise UsageError(f"--strength must be a finite number, got {args.strength}")
+    validate.number("--strength", args.strength, -validate.LIMIT, validate.LIMIT)
     img, _, notes = read_height_map(args.height)
+    if min(img.shape) < 2:
+        raise InputError(f"{args.height}: a height map needs at least 2 x 2 texels to differentiate, "
+                         f"got {img.shape[1]} x {img.shape[0]}")
     for note in notes:
         info(args, f"warning: {note}")
     n = height_to_normal(img, strength=args.strength, filter=args.filter, wrap=args.wrap,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import traceback
 
@@ -37,8 +38,12 @@ def _version() -> str:
 
 
 def main(argv=None) -> int:
+    from meshbake import signals
+
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signals.install()  # SIGTERM from a scheduler cleans up like Ctrl-C
     try:
         args = build_parser().parse_args(argv)
         if args.command is None:
@@ -49,9 +54,10 @@ def main(argv=None) -> int:
         return _fail(exc, 2, debug)
     except MeshbakeError as exc:
         return _fail(exc, 1, debug)
-    except KeyboardInterrupt:
-        print("meshbake: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        terminated = isinstance(exc, signals.Terminated)
+        print("meshbake: terminated" if terminated else "meshbake: interrupted", file=sys.stderr)
+        return 143 if terminated else 130
     except MemoryError as exc:
         return _fail(MeshbakeError("out of memory (try a smaller --size or fewer --samples)"), 1, debug, exc)
     except Exception as exc:  # a bug or an unforeseen input: still one line, traceback with --debug

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 
 from meshbake.errors import UsageError
 
@@ -17,6 +18,8 @@ def vector(text: str):
         v = [float(p) for p in text.split(",")]
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected X,Y,Z numbers, got {text!r}") from None
+    if not all(math.isfinite(x) and abs(x) <= 1e12 for x in v):
+        raise argparse.ArgumentTypeError(f"expected finite X,Y,Z numbers, got {text!r}")
     if len(v) != 3:
         raise argparse.ArgumentTypeError(f"expected three numbers X,Y,Z, got {text!r}")
     return tuple(v)
@@ -55,6 +58,8 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     import time
 
+    from meshbake import validate
+    from meshbake.paths import check_outputs
     from meshbake.pipeline import parse_size
 
     if args.out is None and not args.window:
@@ -62,6 +67,10 @@ def run(args) -> int:
     if args.out is not None and args.window:
         raise UsageError("give either --out or --window, not both")
     size = parse_size(args.size)
+    if args.height_scale is not None:
+        validate.number("--height-scale", args.height_scale, -validate.LIMIT, validate.LIMIT)
+    if args.out is not None:
+        check_outputs([args.out], [args.mesh, args.normal_map, args.height_map, args.albedo])
     kwargs = dict(mode=args.mode, normal_map=args.normal_map, height_map=args.height_map, albedo=args.albedo,
                   eye=args.eye, target=args.target, up=args.up, light=args.light, height_scale=args.height_scale)
     if args.window:

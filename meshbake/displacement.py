@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from . import memory
+from . import memory, validate
 from .errors import InputError, UsageError
 from .heightmap import read_height_map
 from .interp import normalised
@@ -40,6 +40,8 @@ from .load import load_mesh, position_groups, smooth_normals
 from .rays import ray_normals
 from .subdivide import SCHEMES, levels_for_edge_length, subdivide
 
+MAX_LEVELS = 16  # 4^16 = 4.3e9 triangles per input triangle: far past any memory
+MAX_MIDLEVEL = 1e6
 _BYTES_PER_FACE = 220  # measured peak of a midpoint level per output face (float64 + indices + temps)
 
 
@@ -67,13 +69,13 @@ def _levels(mesh, subdivisions, max_edge_length):
     if subdivisions is not None and max_edge_length is not None:
         raise UsageError("give either subdivisions or max edge length, not both")
     if max_edge_length is not None:
-        if not (np.isfinite(max_edge_length) and max_edge_length > 0):
-            raise UsageError(f"max edge length must be a positive number, got {max_edge_length}")
-        return levels_for_edge_length(mesh.vertices, mesh.faces, max_edge_length)
-    levels = 0 if subdivisions is None else int(subdivisions)
-    if levels < 0:
-        raise UsageError(f"subdivisions must be >= 0, got {subdivisions}")
-    return levels
+        max_edge_length = validate.number("max edge length", max_edge_length, positive=True)
+        levels = levels_for_edge_length(mesh.vertices, mesh.faces, max_edge_length)
+        if levels > MAX_LEVELS:
+            raise UsageError(f"max edge length {max_edge_length:g} would need {levels} subdivision levels "
+                             f"(at most {MAX_LEVELS}); use a larger --max-edge-length")
+        return levels
+    return 0 if subdivisions is None else validate.integer("subdivisions", subdivisions, 0, MAX_LEVELS)
 
 
 def _check_memory(n_faces, levels):
@@ -86,10 +88,10 @@ def _check_memory(n_faces, levels):
 
 
 def _distance(values, scale, midlevel, height_range):
-    if scale is not None and not np.isfinite(scale):
-        raise UsageError(f"scale must be a finite number, got {scale}")
-    if midlevel is not None and not np.isfinite(midlevel):
-        raise UsageError(f"midlevel must be a finite number, got {midlevel}")
+    if scale is not None:
+        scale = validate.number("scale", scale, -validate.LIMIT, validate.LIMIT)
+    if midlevel is not None:  # map values are in [0, 1]: a far midlevel is a typo, and overflows
+        midlevel = validate.number("midlevel", midlevel, -MAX_MIDLEVEL, MAX_MIDLEVEL)
     if height_range is not None and scale is None and midlevel is None:
         lo, hi = height_range
         return lo + values * (hi - lo)
@@ -98,8 +100,7 @@ def _distance(values, scale, midlevel, height_range):
 
 def displace(mesh, height, scale=None, midlevel=None, subdivisions=None, max_edge_length=None,
              scheme="midpoint", height_range=None, notes=None) -> trimesh.Trimesh:
-    if scheme not in SCHEMES:
-        raise UsageError(f"scheme must be midpoint or loop, got {scheme!r}")
+    validate.choice("scheme", scheme, SCHEMES)
     _distance(np.zeros(1), scale, midlevel, None)  # validate before the work
     mesh = load_mesh(mesh, "mesh")
     uv = getattr(mesh.visual, "uv", None)

@@ -10,8 +10,8 @@ class MeshbakeError(Exception):
     """A failure with a message fit to show a user as one line."""
 
 
-class UsageError(MeshbakeError):
-    """Invalid arguments or options (exit code 2)."""
+class UsageError(MeshbakeError, ValueError):
+    """Invalid arguments or options (exit code 2); also a ``ValueError``, as Python code expects."""
 
 
 class InputError(MeshbakeError):

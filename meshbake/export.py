@@ -9,7 +9,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from .atomic import write_bytes
-from .errors import UsageError
+import numpy as np
+
+from .errors import MeshbakeError, UsageError
 
 
 FORMATS = (".obj", ".ply", ".glb")
@@ -18,6 +20,8 @@ FORMATS = (".obj", ".ply", ".glb")
 def write_mesh(path, mesh) -> Path:
     path = Path(path)
     ext = path.suffix.lower()
+    if not np.isfinite(np.asarray(mesh.vertices)).all():  # never write inf or NaN
+        raise MeshbakeError(f"{path}: the mesh has non-finite vertex positions (is the scale too large?)")
     if ext == ".glb":
         from .gltf import encode_glb
         from .tangent_space import tangents

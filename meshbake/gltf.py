@@ -80,6 +80,10 @@ def _unit(v: np.ndarray, fallback) -> np.ndarray:
 
 
 def encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png=None, name="meshbake") -> bytes:
+    if not np.isfinite(np.asarray(positions)).all():  # never write inf or NaN
+        from .errors import MeshbakeError
+
+        raise MeshbakeError("the mesh has non-finite vertex positions (is the scale too large?)")
     """Return a GLB (bytes) for one mesh; see the module docstring for the contract."""
     pos = _array(positions, 3, "positions")
     nv = len(pos)

@@ -31,7 +31,8 @@ import os
 
 import numpy as np
 
-from .errors import InputError
+from . import validate
+from .errors import InputError, UsageError
 
 FILTERS = {"central": None, "sobel": (1.0, 2.0, 1.0), "scharr": (3.0, 10.0, 3.0)}
 
@@ -59,10 +60,10 @@ def _smooth(d: np.ndarray, weights, axis: int, wrap: bool) -> np.ndarray:
 def height_gradients(height, filter: str = "central", wrap: bool = False):
     """(dx, dy): H(i+1, j) - H(i-1, j) and H(i, j+1) - H(i, j-1) (j up), filtered."""
     if filter not in FILTERS:
-        raise ValueError(f"filter must be one of {', '.join(FILTERS)}, got {filter!r}")
-    h = np.asarray(height, dtype=np.float32)
+        raise UsageError(f"filter must be one of {', '.join(FILTERS)}, got {filter!r}")
+    h = validate.image("height", height).astype(np.float32)
     if h.ndim != 2 or min(h.shape) < 2:
-        raise ValueError(f"height must be a 2-D array of at least 2 x 2, got shape {h.shape}")
+        raise UsageError(f"height map must be a 2-D array of at least 2 x 2 texels, got shape {h.shape}")
     dx = _central(h, 1, wrap)
     dy = _central(h, 0, wrap)
     dy *= -1.0  # rows run down the image; j runs up
@@ -74,10 +75,9 @@ def height_gradients(height, filter: str = "central", wrap: bool = False):
 
 def height_to_normal(height, strength: float = 1.0, filter: str = "central", wrap: bool = False,
                      convention: str = "opengl") -> np.ndarray:
-    if not np.isfinite(strength):
-        raise ValueError(f"strength must be finite, got {strength}")
+    strength = validate.number("strength", strength, -validate.LIMIT, validate.LIMIT)
     if convention not in ("opengl", "directx"):
-        raise ValueError(f"normal convention must be opengl or directx, got {convention!r}")
+        raise UsageError(f"normal convention must be opengl or directx, got {convention!r}")
     nx, ny = height_gradients(height, filter, wrap)
     nx *= -np.float32(strength)
     ny *= -np.float32(strength) if convention == "opengl" else np.float32(strength)
@@ -128,7 +128,8 @@ def read_height_map(height, height_range=None):
 
 
 def normal_to_height(normals, wrap: bool = False, convention: str = "opengl") -> np.ndarray:
-    n = np.asarray(normals, dtype=np.float64)
+    n = validate.image("normals", normals, 3)
+    validate.choice("normal convention", convention, ("opengl", "directx"))
     nz = np.maximum(n[..., 2], 1e-6)
     # Per-texel central differences the normals encode (a = 1): dx = -nx/nz, dy = -ny/nz (j up).
     dx = -n[..., 0] / nz

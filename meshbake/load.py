@@ -25,6 +25,7 @@ import trimesh
 
 from .errors import InputError
 from .interp import normalised, scatter_sum
+from . import validate
 from .paths import regular_file
 
 SUPPORTED = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
@@ -32,6 +33,7 @@ SUPPORTED = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
 
 def load_mesh(source, role: str = "mesh") -> trimesh.Trimesh:
     """Load ``source`` (path or trimesh object) as one mesh; ``role`` names it in errors."""
+    validate.mesh_source(role, source)
     if isinstance(source, (trimesh.Trimesh, trimesh.Scene)):
         name = f"{role} mesh"
         mesh = _flatten(source, name)

@@ -1,13 +1,103 @@
-"""How much memory this machine has free, for refusing work that cannot fit before it starts."""
+"""How much memory this process may still use, for refusing work that cannot fit before it starts.
+
+Contract
+- ``available_bytes()`` is the smallest of: the machine's available memory
+  (``MemAvailable``), the room left under the process's address-space limit
+  (``RLIMIT_AS``, as ``ulimit -v`` sets it), and the room left under the
+  memory limit of every cgroup the process is in (v2 ``memory.max``, v1
+  ``memory.limit_in_bytes``: the container limit of a build farm).
+- Unknown or unlimited sources are skipped; 8 GiB when nothing is known.
+"""
 
 from __future__ import annotations
 
 import os
+from pathlib import Path
+
+_UNLIMITED = 1 << 60
 
 
 def available_bytes() -> int:
-    """Physical memory available now (8 GiB when the platform does not say)."""
+    rooms = [r for r in (_physical(), _address_space(), cgroup_room()) if r is not None]
+    return max(0, min(rooms)) if rooms else 8 << 30
+
+
+def _meminfo(key: str, path="/proc/meminfo"):
+    try:
+        for line in Path(path).read_text().splitlines():
+            if line.startswith(key + ":"):
+                return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def _physical():
+    avail = _meminfo("MemAvailable")
+    if avail is not None:
+        return avail
     try:
         return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
     except (ValueError, OSError, AttributeError):
-        return 8 << 30
+        return None
+
+
+def _address_space():
+    try:
+        import resource
+
+        soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    except (ImportError, ValueError, OSError):
+        return None
+    if soft == resource.RLIM_INFINITY or soft >= _UNLIMITED:
+        return None
+    used = _meminfo("VmSize", "/proc/self/status") or 0
+    return soft - used
+
+
+def _read_int(path: Path):
+    try:
+        text = path.read_text().strip()
+    except OSError:
+        return None
+    if text == "max":
+        return None
+    try:
+        value = int(text)
+    except ValueError:
+        return None
+    return None if value >= _UNLIMITED else value
+
+
+def cgroup_room(proc_cgroup="/proc/self/cgroup", root="/sys/fs/cgroup"):
+    """Bytes left under the tightest cgroup memory limit on the way up from this process's cgroup."""
+    try:
+        lines = Path(proc_cgroup).read_text().splitlines()
+    except OSError:
+        return None
+    root, rooms = Path(root), []
+    for line in lines:
+        parts = line.split(":", 2)
+        if len(parts) != 3:
+            continue
+        _, controllers, rel = parts
+        if controllers == "":  # v2 unified hierarchy
+            base, limit, usage = root if (root / "cgroup.controllers").exists() else root / "unified", \
+                "memory.max", "memory.current"
+        elif "memory" in controllers.split(","):
+            base, limit, usage = root / "memory", "memory.limit_in_bytes", "memory.usage_in_bytes"
+        else:
+            continue
+        rooms += _rooms_up(base, rel.strip("/"), limit, usage)
+    return min(rooms) if rooms else None
+
+
+def _rooms_up(base: Path, rel: str, limit: str, usage: str) -> list:
+    """Limit - usage of the cgroup and each ancestor (inside a container only the visible part exists)."""
+    out, parts = [], [p for p in rel.split("/") if p]
+    for k in range(len(parts), -1, -1):
+        folder = base.joinpath(*parts[:k])
+        cap = _read_int(folder / limit)
+        if cap is not None:
+            out.append(cap - (_read_int(folder / usage) or 0))
+    return out

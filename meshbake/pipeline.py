@@ -321,10 +321,11 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
     bar = _progress_bar(progress, rasteriser)
     if bar is not None:
         baker.progress = bar.update
+    pool = ThreadPoolExecutor(max_workers=threads)
     try:
-        with ThreadPoolExecutor(max_workers=threads) as pool:
-            list(pool.map(baker.run, bands))
-    finally:
+        list(pool.map(baker.run, bands))
+    finally:  # on Ctrl-C / SIGTERM, bands not yet started are dropped, not run to the end
+        pool.shutdown(wait=True, cancel_futures=True)
         if bar is not None:
             bar.close()
     from .finish import finish

@@ -58,6 +58,7 @@ def _read_png_bytes(data: bytes) -> tuple[np.ndarray, dict]:
     }
     if color_type == 3 and any(kind == b"tRNS" for kind, _ in chunks):
         info["channels"] = 4
+    _check_declared_size(chunks, width, height, depth, color_type)
     if depth != 16 or (interlaced and color_type == 0):
         # Pillow reads these at full precision (16-bit gray as mode I;16).
         array, _ = _read_with_pillow(data, info)
@@ -102,6 +103,31 @@ def _parse_ihdr(chunks) -> tuple[int, int, int, int, bool]:
     if compression != 0 or filter_method != 0 or interlace > 1:
         raise _Undecodable("unknown compression, filter or interlace method in IHDR")
     return width, height, depth, color_type, bool(interlace)
+
+
+# Deflate expands at most ~1032:1, so IDAT of n bytes holds at most ~1032 n bytes of scanlines.
+_DEFLATE_MAX_RATIO = 1032
+
+
+def _check_declared_size(chunks, width, height, depth, color_type) -> None:
+    """Before decoding: the declared size must fit in the data present and in memory."""
+    row = (width * _STORED_CHANNELS[color_type] * depth + 7) // 8 + 1
+    idat = sum(len(body) for kind, body in chunks if kind == b"IDAT")
+    if idat * _DEFLATE_MAX_RATIO + 4096 < height * row:
+        raise _Undecodable(f"declares {width}x{height} pixels, but its {idat} bytes of image data cannot hold "
+                           "them (truncated or corrupt)")
+    check_room(width, height, 4)
+
+
+def check_room(width: int, height: int, channels: int) -> None:
+    """Refuse an image whose decoded float64 array (plus the raw samples) would not fit in memory."""
+    from .memory import available_bytes
+
+    need = width * height * channels * (8 + 2) + (64 << 20)
+    have = available_bytes()
+    if need > 0.9 * have:
+        raise _Undecodable(f"{width}x{height} pixels need about {need / 2**30:.1f} GiB to decode, more than "
+                           f"the {have / 2**30:.1f} GiB available")
 
 
 def _parse_text(chunks) -> dict[str, str]:
@@ -201,13 +227,18 @@ def _read_with_pillow(data: bytes, png_info: dict | None) -> tuple[np.ndarray, d
     """Decode with Pillow; png_info (from IHDR) overrides the guessed info."""
     from PIL import Image  # deferred: the PNG fast path does not need Pillow
 
+    import warnings
+
     try:
-        with Image.open(io.BytesIO(data)) as im:
+        with warnings.catch_warnings(), Image.open(io.BytesIO(data)) as im:
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)  # check_room decides instead
+            if png_info is None:
+                check_room(im.size[0], im.size[1], 4)
             im.load()
             array, depth = _pillow_to_float(im)
             # A palette image is reported with the channels it expands to.
             bands = len(im.getbands()) if im.mode not in ("P", "PA") else array.shape[2]
-    except MemoryError:
+    except (MemoryError, _Undecodable):
         raise
     except Image.UnidentifiedImageError:
         raise _Undecodable("empty file" if not data else "not a format Pillow recognises") from None

@@ -116,6 +116,8 @@ def _check_array(array, bit_depth: int) -> np.ndarray:
         a = a[..., 0]
     if not (a.ndim == 2 or (a.ndim == 3 and a.shape[2] in (3, 4))) or 0 in a.shape:
         raise ValueError(f"expected an (H, W), (H, W, 3) or (H, W, 4) array, got shape {a.shape}")
+    if a.dtype.kind == "f" and not np.isfinite(a).all():  # never write NaN or inf as pixels
+        raise ValueError("image has NaN or infinite values")
     if max(a.shape[:2]) >= 2**31:
         raise ValueError(f"image too large for PNG: {a.shape}")
     if a.dtype.kind != "f" and (a.dtype.kind != "u" or a.dtype.itemsize != bit_depth // 8):

@@ -195,6 +195,8 @@ def unwrap(mesh, size=(1024, 1024), padding: int = 16, timeout: float = 120.0,
 
     from . import validate
 
+    if not isinstance(mesh, trimesh.Trimesh):
+        raise UsageError(f"unwrap needs a trimesh.Trimesh, got {type(mesh).__name__}")
     width, height = (validate.integer("size", s, 1, 1 << 16) for s in size)
     padding = min(validate.integer("padding", padding, 0), MAX_CHART_GAP)
     timeout = validate.number("unwrap timeout", timeout, positive=True)

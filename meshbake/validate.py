@@ -19,6 +19,8 @@ import math
 import numbers
 import os
 
+import numpy as np
+
 from .errors import UsageError
 
 LIMIT = 1e12
@@ -58,6 +60,23 @@ def mesh_source(name: str, value, extra=()) -> None:
     if isinstance(value, (str, os.PathLike, trimesh.Trimesh, trimesh.Scene) + tuple(extra)):
         return
     raise UsageError(f"{name} must be a file path or a trimesh mesh, got {type(value).__name__}")
+
+
+def image(name: str, value, channels: int | None = None) -> np.ndarray:
+    """A finite (H, W) array (``channels`` None) or (H, W, channels) array of numbers, as float64."""
+    if isinstance(value, (str, bytes, os.PathLike)) or value is None:
+        raise UsageError(f"{name} must be an array, got {type(value).__name__}")
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise UsageError(f"{name} must be an array of numbers, got {type(value).__name__}") from None
+    want = 2 if channels is None else 3
+    if a.ndim != want or (channels is not None and a.shape[2] != channels) or 0 in a.shape:
+        shape = "(H, W)" if channels is None else f"(H, W, {channels})"
+        raise UsageError(f"{name} must be a {shape} array, got shape {a.shape}")
+    if not np.isfinite(a).all():
+        raise UsageError(f"{name} has NaN or infinite values")
+    return a
 
 
 def _range(lo, hi) -> str:

@@ -79,6 +79,7 @@ class Plan(list):
     def __init__(self, jobs, problems, root, out, state, seconds):
         super().__init__(jobs)
         self.problems, self.root, self.out, self.state, self.seconds = problems, root, out, state, seconds
+        self.warnings = []  # e.g. a state file that had to be ignored
 
 
 def plan(assets, out, *, config=None, options: dict | None = None, patterns: dict | None = None,
@@ -96,11 +97,17 @@ def plan(assets, out, *, config=None, options: dict | None = None, patterns: dic
         raise InputError(f"{assets}: no assets found (no {p['high']}.EXT / {p['low']}.EXT mesh pairs)")
     state = State(out)
     jobs, problems = [], list(found.problems)
+    every_input = [p for f in found.assets for p in (f.high, f.low, f.cage) if p is not None]
     for f in found.assets:
         settings, used = cfg.settings_for(f.folder)
         if not f.folder and f"{f.name}_report.json".lower() == _report.REPORT_NAME:
             problems.append({"id": f.asset_id, "status": "failed", "files": [f.low.name, f.high.name],
                              "reason": f"its report would overwrite OUT/{_report.REPORT_NAME}: rename it"})
+            continue
+        clash = _overwrites_input(out / f.folder if f.folder else out, f.name, settings["maps"], every_input)
+        if clash:
+            problems.append({"id": f.asset_id, "status": "failed", "files": [f.low.name, f.high.name],
+                             "reason": clash})
             continue
         try:
             inputs = state.inputs(f.asset_id, {"high": f.high, "low": f.low, "cage": f.cage}, root)
@@ -112,7 +119,21 @@ def plan(assets, out, *, config=None, options: dict | None = None, patterns: dic
         action, reason = state.decide(f.asset_id, inputs, settings_key(settings), __version__, out, force)
         jobs.append(Job(f.asset_id, f.name, f.folder, f.high, f.low, f.cage, out_dir, f.name, settings, action,
                         reason, root=root, out=out, inputs=inputs, config_files=used))
-    return Plan(jobs, problems, root, out, state, time.perf_counter() - t0)
+    the_plan = Plan(jobs, problems, root, out, state, time.perf_counter() - t0)
+    the_plan.warnings = [state.problem] if state.problem else []
+    return the_plan
+
+
+def _overwrites_input(out_dir: Path, stem: str, maps, inputs) -> str | None:
+    """Why this asset's outputs would overwrite an input of the batch, or None."""
+    from meshbake.output import output_files
+    from meshbake.paths import check_outputs
+
+    try:
+        check_outputs(output_files(out_dir, stem, maps).values(), inputs)
+    except UsageError as exc:
+        return str(exc)
+    return None
 
 
 def run(jobs, executor: str = "local", *, workers: int | None = None, scheduler: str | None = None,
@@ -150,6 +171,9 @@ def run(jobs, executor: str = "local", *, workers: int | None = None, scheduler:
         prog.log(f"meshbake: {len(todo)} of {len(jobs)} assets to bake ({where})")
     for p in problems:
         prog.log(f"meshbake: {p['status']} {p['id']}: {p['reason']}")
+    batch_warnings = list(getattr(the_plan, "warnings", []))
+    for w in batch_warnings:
+        prog.log(f"meshbake: warning: {w}")
 
     def on_result(task, res):
         job = by_id[task["id"]]
@@ -175,6 +199,7 @@ def run(jobs, executor: str = "local", *, workers: int | None = None, scheduler:
     root = the_plan.root if the_plan is not None else jobs[0].root if jobs else None
     rep = _report.build(entries, root, out, info, started,
                         {"plan": plan_s, "bake": bake_s, "total": plan_s + bake_s})
+    rep["warnings"] = batch_warnings
     if out is not None:
         _report.write(out, rep)
     return rep

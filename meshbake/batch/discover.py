@@ -14,7 +14,8 @@ Contract
   ("" at the root); ``asset_id`` is "folder/name".
 - ``Discovery.problems``: one dict per name that is not a complete asset, with
   ``id``, ``status`` ("unpaired" for a low without a high, a high without a
-  low or a lone cage; "failed" for several files in one role), ``reason``
+  low or a lone cage; "failed" for several files in one role or a file that
+  is not a regular file, such as a FIFO or a device), ``reason``
   and ``files`` (relative paths). Nothing is ignored silently.
 """
 
@@ -26,6 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from meshbake.load import SUPPORTED
+from meshbake.paths import is_regular
 
 from .config import DEFAULT_PATTERNS
 
@@ -57,7 +59,8 @@ def asset_id(folder: str, name: str) -> str:
 
 def compile_pattern(pattern: str) -> re.Pattern:
     before, after = pattern.split("*")
-    return re.compile(f"{re.escape(before)}(.+){re.escape(after)}", re.IGNORECASE)
+    # DOTALL: a name with a newline in it is still an asset, never silently dropped.
+    return re.compile(f"{re.escape(before)}(.+){re.escape(after)}", re.IGNORECASE | re.DOTALL)
 
 
 def discover(root, patterns: dict | None = None, exclude=()) -> Discovery:
@@ -84,9 +87,31 @@ def discover(root, patterns: dict | None = None, exclude=()) -> Discovery:
                     g["names"][role] = m.group(1)
                     break
         for key in sorted(groups):
+            odd = _irregular(root, groups[key])
+            if odd:
+                problems.append(odd)
+                continue
             found, problem = _classify(root, folder, groups[key], patterns)
             (assets if found else problems).append(found or problem)
     return Discovery(assets, problems)
+
+
+def _irregular(root: Path, g: dict):
+    """A problem when a file of this asset is a FIFO, device, socket or broken link (reading could block)."""
+    bad = [p for r in ROLES for p in g[r] if not is_regular(p)]
+    if not bad:
+        return None
+    names = g["names"]
+    name = names.get("low") or names.get("high") or names["cage"]
+    files = [p.relative_to(root).as_posix() for r in ROLES for p in g[r]]
+    return {"id": asset_id(_folder_of(root, bad[0]), name), "status": "failed", "files": files,
+            "reason": f"{bad[0].relative_to(root).as_posix()}: not a regular file (a FIFO, device or broken "
+                      "link); only regular files are read"}
+
+
+def _folder_of(root: Path, path: Path) -> str:
+    folder = path.parent.relative_to(root).as_posix()
+    return "" if folder == "." else folder
 
 
 def _classify(root: Path, folder: str, g: dict, patterns: dict):

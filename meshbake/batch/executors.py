@@ -61,6 +61,16 @@ def bake_task(task: dict) -> dict:
     """Bake and save one asset; failures come back as a result, never as an exception."""
     t0 = time.perf_counter()
     try:
+        return _bake_task(task, t0)
+    except KeyboardInterrupt as exc:  # SIGTERM / SIGINT: .part files are gone by now; die by the signal
+        from meshbake.signals import Terminated, die
+
+        die(signal.SIGTERM if isinstance(exc, Terminated) else signal.SIGINT)
+        raise
+
+
+def _bake_task(task: dict, t0: float) -> dict:
+    try:
         if os.environ.get(_TEST_CRASH) == task["id"]:
             os.kill(os.getpid(), signal.SIGSEGV)
         from meshbake import bake
@@ -100,8 +110,11 @@ _started = None  # in a worker: the queue telling the parent which process runs 
 
 
 def _init_worker(queue):
+    from meshbake.signals import install
+
     global _started
     _started = queue
+    install()
 
 
 def _pool_task(task: dict) -> dict:
@@ -209,6 +222,9 @@ def run_in_subprocess(task: dict) -> dict:
 
 
 def _child_main() -> None:
+    from meshbake.signals import install
+
+    install()
     task = json.loads(sys.stdin.read())
     out = sys.stdout
     sys.stdout = sys.stderr  # anything the bake prints must not mix with the result line
