@@ -149,7 +149,9 @@ class BakeResult:
         """Write the maps, the GLB and the report into ``out_dir``; returns {name: path}."""
         from .output import save_result
 
-        return save_result(self, out_dir, stem or self.report["low"].get("stem") or "bake")
+        if stem is None:
+            stem = self.report["low"].get("stem") or "bake"
+        return save_result(self, out_dir, stem)
 
 
 class _Accumulator:
