@@ -63,9 +63,26 @@ def _read(path: Path):
             warnings.simplefilter("ignore")
             # process=False: no merging, no normal recomputation. Not maintain_order:
             # for OBJ it keeps one UV per position and so scrambles UV seams.
-            return trimesh.load(str(path), process=False)
+            loaded = trimesh.load(str(path), process=False)
     except Exception as exc:  # trimesh raises many types on garbage input
-        raise InputError(f"{path}: could not read mesh ({_short(exc)})") from exc
+        kind = f"malformed {ext[1:].upper()} file" if ext in (".ply", ".off", ".stl") else "could not read mesh"
+        raise InputError(f"{path}: {kind} ({_short(exc)})") from exc
+    if ext == ".ply" and len(getattr(loaded, "faces", ())) == 0:
+        declared = _ply_face_count(path)
+        if declared:
+            raise InputError(f"{path}: malformed PLY file (its header declares {declared} faces, none could be read)")
+    return loaded
+
+
+def _ply_face_count(path: Path) -> int:
+    """The face count a PLY header declares (0 when it declares none or has no readable header)."""
+    head = _peek(path, 1 << 16)
+    end = head.find(b"end_header")
+    for line in head[:end if end >= 0 else 0].decode("latin-1").splitlines():
+        parts = line.split()
+        if len(parts) == 3 and parts[:2] == ["element", "face"] and parts[2].isdigit():
+            return int(parts[2])
+    return 0
 
 
 def _gltf_scene(path: Path):
