@@ -15,7 +15,6 @@ Each target prints its executions per second and the number of findings when it 
 from __future__ import annotations
 
 import argparse
-import io
 import os
 import subprocess
 import sys
@@ -107,7 +106,7 @@ def run_target(target: str, seconds: int, timeout: int, files: list[str]) -> int
         import meshbake.gltf_read  # noqa: F401
         import meshbake.heightmap  # noqa: F401
         import meshbake.load  # noqa: F401
-        import meshbake.png_read  # noqa: F401
+        import meshbake.png_read  # noqa: F401  (instrumented, imported by heightmap)
     folder = tempfile.mkdtemp(prefix=f"meshbake-fuzz-{target}-")
     corpus = os.path.join(folder, "corpus")
     os.makedirs(corpus)

@@ -205,6 +205,11 @@ def _concatenate(geoms) -> trimesh.Trimesh:
 
 
 def _check(mesh: trimesh.Trimesh, name: str) -> None:
+    v, f = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    if v.ndim != 2 or v.shape[1] != 3 or v.dtype.kind not in "fiu":
+        raise InputError(f"{name}: vertices must have 3 numeric coordinates, got shape {v.shape}")
+    if f.ndim != 2 or f.shape[1] != 3 or (len(f) and f.dtype.kind not in "iu"):
+        raise InputError(f"{name}: faces must be triangles of vertex indices, got shape {f.shape}")
     if len(mesh.faces) == 0:
         raise InputError(f"{name}: mesh has no faces")
     if not np.isfinite(mesh.vertices).all():

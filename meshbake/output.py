@@ -86,7 +86,7 @@ def _encoded_maps(result) -> dict:
 def save_result(result, out_dir, stem: str = "bake") -> dict:
     planned = output_files(out_dir, stem, result.maps)
     check_outputs(planned.values(), result.inputs)
-    out = ensure_folder(out_dir)
+    ensure_folder(out_dir)
     t0 = time.perf_counter()
     files = {}
     encoded = _encoded_maps(result)

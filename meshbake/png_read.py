@@ -26,16 +26,24 @@ class _Undecodable(ValueError):
 
 def read_png(path) -> tuple[np.ndarray, dict]:
     """Read a PNG (or any image Pillow opens) as float64 in [0, 1] plus info."""
-    data = _read_file(Path(path))
+    return read_png_bytes(_read_file(Path(path)), path)
+
+
+def read_png_bytes(data: bytes, name="image") -> tuple[np.ndarray, dict]:
+    """``read_png`` of bytes already in memory (an image embedded in a GLB); ``name`` is for errors."""
     try:
         if data.startswith(PNG_SIGNATURE):
             return _read_png_bytes(data)
         return _read_with_pillow(data, None)
     except _Undecodable as exc:
-        raise InputError(f"{path}: not a decodable image ({exc})") from None
+        raise InputError(f"{name}: not a decodable image ({exc})") from None
 
 
 def _read_file(path: Path) -> bytes:
+    from .paths import regular_file
+
+    if path.exists() and not path.is_dir():
+        regular_file(path, "image")  # a FIFO or a device could block the read forever
     try:
         return path.read_bytes()
     except FileNotFoundError:

@@ -25,10 +25,12 @@ Contract
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from meshbake import validate
 from meshbake.errors import InputError, UsageError
 
 from . import report as _report
@@ -87,6 +89,11 @@ def plan(assets, out, *, config=None, options: dict | None = None, patterns: dic
     from meshbake import __version__
 
     t0 = time.perf_counter()
+    for name, value in (("assets", assets), ("out", out)):
+        if not isinstance(value, (str, os.PathLike)):
+            raise UsageError(f"{name} must be a folder path, got {type(value).__name__}")
+    if not isinstance(force, bool):
+        raise UsageError(f"force must be True or False, got {force!r}")
     root, out = Path(assets).resolve(), Path(out).resolve()
     if not root.is_dir():
         raise InputError(f"{assets}: no such folder" if not root.exists() else f"{assets}: is not a folder")
@@ -144,8 +151,8 @@ def run(jobs, executor: str = "local", *, workers: int | None = None, scheduler:
 
     if executor not in EXECUTORS:
         raise UsageError(f"executor must be local or dask, got {executor!r}")
-    if workers is not None and workers < 1:
-        raise UsageError(f"--jobs must be >= 1, got {workers}")
+    if workers is not None:
+        validate.integer("--jobs", workers, 1)
     if scheduler and executor != "dask":
         raise UsageError("a scheduler address needs the dask executor (--executor dask)")
     started = time.time()

@@ -28,7 +28,6 @@ Contract
 
 from __future__ import annotations
 
-import io
 import os
 from dataclasses import dataclass, field
 
@@ -240,14 +239,15 @@ def _glb_extras(path, mesh):
 
 
 def _decode_embedded(data: bytes, name: str) -> Map:
-    from PIL import Image
+    from ..png_read import read_png_bytes
 
     try:
-        im = Image.open(io.BytesIO(data))
-        im.load()
-    except Exception as exc:
-        raise InputError(f"{name}: embedded normal texture is not a decodable image ({exc})") from None
-    return Map(np.asarray(im.convert("RGB"), dtype=np.float64) / 255.0, 8, f"{name} (embedded normal texture)")
+        rgb, info = read_png_bytes(data)  # the same size checks before decoding as a PNG file
+    except InputError as exc:
+        raise InputError(f"{name}: embedded normal texture: {exc}") from None
+    if rgb.ndim != 3:
+        raise InputError(f"{name}: embedded normal texture is not an RGB image")
+    return Map(rgb[..., :3], info["bit_depth"], f"{name} (embedded normal texture)")
 
 
 def _tessellate(scene: Scene):
