@@ -40,7 +40,7 @@ charts never overlap, so charts are >= ``2 p`` atlas texels apart (Chebyshev), i
 min(width, height) / R`` (expects s >= 0.7 k, true for most meshes measured) and, while
 ``2 p s < padding``, raise ``p`` and re-pack the same charts from their UVs (packing
 only, no re-charting: ~0.05-0.1 s).  Result: charts are separated by at least
-``min(padding, MAX_CHART_GAP)`` texels of the final texture in both axes.  ChartOptions are xatlas defaults
+``min(padding, MAX_CHART_GAP, min(width, height) // 32)`` texels of the final texture in both axes.  ChartOptions are xatlas defaults
 (``max_iterations`` is already 1, the fastest); ``bruteForce`` is off.  Charts may come out
 mirrored (xatlas "rotates" charts by swapping u and v, and its planar/ortho projections pick
 either handedness); orientation is consistent inside each chart, so tangent frames need a
@@ -109,6 +109,7 @@ def generate(add, pad, tpu, res):
 
 W, H = job["size"]
 need, res = job["padding"], job["pack_res"]
+MAX_PAD = 32  # = MAX_CHART_GAP: xatlas's packing time grows steeply with its padding
 pad = math.ceil(need * res / min(W, H) / 1.4)  # expects s >= 0.7: usually no re-pack needed
 vmap, idx, uv, aw, ah, charts, atlases = generate(
     lambda a: a.add_mesh(verts, faces), pad, 0.0, res)
@@ -117,6 +118,8 @@ for _ in range(10):
     if 2 * pad * s >= need:
         break
     pad = max(pad + 1, math.ceil(need / (2 * s)))
+    if pad > 4 * MAX_PAD:
+        raise SystemExit(f"could not separate charts by {need} texels")
     texels = np.ascontiguousarray(uv * np.float32([aw, ah]), np.float32)
     uv_idx = idx
     v2, idx, uv, aw, ah, charts, atlases = generate(
@@ -198,7 +201,9 @@ def unwrap(mesh, size=(1024, 1024), padding: int = 16, timeout: float = 120.0,
     if not isinstance(mesh, trimesh.Trimesh):
         raise UsageError(f"unwrap needs a trimesh.Trimesh, got {type(mesh).__name__}")
     width, height = (validate.integer("size", s, 1, 1 << 16) for s in size)
-    padding = min(validate.integer("padding", padding, 0), MAX_CHART_GAP)
+    # Bounded work for xatlas: many charts that must sit far apart on a small map make its packer
+    # spin for minutes (50 charts 16 texels apart on 64^2). Charts get at most 1/32 of the map.
+    padding = min(validate.integer("padding", padding, 0), MAX_CHART_GAP, max(1, min(width, height) // 32))
     timeout = validate.number("unwrap timeout", timeout, positive=True)
     faces = np.asarray(mesh.faces)
     verts = np.asarray(mesh.vertices)

@@ -241,6 +241,18 @@ def test_xatlas_gets_bounded_padding(monkeypatch):
     assert len(out.faces) == len(mesh.faces)
 
 
+def test_a_non_manifold_fan_unwraps_on_a_small_map(plate, tmp_path):
+    angles = np.linspace(0, 2 * np.pi, 50, endpoint=False)
+    v = np.vstack([[0, 0, 0], [0, 0, 1], np.c_[np.cos(angles), np.sin(angles), np.full(50, 0.5)]])
+    fan = trimesh.Trimesh(v, [[0, 1, 2 + i] for i in range(50)], process=False)  # 50 faces on one edge
+    fan.export(tmp_path / "fan_low.ply")
+    code = ("import sys, meshbake; m = meshbake.load_mesh(sys.argv[1]); "
+            "print(len(meshbake.unwrap(m, size=(64, 64), padding=16, timeout=250).faces))")
+    proc = subprocess.run([sys.executable, "-c", code, str(tmp_path / "fan_low.ply")], capture_output=True,
+                          text=True, timeout=280)  # it used to spin the whole 300 s time limit
+    assert proc.returncode == 0 and proc.stdout.strip() == "50", proc.stderr
+
+
 def test_padding_and_unwrap_timeout_are_checked_and_named(plate, tmp_path):
     high = plate / "plate_high.ply"
     sphere = tmp_path / "ball.ply"
