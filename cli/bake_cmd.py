@@ -10,8 +10,11 @@ def add_bake_options(p) -> None:
     p.add_argument("--size", default="1024", help="map size: N or WxH (default 1024)")
     p.add_argument("--samples", type=int, default=4, choices=(1, 4, 9, 16),
                    help="stratified samples per texel, averaged (default 4; 1 = texel centre)")
+    from meshbake.maps import MAPS, OPTIONS
+
     p.add_argument("--maps", default="normal,object-normal",
-                   help="comma list of normal, object-normal, height, misses (default normal,object-normal)")
+                   help="comma list of: " + "; ".join(f"{m.cli_name} ({m.help})" for m in MAPS.values())
+                        + " (default normal,object-normal)")
     group = p.add_mutually_exclusive_group()
     group.add_argument("--ray-distance", type=float, default=None, metavar="D",
                        help="rays start D outside the low along its normal and run 2D inward "
@@ -28,13 +31,18 @@ def add_bake_options(p) -> None:
                    help="ray directions: normals averaged over vertices sharing a position (default) or as is")
     p.add_argument("--keep-backfaces", action="store_true", help="accept hits on back faces of HIGH")
     p.add_argument("--threads", type=int, default=None, metavar="N", help="threads (default: all cores)")
+    for o in OPTIONS.values():  # the maps' own options; checked by the library
+        p.add_argument(o.flag, type=o.kind, default=None, metavar=o.metavar, help=o.help)
 
 
 def bake_kwargs(args) -> dict:
+    from meshbake.maps import OPTIONS
+
+    given = {name: getattr(args, name) for name in OPTIONS if getattr(args, name, None) is not None}
     return dict(size=args.size, samples=args.samples, maps=args.maps, ray_distance=args.ray_distance,
                 cage=args.cage, padding=args.padding, normal_convention=args.normal_convention,
                 bit_depth=args.bit_depth, unwrap=args.unwrap, threads=args.threads,
-                ray_normals=args.ray_normals, keep_backfaces=args.keep_backfaces)
+                ray_normals=args.ray_normals, keep_backfaces=args.keep_backfaces, **given)
 
 
 def add_parser(sub) -> None:

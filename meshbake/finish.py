@@ -1,16 +1,18 @@
 """From per-texel sums to finished maps and the bake report.
 
 Contract
-- A texel's value is the average over its samples whose rays hit; a chart
+- A texel's value combines its samples whose rays hit, as its map declares
+  (``MapSpec.combine``: the mean, or the normalised mean of vectors); a chart
   texel (covered by a UV triangle) whose rays all missed is a miss, filled
   from the nearest hit texel; texels outside the charts are padded from the
-  nearest hit texel up to ``padding`` texels away; the rest is background:
-  (0, 0, 1) for the tangent-space map, (0, 0, 0) (mid grey) for object
-  space, height 0.
+  nearest hit texel up to ``padding`` texels away; the rest is the map's
+  background ((0, 0, 1) for the tangent-space map, (0, 0, 0) (mid grey) for
+  object space, height 0, ...).
 - The report's keys: settings, timings_s (per stage and total), rays,
   hit_fraction (hit samples / covered samples), coverage (chart texels /
   all texels), misses (chart texels with no hit), ray_distance (and its
-  source), maps (per map its file once saved, and min/max for height),
+  source), map_rays (rays the maps cast themselves, per map), maps (per map
+  its file once saved, and its own entry: min/max for height, ...),
   mesh counts and warnings.
 """
 
@@ -22,34 +24,33 @@ import numpy as np
 
 from .interp import normalised
 from .errors import MeshbakeError
+from .maps import MAPS
 from .pad import apply_padding, padding_plan
 
 
-def _vector_map(acc_vectors, hit_idx, n_texels, background):
-    """Normalised per-texel averages on hit texels, ``background`` elsewhere: (n, 3) float32."""
-    out = np.empty((n_texels, 3), dtype=np.float32)
-    out[:] = background
-    v = acc_vectors[hit_idx].T
-    out[hit_idx] = normalised(v).T
+def _combined(spec, sums, hits, hit_idx):
+    """(texels, channels) values of one map: its samples combined on hit texels, background elsewhere."""
+    out = np.empty(sums.shape, dtype=sums.dtype)
+    out[:] = spec.background
+    if spec.combine == "normalised":
+        out[hit_idx] = normalised(sums[hit_idx].T).T
+    else:  # mean
+        out[hit_idx] = sums[hit_idx] / hits[hit_idx, None]
     return out
 
 
 def _maps(acc, width, height, plan, names):
-    shape2 = (height, width)
-    n = width * height
     hit_idx = np.flatnonzero(acc.hits > 0)
     out = {}
-    if acc.ts is not None:
-        out["normal"] = apply_padding(_vector_map(acc.ts, hit_idx, n, (0.0, 0.0, 1.0)).reshape(height, width, 3), plan)
-    if acc.obj is not None:
-        out["object_normal"] = apply_padding(_vector_map(acc.obj, hit_idx, n, 0.0).reshape(height, width, 3), plan)
-    if acc.height is not None:
-        h = np.zeros(n, dtype=np.float64)
-        h[hit_idx] = acc.height[hit_idx] / acc.hits[hit_idx]
-        out["height"] = apply_padding(h.reshape(shape2), plan)
-    if "misses" in names:
-        out["misses"] = ((acc.covered > 0) & (acc.hits == 0)).reshape(shape2).astype(np.float32)
-    return {k: out[k] for k in names if k in out}
+    for name in names:
+        spec = MAPS[name]
+        if spec.combine == "mask":  # the misses map: chart texels with no hit, not padded
+            out[name] = ((acc.covered > 0) & (acc.hits == 0)).reshape(height, width).astype(np.float32)
+            continue
+        values = _combined(spec, acc.sums[name], acc.hits, hit_idx)
+        shape = (height, width) if spec.channels == 1 else (height, width, spec.channels)
+        out[name] = apply_padding(values.reshape(shape), plan)
+    return out
 
 
 def _warnings(warn, counts, rasteriser, miss_texels, chart_texels):
@@ -96,14 +97,14 @@ def finish(acc, baker, rasteriser, settings, low, frames, timer, warn, start, *,
         "misses": miss_texels,
         "ray_distance": distance,
         "ray_distance_source": distance_source,
+        "map_rays": {k: int(v) for k, v in counts.get("map_rays", {}).items()},
         "high": {"vertices": len(high_mesh.vertices), "faces": len(high_mesh.faces)},
         "low": {"vertices": len(low.vertices), "faces": len(low.faces),
                 "unwrapped": "unwrap_vmapping" in low.metadata},
         "maps": {},
         "warnings": _warnings(warn, counts, rasteriser, miss_texels, int(covered.sum())),
     }
-    if "height" in maps:
-        valid = plan[2]
-        report["maps"]["height"] = {"min": float(maps["height"][valid].min()),
-                                    "max": float(maps["height"][valid].max())}
+    for name, values in maps.items():
+        if MAPS[name].report is not None:
+            report["maps"][name] = MAPS[name].report(values, plan[2])
     return BakeResult(maps=maps, low=low, tangents=frames, report=report, valid=plan[2], settings=settings)

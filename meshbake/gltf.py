@@ -1,6 +1,6 @@
 """Write and read glTF 2.0 binaries (GLB) holding one textured, tangent-space mesh.
 
-``encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png=None, name="meshbake") -> bytes``
+``encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png=None, name="meshbake", textures=None) -> bytes``
     positions (V,3), normals (V,3), uvs (V,2) in the OBJ/trimesh convention (v runs UP,
     v=0 is the bottom row of the image), tangents (V,4) (xyz + w = handedness +-1),
     faces (F,3) int.  Returns a glTF 2.0 binary with one mesh, one primitive with
@@ -9,7 +9,9 @@
     (pbrMetallicRoughness with a plain base colour, metallicFactor 0, roughnessFactor 0.5)
     whose ``normalTexture`` is the embedded PNG (image with bufferView + mimeType
     "image/png", a texture, a sampler with linear filtering and repeat wrapping) when
-    ``normal_texture_png`` (bytes) is given.
+    ``normal_texture_png`` (bytes) is given.  ``textures`` {material slot: PNG bytes}
+    fills more slots the same way ("normalTexture", "occlusionTexture"; an
+    occlusionTexture is read from its red channel), one image and texture each.
     glTF's texcoord t runs DOWNWARD, so TEXCOORD_0 = (u, 1 - v).  The handedness w is
     NOT changed by that flip (see the comment in ``encode_glb``).
     Normals and tangent xyz are normalised to unit length in float32 (the validator
@@ -27,7 +29,8 @@
     .gltf is accepted too).  Returns numpy arrays "POSITION", "NORMAL", "TEXCOORD_0",
     "TANGENT" (those present; float32, TEXCOORD_0 exactly as stored, i.e. t downward),
     "indices" (F,3) int64 (sequential when the primitive has none), "normal_texture_png"
-    (the raw bytes of the material's normalTexture image, or None) and "node_matrix"
+    (the raw bytes of the material's normalTexture image, or None), "occlusion_texture_png"
+    (likewise for its occlusionTexture) and "node_matrix"
     (4x4 float64 world transform of the first node holding the mesh, composed up the
     node hierarchy from matrix or TRS; identity when no node holds it).
     Handles interleaved/strided buffer views, accessor byteOffset, sparse accessors,
@@ -58,6 +61,7 @@ _FLOAT, _U16, _U32 = 5126, 5123, 5125
 _LINEAR, _LINEAR_MIPMAP_LINEAR, _REPEAT = 9729, 9987, 10497
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 _DTYPES = {5120: "<i1", 5121: "<u1", 5122: "<i2", 5123: "<u2", 5125: "<u4", 5126: "<f4"}
+_SLOTS = ("normalTexture", "occlusionTexture")  # material texture slots, in image order
 _NCOMP = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
 
 
@@ -79,8 +83,14 @@ def _unit(v: np.ndarray, fallback) -> np.ndarray:
     return out.astype("<f4")
 
 
-def encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png=None, name="meshbake") -> bytes:
+def encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png=None, name="meshbake",
+               textures=None) -> bytes:
     """Return a GLB (bytes) for one mesh; see the module docstring for the contract."""
+    textures = dict(textures or {})
+    if normal_texture_png is not None:
+        textures["normalTexture"] = normal_texture_png
+    if set(textures) - set(_SLOTS):
+        raise ValueError(f"unknown material texture slot(s): {sorted(set(textures) - set(_SLOTS))}")
     pos = _array(positions, 3, "positions")
     nv = len(pos)
     if nv == 0 or not np.isfinite(pos).all():
@@ -95,8 +105,9 @@ def encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png=None
         raise ValueError(f"faces must be a non-empty (F,3) integer array, got {fc.shape} {fc.dtype}")
     if fc.min() < 0 or fc.max() >= nv:
         raise ValueError(f"faces index outside 0..{nv - 1}")
-    if normal_texture_png is not None and not bytes(normal_texture_png[:8]) == _PNG_SIGNATURE:
-        raise ValueError("normal_texture_png is not PNG data")
+    for slot, png in textures.items():
+        if not bytes(png[:8]) == _PNG_SIGNATURE:
+            raise ValueError(f"the {slot} is not PNG data")
 
     pos32 = pos.astype("<f4")
     # glTF puts the texcoord origin at the TOP-left of the image (t down); OBJ/trimesh v runs up.
@@ -164,14 +175,16 @@ def encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png=None
         "accessors": accessors,
         "bufferViews": views,
     }
-    if normal_texture_png is not None:
+    if textures:
         # No target: images are not GPU vertex/index buffers (the validator flags one if set).
-        doc["images"] = [{"bufferView": add_view(bytes(normal_texture_png)), "mimeType": "image/png"}]
+        doc["images"] = [{"bufferView": add_view(bytes(textures[slot])), "mimeType": "image/png"}
+                         for slot in _SLOTS if slot in textures]
         # Trilinear minification keeps a distant normal map from aliasing; repeat suits tiling UVs.
         doc["samplers"] = [{"magFilter": _LINEAR, "minFilter": _LINEAR_MIPMAP_LINEAR,
                             "wrapS": _REPEAT, "wrapT": _REPEAT}]
-        doc["textures"] = [{"sampler": 0, "source": 0}]
-        material["normalTexture"] = {"index": 0}
+        doc["textures"] = [{"sampler": 0, "source": i} for i in range(len(doc["images"]))]
+        for i, slot in enumerate(slot for slot in _SLOTS if slot in textures):
+            material[slot] = {"index": i}
     doc["buffers"] = [{"byteLength": offset}]
 
     js = json.dumps(doc, separators=(",", ":")).encode("utf-8")
@@ -184,9 +197,9 @@ def encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png=None
 
 
 def write_glb(path: str | os.PathLike, positions, normals, uvs, tangents, faces,
-              normal_texture_png=None, name="meshbake") -> Path:
+              normal_texture_png=None, name="meshbake", textures=None) -> Path:
     """Encode with ``encode_glb`` and write atomically; returns the path."""
-    data = encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png, name)
+    data = encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png, name, textures)
     return write_bytes(path, data)
 
 
@@ -301,19 +314,9 @@ def _parse(data: bytes, path: Path) -> dict:
         raise ValueError("indices are not whole triangles within the vertex count")
     out["indices"] = idx.reshape(-1, 3)
 
-    png = None
-    normal_tex = doc["materials"][prim["material"]].get("normalTexture") if "material" in prim else None
-    if normal_tex is not None:
-        source = doc["textures"][normal_tex["index"]].get("source")   # absent for extension-only images
-        if source is not None:
-            image = doc["images"][source]
-            if "bufferView" in image:
-                view = doc["bufferViews"][image["bufferView"]]
-                start = view.get("byteOffset", 0)
-                png = bytes(buffer(view["buffer"])[start:start + view["byteLength"]])
-            elif "uri" in image:
-                png = _load_uri(image["uri"], path.parent)
-    out["normal_texture_png"] = png
+    material = doc["materials"][prim["material"]] if "material" in prim else {}
+    for slot, key in (("normalTexture", "normal_texture_png"), ("occlusionTexture", "occlusion_texture_png")):
+        out[key] = _texture_bytes(doc, buffer, material.get(slot), path)
 
     nodes = doc.get("nodes", [])
     parent = {c: p for p, node in enumerate(nodes) for c in node.get("children", [])}
@@ -327,6 +330,21 @@ def _parse(data: bytes, path: Path) -> dict:
         holder = parent.get(holder)
     out["node_matrix"] = world
     return out
+
+
+def _texture_bytes(doc, buffer, ref, path: Path):
+    """The image bytes of a material texture reference, or None."""
+    if ref is None:
+        return None
+    source = doc["textures"][ref["index"]].get("source")   # absent for extension-only images
+    if source is None:
+        return None
+    image = doc["images"][source]
+    if "bufferView" in image:
+        view = doc["bufferViews"][image["bufferView"]]
+        start = view.get("byteOffset", 0)
+        return bytes(buffer(view["buffer"])[start:start + view["byteLength"]])
+    return _load_uri(image["uri"], path.parent) if "uri" in image else None
 
 
 def read_glb(path: str | os.PathLike) -> dict:

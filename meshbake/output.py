@@ -1,16 +1,20 @@
 """Write a bake's files: maps as linear PNGs, the low as GLB, and the report.
 
 Contract
-- Files in ``out_dir``: ``{stem}_normal.png``, ``{stem}_normal_object.png``,
-  ``{stem}_height.png``, ``{stem}_misses.png`` (those baked), ``{stem}.glb``
+- Files in ``out_dir``: one PNG per baked map, ``{stem}`` + the map's suffix
+  (``{stem}_normal.png``, ``{stem}_normal_object.png``, ``{stem}_height.png``,
+  ``{stem}_misses.png``, ...; see :data:`meshbake.maps.MAPS`), ``{stem}.glb``
   and ``{stem}_report.json``. Each goes to a temporary name first and is
   renamed into place, so an interrupted run leaves no half-written file.
-- PNGs are linear data: no gamma, sRGB or ICC chunk. Normal maps are RGB at
-  the chosen bit depth; the height map is 16-bit grayscale normalised to
-  [0, 1] with ``meshbake:height_min`` / ``meshbake:height_max`` text chunks
-  in object units; the misses map is 8-bit grayscale (white = no hit).
-- The GLB's normalTexture is the tangent-space map in glTF's own (OpenGL,
-  green = +B) convention, whatever convention the PNG was asked in.
+- PNGs are linear data: no gamma, sRGB or ICC chunk. Each map's module says
+  how it is written (channels, bit depth, value range and text chunks):
+  normal maps are RGB at the chosen bit depth; the height map is 16-bit
+  grayscale normalised to [0, 1] with ``meshbake:height_min`` /
+  ``meshbake:height_max`` text chunks in object units; the misses map is
+  8-bit grayscale (white = no hit).
+- The GLB's material textures are the maps with a glTF slot: its
+  normalTexture is the tangent-space map in glTF's own (OpenGL, green = +B)
+  convention, whatever convention the PNG was asked in.
 """
 
 from __future__ import annotations
@@ -22,12 +26,12 @@ from pathlib import Path
 import numpy as np
 
 from .atomic import write_bytes, write_text
-from .encode import vectors_to_rgb
 from .gltf import write_glb
+from .maps import MAPS
+from .maps.spec import range_image
 from .pngio import encode_png
 
-FILE_SUFFIX = {"normal": "_normal.png", "object_normal": "_normal_object.png",
-               "height": "_height.png", "misses": "_misses.png"}
+FILE_SUFFIX = {name: spec.suffix for name, spec in MAPS.items()}
 
 
 def stem_of(path) -> str:
@@ -38,38 +42,30 @@ def stem_of(path) -> str:
 
 def map_image(result, name: str, convention: str | None = None) -> tuple:
     """(array in [0, 1], bit depth, text chunks) of one map as it is written."""
-    s = result.settings
-    m = result.maps[name]
-    if name == "normal":
-        return vectors_to_rgb(m, convention or s.normal_convention), s.bit_depth, None
-    if name == "object_normal":
-        return vectors_to_rgb(m, "opengl"), s.bit_depth, None
-    if name == "height":
-        info = result.report["maps"]["height"]
-        img, text = height_image(m, info["min"], info["max"])
-        return img, 16, text
-    return m, 8, None
+    return MAPS[name].image(result, result.maps[name], convention)
 
 
 def height_image(height: np.ndarray, lo: float, hi: float) -> tuple:
     """Heights -> ([0, 1] image over [lo, hi], the meshbake:height_min/max text chunks)."""
-    img = (height - lo) / (hi - lo) if hi > lo else np.zeros_like(height)
-    return np.clip(img, 0.0, 1.0), {"meshbake:height_min": repr(float(lo)), "meshbake:height_max": repr(float(hi))}
+    return range_image(height, lo, hi, "height")
 
 
 def _encoded_maps(result) -> dict:
-    """{name: PNG bytes}, plus "glb_normal": the GLB's OpenGL-convention map (shared when it is the same)."""
-    out = {}
+    """({name: PNG bytes}, {glTF slot: PNG bytes}); a slot shares the map's bytes when they are the same."""
+    out, slots = {}, {}
     for name in result.maps:
         img, bits, text = map_image(result, name)
         out[name] = encode_png(img, bit_depth=bits, text=text)
-    if "normal" in result.maps:
-        if result.settings.normal_convention == "opengl":
-            out["glb_normal"] = out["normal"]
-        else:
-            img, bits, _ = map_image(result, "normal", "opengl")
-            out["glb_normal"] = encode_png(img, bit_depth=bits)
-    return out
+        slot = MAPS[name].gltf_slot
+        if slot is not None:
+            # glTF's normal maps are OpenGL's (green = +B); other maps ignore the convention.
+            if result.settings.normal_convention == "opengl":
+                slots[slot] = out[name]
+            else:
+                gl_img, gl_bits, _ = map_image(result, name, "opengl")
+                same = gl_bits == bits and np.array_equal(gl_img, img)
+                slots[slot] = out[name] if same else encode_png(gl_img, bit_depth=gl_bits)
+    return out, slots
 
 
 def save_result(result, out_dir, stem: str = "bake") -> dict:
@@ -77,14 +73,14 @@ def save_result(result, out_dir, stem: str = "bake") -> dict:
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     files = {}
-    encoded = _encoded_maps(result)
+    encoded, textures = _encoded_maps(result)
     for name in result.maps:
         path = write_bytes(out / f"{stem}{FILE_SUFFIX[name]}", encoded[name])
         files[name] = path
         result.report["maps"].setdefault(name, {})["file"] = path.name
     low = result.low
     glb = write_glb(out / f"{stem}.glb", low.vertices, low.vertex_normals, low.visual.uv,
-                    result.tangents, low.faces, normal_texture_png=encoded.get("glb_normal"), name=stem)
+                    result.tangents, low.faces, textures=textures, name=stem)
     files["glb"] = glb
     result.report["glb"] = glb.name
     result.report["timings_s"]["write"] = round(time.perf_counter() - t0, 4)

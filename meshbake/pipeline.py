@@ -3,11 +3,17 @@
 Contract
 - ``bake(high, low, ...) -> BakeResult``; ``high``, ``low`` and ``cage`` are
   paths or trimesh meshes. Nothing is written until ``BakeResult.save``.
-- Maps (``maps=``): "normal" (tangent space), "object_normal", "height",
-  "misses" (a debug mask of chart texels whose rays all missed).
-  ``BakeResult.maps`` holds them as float arrays, row 0 = top of the image:
-  normal and object_normal (H, W, 3) unit vectors (normal in the OpenGL
-  convention, +y = +B), height (H, W) in object units, misses (H, W) 0/1.
+- Maps (``maps=``): the names in :data:`meshbake.maps.MAPS` ("normal"
+  (tangent space), "object_normal", "height", "misses" (a debug mask of
+  chart texels whose rays all missed), ...); each map's module says what it
+  holds. ``BakeResult.maps`` holds them as float arrays, row 0 = top of the
+  image: normal and object_normal (H, W, 3) unit vectors (normal in the
+  OpenGL convention, +y = +B), height (H, W) in object units, misses (H, W)
+  0/1. Options only some maps use (``**map_options``, e.g. ``ao_rays``) are
+  declared by those maps; one given without its map is a warning.
+- Each band builds a :class:`meshbake.maps.samples.Samples` record of its hit
+  samples and every requested map turns it into per-sample values, summed
+  per texel here and finished in :mod:`meshbake.finish`.
 - The map is processed in bands of texel rows over a thread pool (one band
   per thread, each band's rays cast on that thread), so memory stays flat
   for large maps and numpy and Embree both keep every core busy.
@@ -29,9 +35,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import memory
-from .encode import check_convention, to_tangent_space
+from .encode import check_convention
 from .errors import InputError, MeshbakeError, UsageError
 from .load import load_mesh
+from .maps import MAPS, OPTIONS, option_maps
+from .maps.samples import Samples
 from .raster import VALID_SAMPLES, UVRasteriser
 from .raycast import HighScene, default_threads
 from .rays import RAY_NORMAL_MODES, RaySetup, auto_ray_distance, heights
@@ -39,7 +47,7 @@ from .rays import ray_normals as low_ray_normals  # bake() has a ray_normals opt
 from .tangent_space import split_handedness, tangents
 from .uv_unwrap import UNWRAP_MODES, has_uvs, needs_unwrap, unwrap
 
-MAP_NAMES = ("normal", "object_normal", "height", "misses")
+MAP_NAMES = tuple(MAPS)
 MAX_SIZE = 16384
 _BAND_SAMPLES = 1 << 17
 
@@ -58,12 +66,25 @@ class BakeSettings:
     ray_normals: str = "averaged"
     keep_backfaces: bool = False
     unwrap_timeout: float = 300.0
+    map_options: dict = field(default_factory=dict)  # {option: value} given for the maps' own options
+
+    def option(self, name: str):
+        """A map option's value: as given, else its default (None = worked out at bake time)."""
+        return self.map_options.get(name, OPTIONS[name].default)
 
     def as_dict(self) -> dict:
+        """Flat options (the keyword arguments of ``bake``), map options only for the maps asked for."""
         d = dict(self.__dict__)
         d["size"] = list(self.size)
         d["maps"] = list(self.maps)
+        del d["map_options"]
+        d.update({k: v for k, v in self.map_options.items() if set(option_maps(k)) & set(self.maps)})
         return d
+
+    def unused_options(self) -> list:
+        """Warnings for map options given without any map that uses them."""
+        return [f"{OPTIONS[k].flag} has no effect without --maps {' or '.join(m.replace('_', '-') for m in option_maps(k))}"
+                for k in self.map_options if not set(option_maps(k)) & set(self.maps)]
 
 
 def parse_size(size) -> tuple:
@@ -100,8 +121,25 @@ def normalise_maps(maps) -> tuple:
     return tuple(out)
 
 
+def check_map_options(options: dict) -> dict:
+    """{name: validated value} of map options; UsageError for unknown names and invalid values."""
+    out = {}
+    for name, value in options.items():
+        if name not in OPTIONS:
+            raise UsageError(f"unknown option {name!r}")
+        try:
+            value = OPTIONS[name].validate(value)
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
+        if value is not None:
+            out[name] = value
+    return out
+
+
 def make_settings(**kw) -> BakeSettings:
+    extra = {k: kw.pop(k) for k in list(kw) if k in OPTIONS}
     s = BakeSettings(**kw)
+    s.map_options = {**check_map_options(s.map_options), **check_map_options(extra)}
     s.size = parse_size(s.size)
     s.maps = normalise_maps(s.maps)
     if s.samples not in VALID_SAMPLES:
@@ -142,18 +180,21 @@ class BakeResult:
 
 
 class _Accumulator:
-    """Per-texel sums over the samples of each texel (bands write disjoint rows)."""
+    """Per-texel sums over the samples of each texel (bands write disjoint rows).
+
+    ``sums[name]`` is (texels, channels) for every requested map that samples.
+    """
 
     def __init__(self, width, height, maps):
         n = width * height
         self.width = width
         self.covered = np.zeros(n, dtype=np.int32)
         self.hits = np.zeros(n, dtype=np.int32)
-        self.obj = np.zeros((n, 3), dtype=np.float32) if "object_normal" in maps else None
-        self.ts = np.zeros((n, 3), dtype=np.float32) if "normal" in maps else None
-        self.height = np.zeros(n, dtype=np.float64) if "height" in maps else None
+        self.sums = {name: np.zeros((n, MAPS[name].channels), dtype=MAPS[name].accumulate)
+                     for name in maps if MAPS[name].sample is not None}
 
-    def add(self, row0, row1, texel, hit, obj, ts, h):
+    def add(self, row0, row1, texel, hit, values):
+        """``values``: {map: (channels, hits) per hit sample} of texels in rows [row0, row1)."""
         base = row0 * self.width
         count = (row1 - row0) * self.width
         local = texel - base
@@ -161,12 +202,10 @@ class _Accumulator:
         self.covered[sl] += np.bincount(local, minlength=count).astype(np.int32)
         lh = local[hit]
         self.hits[sl] += np.bincount(lh, minlength=count).astype(np.int32)
-        for acc, val in ((self.obj, obj), (self.ts, ts)):
-            if acc is not None:  # val is channel-major (3, hits)
-                for k in range(3):
-                    acc[sl, k] += np.bincount(lh, weights=val[k], minlength=count)
-        if self.height is not None and h is not None:
-            self.height[sl] += np.bincount(lh, weights=h, minlength=count)
+        for name, val in values.items():
+            acc = self.sums[name]
+            for k in range(acc.shape[1]):
+                acc[sl, k] += np.bincount(lh, weights=val[k], minlength=count)
 
 
 class _Timer:
@@ -212,7 +251,9 @@ class _BandBaker:
         self.settings, self.acc, self.timer = settings, acc, timer
         # After split_handedness every vertex of a face has the face's handedness.
         self.face_w = np.where(frames[faces, 3].sum(axis=1) < 0, -1.0, 1.0).astype(np.float32)
-        self.counts = {"rays": 0, "second_try": 0, "hits": 0, "samples": 0, "overlap": 0}
+        self.specs = [MAPS[m] for m in settings.maps if MAPS[m].sample is not None]
+        self.needs = set().union(*(spec.needs for spec in self.specs))
+        self.counts = {"rays": 0, "second_try": 0, "hits": 0, "samples": 0, "overlap": 0, "map_rays": {}}
         self._lock = threading.Lock()  # bands finish on several threads; += is not atomic
 
     def run(self, band):
@@ -225,7 +266,7 @@ class _BandBaker:
         p, n, origins, directions = a["p"], a["n"], a["origin"], a["direction"]
         hits = self.scene.intersect(origins.T, directions.T, a["tmax"], keep_backfaces=keep, threads=1)
         face, bary = hits.face, hits.bary
-        want_height = self.acc.height is not None
+        want_height = "height" in self.needs
         h = heights(p, n, origins, directions, hits.t) if want_height else None
         miss = np.flatnonzero(face < 0)
         if len(miss):
@@ -238,11 +279,11 @@ class _BandBaker:
         hit = np.flatnonzero(face >= 0)
         every = len(hit) == len(face)  # the common case: skip the gathers
         pick = (lambda x: x) if every else (lambda x: x[..., hit])
-        normal_high = self.scene.interpolate_normals(face if every else face[hit], bary if every else bary[hit])
-        ts = None
-        if self.acc.ts is not None:
-            ts = to_tangent_space(normal_high, pick(a["N"]), pick(a["T"]), pick(self.face_w[rec.face]))
-        self.acc.add(row0, row1, rec.texel, hit, normal_high, ts, None if h is None else pick(h))
+        frame = (pick(a["N"]), pick(a["T"]), pick(self.face_w[rec.face])) if "frame" in self.needs else None
+        s = Samples(self.scene, self.settings, pick(rec.texel), pick(rec.stratum), pick(face), pick(bary),
+                    None if h is None else pick(h), frame)
+        values = {spec.name: spec.sample(s) for spec in self.specs} if len(hit) else {}
+        self.acc.add(row0, row1, rec.texel, hit, values)
         t3 = time.perf_counter()
         with self._lock:
             self.timer.add("rasterise", t1 - t0)
@@ -254,6 +295,8 @@ class _BandBaker:
             c["hits"] += len(hit)
             c["samples"] += len(rec)
             c["overlap"] += rec.stats.get("overlapping_samples", 0)
+            for name, n in s.counts.items():
+                c["map_rays"][name] = c["map_rays"].get(name, 0) + n
             if self.progress is not None:
                 self.progress(len(rec))
 
@@ -273,15 +316,16 @@ def _load_inputs(high, low, cage, timer, warn):
 
 def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_distance=None, cage=None,
          padding=16, normal_convention="opengl", bit_depth=8, unwrap="auto", threads=None,
-         ray_normals="averaged", keep_backfaces=False, progress=None, unwrap_timeout=300.0) -> BakeResult:
+         ray_normals="averaged", keep_backfaces=False, progress=None, unwrap_timeout=300.0,
+         **map_options) -> BakeResult:
     """Bake maps from ``high`` onto ``low``; see the module contract."""
     settings = make_settings(size=size, samples=samples, maps=maps, ray_distance=ray_distance, padding=padding,
                              normal_convention=normal_convention, bit_depth=bit_depth, unwrap=unwrap,
                              threads=threads, ray_normals=ray_normals, keep_backfaces=keep_backfaces,
-                             unwrap_timeout=unwrap_timeout)
+                             unwrap_timeout=unwrap_timeout, **map_options)
     _check_memory(settings)
     start = time.perf_counter()
-    timer, warn = _Timer(), []
+    timer, warn = _Timer(), settings.unused_options()
     high_mesh, low_mesh, cage_mesh = _load_inputs(high, low, cage, timer, warn)
     low_mesh, vertex_map, frames = _prepare_low(low_mesh, settings, timer)
     if cage_mesh is not None:
@@ -296,7 +340,7 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
     rasteriser = UVRasteriser(low_mesh.visual.uv, low_mesh.faces, width, height, settings.samples)
     acc = _Accumulator(width, height, settings.maps)
     extra = None
-    if "normal" in settings.maps:
+    if any("frame" in MAPS[m].needs for m in settings.maps):
         # When the ray normals are the vertex normals (smooth meshes), interpolate them once.
         same = np.array_equal(normals, np.asarray(low_mesh.vertex_normals))
         extra = {"T": frames[:, :3]} if same else {"N": low_mesh.vertex_normals, "T": frames[:, :3]}
@@ -340,8 +384,7 @@ def _progress_bar(progress, rasteriser):
 def estimate_bytes(settings) -> int:
     """Peak memory of a bake, from its map size (measured: ~1.6 GB at 4096^2 with two normal maps)."""
     width, height = settings.size
-    vectors = sum(m in settings.maps for m in ("normal", "object_normal"))
-    per_texel = 40 + 30 * vectors + 20 * ("height" in settings.maps)
+    per_texel = 40 + sum(MAPS[m].bytes_per_texel for m in settings.maps)
     return width * height * per_texel + (300 << 20)
 
 

@@ -11,7 +11,8 @@ Contract
   sampling, which is how it is done here.
 - Out: a :class:`TexelSamples` record per covered sample: the flat texel
   index r * W + c, the low face it lies in and its barycentrics
-  (b0, b1, b2) with ``point = b0 * P[f0] + b1 * P[f1] + b2 * P[f2]``.
+  (b0, b1, b2) with ``point = b0 * P[f0] + b1 * P[f1] + b2 * P[f2]``, and
+  its stratum b * n + a within the texel.
 - A sample on the shared edge of two triangles belongs to exactly one (a
   half-open span rule); where UV triangles overlap, the later face wins and
   the count of such samples is reported. Triangles with zero UV area produce
@@ -37,6 +38,7 @@ class TexelSamples:
     face: np.ndarray  # (N,) int64 low face index
     bary: np.ndarray  # (N, 3) float32 barycentrics on that face (a view of a (3, N) array)
     stats: dict = field(default_factory=dict)
+    stratum: np.ndarray | None = None  # (N,) the sample's index within its texel, b * n + a
 
     def __len__(self) -> int:
         return len(self.texel)
@@ -108,11 +110,12 @@ class UVRasteriser:
         s_i = np.repeat(i_start, widths) + k
         keep, overlapped = self._owners(s_i, s_j, j0, j1)
         texel = (s_j // n) * self.width + (s_i // n)
+        stratum = (s_j % n) * n + (s_i % n)
         face = self.faces_used[s_tri]
         if keep is not None:
-            texel, face, bary = texel[keep], face[keep], bary[:, keep]
+            texel, face, bary, stratum = texel[keep], face[keep], bary[:, keep], stratum[keep]
         return TexelSamples(texel=texel, face=face, bary=bary.T,
-                            stats={"overlapping_samples": overlapped})
+                            stats={"overlapping_samples": overlapped}, stratum=stratum)
 
     def _spans(self, tri, yc):
         """Half-open column span [i_start, i_end) of each (triangle, sample row) pair."""

@@ -5,7 +5,8 @@ Contract
   keyword arguments of ``meshbake.bake`` (``ray_distance``) or like the
   command-line flags (``ray-distance``): size, samples, maps, ray_distance,
   padding, normal_convention, bit_depth, unwrap, threads, ray_normals,
-  keep_backfaces, unwrap_timeout. ``maps`` is a list or a comma string,
+  keep_backfaces, unwrap_timeout, and the options of the maps
+  (``meshbake.maps.OPTIONS``, e.g. ao_rays). ``maps`` is a list or a comma string,
   ``size`` an integer, "WxH" or [W, H].
 - The root file (``ASSETS/meshbake.toml``, or ``config=`` instead of it) may
   also have a ``[discover]`` table: ``high``, ``low`` and ``cage`` patterns,
@@ -27,6 +28,7 @@ import sys
 from pathlib import Path
 
 from meshbake.errors import UsageError
+from meshbake.maps import OPTIONS as MAP_OPTIONS
 from meshbake.pipeline import BakeSettings, make_settings
 
 if sys.version_info >= (3, 11):
@@ -35,7 +37,8 @@ else:  # pragma: no cover - exercised on 3.10 only
     import tomli as tomllib
 
 CONFIG_NAME = "meshbake.toml"
-OPTION_NAMES = tuple(f.name for f in dataclasses.fields(BakeSettings))
+OPTION_NAMES = tuple(f.name for f in dataclasses.fields(BakeSettings) if f.name != "map_options") + \
+    tuple(MAP_OPTIONS)
 DEFAULT_PATTERNS = {"high": "*_high", "low": "*_low", "cage": "*_cage"}
 # Options that change how fast a bake runs, not what it produces: not part of the incremental key.
 NOT_IN_KEY = ("threads", "unwrap_timeout")
@@ -46,7 +49,8 @@ _TYPES = {"size": ((int, str, list), "an integer, \"WxH\" or [W, H]"),
           "ray_distance": (_NUMBER, "a number"), "padding": (int, "an integer"),
           "normal_convention": (str, "a string"), "bit_depth": (int, "an integer"),
           "unwrap": (str, "a string"), "threads": (int, "an integer"), "ray_normals": (str, "a string"),
-          "keep_backfaces": (bool, "true or false"), "unwrap_timeout": (_NUMBER, "a number")}
+          "keep_backfaces": (bool, "true or false"), "unwrap_timeout": (_NUMBER, "a number"),
+          **{name: ((int, "an integer") if o.kind is int else (_NUMBER, "a number")) for name, o in MAP_OPTIONS.items()}}
 assert set(_TYPES) == set(OPTION_NAMES), "BakeSettings changed: update meshbake.batch.config._TYPES"
 
 

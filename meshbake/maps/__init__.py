@@ -1,0 +1,28 @@
+"""The maps a bake can make: one module per map, named in one registry.
+
+Contract
+- ``MAPS``: {name: :class:`~meshbake.maps.spec.MapSpec`} in the order maps are
+  listed in ``--help``. Adding a map = one module declaring ``MAP`` plus one
+  line here; the pipeline, finish, output, report, batch settings and the CLI
+  loop over it.
+- ``OPTIONS``: {name: Option} of every map option; ``option_maps(name)`` the
+  maps that use it.
+"""
+
+from __future__ import annotations
+
+from . import height, misses, normal, object_normal
+
+MAPS = {
+    "normal": normal.MAP,
+    "object_normal": object_normal.MAP,
+    "height": height.MAP,
+    "misses": misses.MAP,
+}
+
+OPTIONS = {o.name: o for spec in MAPS.values() for o in spec.options}
+
+
+def option_maps(name: str) -> tuple:
+    """Names of the maps that use option ``name``."""
+    return tuple(m for m, spec in MAPS.items() if any(o.name == name for o in spec.options))

@@ -1,0 +1,24 @@
+"""The object-space normal map: ``{stem}_normal_object.png``.
+
+The high's interpolated normal in the low's object coordinates, normalised
+mean over a texel's samples; background (0, 0, 0) (mid grey); RGB
+n * 0.5 + 0.5 at ``--bit-depth``.
+"""
+
+from __future__ import annotations
+
+from ..encode import vectors_to_rgb
+from .spec import MapSpec
+
+
+def sample(s):
+    return s.high_normal
+
+
+def image(result, m, convention=None):
+    return vectors_to_rgb(m, "opengl"), result.settings.bit_depth, None
+
+
+MAP = MapSpec(name="object_normal", help="object-space normal map", suffix="_normal_object.png", channels=3,
+              combine="normalised", background=0.0, sample=sample, image=image,
+              needs=frozenset({"high_normal"}))

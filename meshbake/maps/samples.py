@@ -1,0 +1,67 @@
+"""The per-sample record a band hands to every map's ``sample``.
+
+Contract
+- One :class:`Samples` per band holds the samples whose ray hit the high
+  (N of them), channel-major like :mod:`meshbake.interp`:
+  ``texel`` (N,) flat texel index, ``stratum`` (N,) the sample's index within
+  its texel (0 .. k-1 for ``--samples k``), ``face`` / ``bary`` (N,), (N, 3):
+  the hit on the high; ``height`` (N,) (when a map needs "height").
+- Computed on first use and shared by the maps of the band:
+  ``high_normal`` (3, N) the high's interpolated unit normal at the hit,
+  ``position`` (3, N) the hit point, ``geometric_normal`` (3, N) the high
+  face's unit normal turned to the side of ``high_normal``, and
+  ``to_tangent(v)``: (3, N) vectors into the low's tangent frame at each
+  sample (the frame the normal map uses; needs "frame").
+- ``shared`` is a dict for results two maps compute the same way (the AO
+  rays of ao and bent-normal); ``counts`` collects the rays maps cast.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+
+from ..encode import to_tangent_space
+from ..interp import cross, dot, normalised
+
+
+class Samples:
+    def __init__(self, scene, settings, texel, stratum, face, bary, height=None, frame=None):
+        self.scene, self.settings = scene, settings
+        self.texel, self.stratum, self.face, self.bary = texel, stratum, face, bary
+        self.height = height
+        self._frame = frame  # (N, T, w) of the low at each sample
+        self.shared, self.counts = {}, {}
+
+    def __len__(self) -> int:
+        return len(self.face)
+
+    @cached_property
+    def high_normal(self) -> np.ndarray:
+        return self.scene.interpolate_normals(self.face, self.bary)
+
+    @cached_property
+    def _corners(self):
+        v = self.scene.vertices
+        f = self.scene.faces[self.face]
+        return v[f[:, 0]].T, v[f[:, 1]].T, v[f[:, 2]].T
+
+    @cached_property
+    def position(self) -> np.ndarray:
+        a, b, c = self._corners
+        w = np.asarray(self.bary, dtype=np.float64).T
+        return a * w[0] + b * w[1] + c * w[2]
+
+    @cached_property
+    def geometric_normal(self) -> np.ndarray:
+        a, b, c = self._corners
+        ng = normalised(cross(b - a, c - a))
+        return ng * np.where(dot(ng, self.high_normal) < 0, -1.0, 1.0)
+
+    def to_tangent(self, v: np.ndarray) -> np.ndarray:
+        normal, tangent, w = self._frame
+        return to_tangent_space(v, normal, tangent, w)
+
+    def count(self, name: str, n: int) -> None:
+        self.counts[name] = self.counts.get(name, 0) + int(n)

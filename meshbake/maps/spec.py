@@ -1,0 +1,108 @@
+"""What a map declares, in one place: the :class:`MapSpec` and its :class:`Option` s.
+
+Contract
+- ``MapSpec`` fields: ``name`` (the library name and ``BakeResult.maps`` key;
+  the ``--maps`` spelling is ``name`` with "-" for "_"), ``help`` (one line
+  for ``--help``), ``suffix`` (the file name after the stem), ``needs`` (what
+  the map reads from a sample, see :mod:`meshbake.maps.samples`),
+  ``channels`` (1 or 3), ``combine`` (how a texel's samples become its value:
+  "mean", "normalised" mean of vectors, or "mask" for maps made from the hit
+  counts alone), ``background`` (value outside the charts), ``sample``
+  (Samples -> (channels, hits) values, or None for "mask"), ``image``
+  ((result, array, convention) -> (image in [0, 1], bit depth, PNG text
+  chunks)), ``report`` ((array, valid) -> the report entry, or None),
+  ``gltf_slot`` (the glTF material texture it fills, or None), ``options``
+  (its :class:`Option` s) and ``accumulate`` (the dtype of its sums).
+- ``Option``: a keyword argument of ``meshbake.bake`` (and ``meshbake.toml`` key,
+  and ``--flag`` with "-" for "_") that only some maps use. ``default`` None
+  means "worked out at bake time"; ``check(value)`` returns an error message or
+  None.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+NEEDS = ("high_normal", "frame", "height", "position", "rays")
+COMBINES = ("mean", "normalised", "mask")
+
+
+@dataclass(frozen=True)
+class Option:
+    name: str
+    default: object
+    kind: type  # int or float
+    help: str
+    metavar: str = "N"
+    check: Callable | None = None
+
+    @property
+    def flag(self) -> str:
+        return "--" + self.name.replace("_", "-")
+
+    def validate(self, value):
+        """The value converted to ``kind``; ValueError with the reason when it is invalid."""
+        if value is None:
+            return None
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                (self.kind is int and not float(value).is_integer()):
+            raise ValueError(f"{self.name.replace('_', '-')} must be {'an integer' if self.kind is int else 'a number'}, "
+                             f"got {value!r}")
+        value = self.kind(value)
+        problem = self.check(value) if self.check else None
+        if problem:
+            raise ValueError(f"{self.name.replace('_', '-')} {problem}, got {value!r}")
+        return value
+
+
+def ray_count(lo: int = 1, hi: int = 4096):
+    return lambda n: None if lo <= n <= hi else f"must be {lo} to {hi}"
+
+
+def positive_distance(d: float):
+    return None if math.isfinite(d) and d > 0 else "must be a positive, finite distance"
+
+
+@dataclass(frozen=True)
+class MapSpec:
+    name: str
+    help: str
+    suffix: str
+    channels: int
+    combine: str
+    background: object
+    image: Callable
+    sample: Callable | None = None
+    needs: frozenset = frozenset()
+    report: Callable | None = None
+    gltf_slot: str | None = None
+    options: tuple = ()
+    accumulate: type = np.float32
+
+    def __post_init__(self):
+        assert self.combine in COMBINES and set(self.needs) <= set(NEEDS), self.name
+        assert (self.sample is None) == (self.combine == "mask"), self.name
+
+    @property
+    def cli_name(self) -> str:
+        return self.name.replace("_", "-")
+
+    @property
+    def bytes_per_texel(self) -> int:
+        """Sums, finished map and encoding per texel, for the memory estimate (measured for the normals)."""
+        return 0 if self.combine == "mask" else self.channels * (2 * np.dtype(self.accumulate).itemsize + 2)
+
+
+def range_image(values: np.ndarray, lo: float, hi: float, key: str) -> tuple:
+    """Values -> ([0, 1] image over [lo, hi], the meshbake:{key}_min/max text chunks)."""
+    img = (values - lo) / (hi - lo) if hi > lo else np.zeros_like(values)
+    return np.clip(img, 0.0, 1.0), {f"meshbake:{key}_min": repr(float(lo)), f"meshbake:{key}_max": repr(float(hi))}
+
+
+def range_report(values: np.ndarray, valid: np.ndarray) -> dict:
+    """min and max over the texels that hold data (the range a normalised PNG stores)."""
+    return {"min": float(values[valid].min()), "max": float(values[valid].max())}
