@@ -10,6 +10,9 @@ Contract
 - Back faces (the ray travels along the high face's outward normal) are
   skipped by default: the ray continues past them. ``keep_backfaces=True``
   accepts them.
+- ``scene.occluded(origins, directions, tmax)`` -> (N,) bool: the ray meets
+  any high face, front or back, within tmax (Embree's occlusion query, which
+  stops at the first surface found instead of finding the nearest).
 - Rays go in chunks over a thread pool: embreex releases the GIL inside
   ``rtcIntersect1``, so ``threads`` cores run at once.
 - Embree works in float32; origins and directions are converted once.
@@ -117,25 +120,43 @@ class HighScene:
         bary = np.empty((3, n), dtype=np.float32)  # corner-major; exposed as (n, 3)
         t = np.empty(n, dtype=np.float32)
 
-        def work(start):
-            sl = slice(start, min(n, start + _CHUNK))
+        def work(sl):
             face[sl], bary[:, sl], t[sl] = self._cast_chunk(origins[sl], directions[sl], tmax[sl], keep_backfaces)
-            return sl.stop - sl.start
 
-        starts = range(0, n, _CHUNK)
-        threads = threads or default_threads()
-        serial = threads == 1 or n <= _CHUNK
-        with contextlib.nullcontext() if serial else ThreadPoolExecutor(threads) as pool:
-            for count in (map(work, starts) if serial else pool.map(work, starts)):
-                if progress is not None:
-                    progress(count)
+        _over_chunks(n, work, threads, progress)
         return Hits(face=face, bary=bary.T, t=t)
+
+    def occluded(self, origins, directions, tmax, threads=None) -> np.ndarray:
+        """Whether each ray meets any high face (either facing) within (0, tmax]."""
+        origins = np.ascontiguousarray(origins, dtype=np.float32)
+        directions = np.ascontiguousarray(directions, dtype=np.float32)
+        n = len(origins)
+        tmax = np.ascontiguousarray(np.broadcast_to(np.asarray(tmax, dtype=np.float32), (n,)))
+        out = np.empty(n, dtype=bool)
+
+        def work(sl):
+            # embreex returns 0 for an occluded ray and -1 for a free one; dists is overwritten.
+            out[sl] = self.scene.run(origins[sl], directions[sl], dists=tmax[sl].copy(), query="OCCLUDED") >= 0
+
+        _over_chunks(n, work, threads)
+        return out
 
     def interpolate_normals(self, face: np.ndarray, bary: np.ndarray) -> np.ndarray:
         """Unit high-poly normals (3, N) at hits on ``face`` (all >= 0) at ``bary`` (N, 3)."""
         if self.normal_table is None:
             raise ValueError("the high mesh has no vertex normals")
         return normalised(self.normal_table.at(face, bary)["n"])
+
+
+def _over_chunks(n, work, threads=None, progress=None):
+    """``work(slice)`` over chunks of n rays, on ``threads`` threads (serial for one)."""
+    chunks = [slice(start, min(n, start + _CHUNK)) for start in range(0, n, _CHUNK)]
+    threads = threads or default_threads()
+    serial = threads == 1 or n <= _CHUNK
+    with contextlib.nullcontext() if serial else ThreadPoolExecutor(threads) as pool:
+        for sl, _ in zip(chunks, map(work, chunks) if serial else pool.map(work, chunks)):
+            if progress is not None:
+                progress(sl.stop - sl.start)
 
 
 def prepare_high(high) -> HighScene:

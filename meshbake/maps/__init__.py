@@ -11,16 +11,19 @@ Contract
 
 from __future__ import annotations
 
-from . import height, misses, normal, object_normal
+from . import ao, bent_normal, height, misses, normal, object_normal, thickness
 
 MAPS = {
     "normal": normal.MAP,
     "object_normal": object_normal.MAP,
     "height": height.MAP,
     "misses": misses.MAP,
+    "ao": ao.MAP,
+    "bent_normal": bent_normal.MAP,
+    "thickness": thickness.MAP,
 }
 
-OPTIONS = {o.name: o for spec in MAPS.values() for o in spec.options}
+OPTIONS = {o.name: o for spec in MAPS.values() for o in spec.options}  # shared options appear once
 
 
 def option_maps(name: str) -> tuple:

@@ -1,0 +1,33 @@
+"""Bent normals: ``{stem}_bent_normal.png``, tangent space like ``{stem}_normal.png``.
+
+Per sample, the normalised mean of the unoccluded AO directions (the same
+cosine-weighted rays as :mod:`meshbake.maps.ao`, cast once when both are
+asked; ``ao_rays`` and ``ao_distance`` apply), or the high's normal where
+every ray is blocked; then into the low's tangent frame exactly as the
+normal map (same frame, convention, bit depth); a texel is the normalised
+sum over its samples' rays. Where nothing occludes it is the high's normal.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..interp import dot
+from . import normal
+from .ao import AO_DISTANCE, AO_RAYS, NEEDS, hemisphere_rays
+from .spec import MapSpec
+
+
+def sample(s):
+    bent = hemisphere_rays(s)[1].T
+    length = np.sqrt(dot(bent, bent))
+    blocked = ~(length > 0)
+    bent[:, blocked] = s.high_normal[:, blocked]
+    # Unit tangent-space vectors scaled back to the mean's length: the texel then sums its rays'
+    # directions, not its samples' unit vectors (a ray's twin may belong to another sample).
+    return s.to_tangent(bent) * np.where(blocked, 1e-6, length)
+
+
+MAP = MapSpec(name="bent_normal", help="bent normals, tangent space (--ao-rays, --ao-distance)",
+              suffix="_bent_normal.png", channels=3, combine="normalised", background=(0.0, 0.0, 1.0),
+              sample=sample, image=normal.image, needs=NEEDS | {"frame"}, options=(AO_RAYS, AO_DISTANCE))
