@@ -32,6 +32,8 @@ def add_parser(sub) -> None:
     p.add_argument("--normal-map", metavar="PNG", help="tangent-space normal map (OpenGL convention, green = +B)")
     p.add_argument("--height-map", metavar="PNG",
                    help="height map; its meshbake:height_min/max give the physical depth")
+    p.add_argument("--ao-map", metavar="PNG", help="ambient occlusion map (red/grey, 1 = open), multiplies the "
+                                                   "ambient light (default: a GLB's occlusionTexture)")
     p.add_argument("--albedo", metavar="PNG|checker", help="colour texture, or 'checker' for a UV checker "
                                                            "(default: plain light grey)")
     p.add_argument("--mode", choices=MODES, default=None,
@@ -63,7 +65,8 @@ def run(args) -> int:
         raise UsageError("give either --out or --window, not both")
     size = parse_size(args.size)
     kwargs = dict(mode=args.mode, normal_map=args.normal_map, height_map=args.height_map, albedo=args.albedo,
-                  eye=args.eye, target=args.target, up=args.up, light=args.light, height_scale=args.height_scale)
+                  eye=args.eye, target=args.target, up=args.up, light=args.light, height_scale=args.height_scale,
+                  ao_map=args.ao_map)
     if args.window:
         from meshbake.preview.window import run_window
 

@@ -346,7 +346,7 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
         extra = {"T": frames[:, :3]} if same else {"N": low_mesh.vertex_normals, "T": frames[:, :3]}
     baker = _BandBaker(scene, low_mesh, frames, RaySetup(low_mesh, normals, distance, cage_mesh, extra),
                        rasteriser, settings, acc, timer, progress)
-    bands = rasteriser.band_rows(_BAND_SAMPLES)
+    bands = rasteriser.band_rows(_band_samples(settings))
     bar = _progress_bar(progress, rasteriser)
     if bar is not None:
         baker.progress = bar.update
@@ -362,6 +362,12 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
                     distance=distance, distance_source=source, high_mesh=high_mesh)
     result.report["low"]["stem"] = _stem(low)
     return result
+
+
+def _band_samples(settings) -> int:
+    """Samples per band: fewer when maps cast rays of their own, so bands stay short and balance the threads."""
+    own = sum(MAPS[m].rays(settings) for m in settings.maps if MAPS[m].rays is not None) / settings.samples
+    return max(1024, int(_BAND_SAMPLES / (1 + own / 8)))
 
 
 def _stem(source):

@@ -35,6 +35,14 @@ def read_png(path) -> tuple[np.ndarray, dict]:
         raise InputError(f"{path}: not a decodable image ({exc})") from None
 
 
+def read_png_bytes(data: bytes, name: str = "image") -> tuple[np.ndarray, dict]:
+    """``read_png`` for image bytes held in memory (a GLB's embedded texture); ``name`` names them in errors."""
+    try:
+        return _read_png_bytes(data) if data.startswith(PNG_SIGNATURE) else _read_with_pillow(data, None)
+    except _Undecodable as exc:
+        raise InputError(f"{name}: not a decodable image ({exc})") from None
+
+
 def _read_file(path: Path) -> bytes:
     try:
         return path.read_bytes()

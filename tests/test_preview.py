@@ -318,3 +318,34 @@ def test_cli_errors(plate, tmp_path):
     assert_one_line_error(run_cli("preview", bare, "--mode", "normal", "--normal-map", files["normal"],
                                   "--out", out), 1, "bare.ply", "has no UVs")
     assert not out.exists()
+
+
+@pytest.mark.parametrize("mode", [m for m in MODES if m != "compare"])
+def test_ao_map_multiplies_the_ambient_term(mode):
+    """Lit from below, the floor gets only ambient light: the AO map scales it, in every technique."""
+    ao = np.ones((64, 64))
+    ao[:, :32] = 0.25  # left half (u < 0.5) occluded
+    flat_normal = np.tile([0.5, 0.5, 1.0], (64, 64, 1))
+    kw = dict(mode=mode, albedo=np.ones((8, 8, 3)), eye=(0.5, 0.5, 1.5), target=(0.5, 0.5, 0), light=(0, 0, -1),
+              size=(64, 64), normal_map=flat_normal, height_map=np.full((64, 64), 0.5), height_range=(0.0, 0.0))
+    plain = render(flat_grid(2), **kw).astype(float)
+    shaded = render(flat_grid(2), ao_map=ao, **kw).astype(float)
+    left, right = (slice(24, 40), slice(20, 28)), (slice(24, 40), slice(36, 44))
+    assert plain[left].mean() > 20  # the ambient term is visible at all
+    np.testing.assert_allclose(shaded[right], plain[right], atol=1)
+    np.testing.assert_allclose(shaded[left], 0.25 * plain[left], atol=1.5)
+
+
+def test_glb_occlusion_texture_is_used(tmp_path):
+    low = flat_grid(2)
+    wall = trimesh.Trimesh([[0, -0.5, 0], [0, 1.5, 0], [0, 1.5, 0.5], [0, -0.5, 0.5]], [[0, 1, 2], [0, 2, 3]])
+    high = trimesh.util.concatenate([trimesh.Trimesh(low.vertices, low.faces, process=False), wall])
+    files = meshbake.bake(high, low, size=32, samples=1, maps=["ao"], ray_distance=0.1, ao_rays=32).save(tmp_path, "f")
+    kw = dict(mode="phong", eye=(0.5, 0.5, 1.5), target=(0.5, 0.5, 0), light=(0, 0, -1), size=(64, 64))
+    from_glb = render(files["glb"], **kw)
+    from_png = render(flat_grid(2), ao_map=files["ao"], **kw)
+    without = render(flat_grid(2), **kw)
+    np.testing.assert_array_equal(from_glb, from_png)
+    assert from_glb[32, 12].mean() < without[32, 12].mean() - 3  # darker next to the wall (u near 0)
+    with pytest.raises(InputError, match="no UVs"):
+        render(trimesh.creation.box(), ao_map=files["ao"], **kw)

@@ -69,6 +69,10 @@ def _bent_mean(d, free, owner, normal, fraction, m):
     return free_mean - fraction[:, None] * lattice_error
 
 
+def ao_rays(settings) -> int:
+    return settings.option("ao_rays")
+
+
 def sample(s):
     return hemisphere_rays(s)[0][None]
 
@@ -79,4 +83,4 @@ def image(result, m, convention=None):
 
 MAP = MapSpec(name="ao", help="ambient occlusion, 1 = open (--ao-rays, --ao-distance)", suffix="_ao.png",
               channels=1, combine="mean", background=1.0, sample=sample, image=image, needs=NEEDS,
-              gltf_slot="occlusionTexture", options=(AO_RAYS, AO_DISTANCE))
+              gltf_slot="occlusionTexture", options=(AO_RAYS, AO_DISTANCE), rays=ao_rays)

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..interp import dot
 from . import normal
-from .ao import AO_DISTANCE, AO_RAYS, NEEDS, hemisphere_rays
+from .ao import AO_DISTANCE, AO_RAYS, NEEDS, ao_rays, hemisphere_rays
 from .spec import MapSpec
 
 
@@ -30,4 +30,5 @@ def sample(s):
 
 MAP = MapSpec(name="bent_normal", help="bent normals, tangent space (--ao-rays, --ao-distance)",
               suffix="_bent_normal.png", channels=3, combine="normalised", background=(0.0, 0.0, 1.0),
-              sample=sample, image=normal.image, needs=NEEDS | {"frame"}, options=(AO_RAYS, AO_DISTANCE))
+              sample=sample, image=normal.image, needs=NEEDS | {"frame"}, options=(AO_RAYS, AO_DISTANCE),
+              rays=ao_rays)

@@ -44,13 +44,15 @@ def sample_chunks(n: int, per_sample: int):
     return [slice(a, min(n, a + step)) for a in range(0, n, step)]
 
 
-def _lattice(count: int):
-    # Points 2p and 2p + 1 share x and face opposite ways: the mean of an open hemisphere's
-    # directions is then exactly its axis, so bent normals on open surfaces are exact.
-    i = np.arange(count)
+def _lattice(count: int, samples: int, m: int):
+    """(x, cos azimuth, sin azimuth, valid) of the points of each stratum: (samples, m) float32 tables."""
+    index = np.arange(samples)[:, None] + samples * np.arange(m)[None, :]  # stratum j takes i = j (mod k)
+    valid = index < count
+    i = np.minimum(index, count - 1)
     x = (i + 0.5) / count
     azimuth = 2.0 * np.pi * np.mod(i * _GOLDEN, 1.0)
-    return x.astype(np.float32), np.cos(azimuth).astype(np.float32), np.sin(azimuth).astype(np.float32)
+    f32 = lambda a: a.astype(np.float32)
+    return f32(x), f32(np.cos(azimuth)), f32(np.sin(azimuth)), valid
 
 
 def _hash01(texel: np.ndarray, salt: int):
@@ -77,23 +79,33 @@ def _frame(n):
 def directions(normal, geometric, texel, stratum, rays: int, samples: int, salt: int = 0):
     count = max(rays, samples)
     m = rays_per_sample(rays, samples)
-    x0, c0, s0 = _lattice(count)
-    index = stratum[:, None] + samples * np.arange(m)[None, :]  # (N, m) lattice points of each sample
-    valid = index < count
-    index = np.minimum(index, count - 1)
+    x0, c0, s0, valid = (table[stratum] for table in _lattice(count, samples, m))  # (N, m) each
     shift, turn = _hash01(texel, salt)
     n = normal.astype(np.float32)
     b1, b2 = _frame(n)
     ct, st = np.cos(2 * np.pi * turn).astype(np.float32), np.sin(2 * np.pi * turn).astype(np.float32)
     t1, t2 = ct * b1 + st * b2, ct * b2 - st * b1  # the per-texel turn of the azimuth
-    x = x0[index] + shift[:, None]
+    x = x0 + shift[:, None]
     x -= x >= 1.0
-    r, z = np.sqrt(x), np.sqrt(np.maximum(1.0 - x, 0.0))
-    u, v = r * c0[index], r * s0[index]
-    d = u[..., None] * t1.T[:, None, :] + v[..., None] * t2.T[:, None, :] + z[..., None] * n.T[:, None, :]
-    g = np.asarray(geometric, dtype=np.float32).T[:, None, :]
-    below = np.minimum((d * g).sum(axis=-1), 0.0)
-    d -= (2.0 * below)[..., None] * g
+    r = np.sqrt(x)
+    z = np.sqrt(np.maximum(np.subtract(1.0, x, out=x), 0.0, out=x), out=x)
+    u, v = np.multiply(r, c0, out=c0), np.multiply(r, s0, out=s0)
+    d = np.empty(x.shape + (3,), np.float32)
+    for k in range(3):  # each component as (N, m) arithmetic: no (N, m, 3) temporaries
+        dk = d[..., k]
+        np.multiply(u, t1[k][:, None], out=dk)
+        dk += v * t2[k][:, None]
+        dk += z * n[k][:, None]
+    # Below the geometric surface: mirror back above it. d.g expands per sample to u t1.g + v t2.g + z n.g.
+    g = np.asarray(geometric, dtype=np.float32)
+    gt1, gt2, gn = (np.einsum("ij,ij->j", a, g)[:, None] for a in (t1, t2, n))
+    height = u * gt1
+    height += v * gt2
+    height += z * gn
+    below = np.flatnonzero(height < 0)
+    if len(below):
+        flat = d.reshape(-1, 3)
+        flat[below] -= (2.0 * height.ravel()[below])[:, None] * g.T[below // m]
     if valid.all():
         return d.reshape(-1, 3), None
     owner = np.broadcast_to(np.arange(len(texel))[:, None], valid.shape)[valid]

@@ -12,7 +12,9 @@ Contract
   ((result, array, convention) -> (image in [0, 1], bit depth, PNG text
   chunks)), ``report`` ((array, valid) -> the report entry, or None),
   ``gltf_slot`` (the glTF material texture it fills, or None), ``options``
-  (its :class:`Option` s) and ``accumulate`` (the dtype of its sums).
+  (its :class:`Option` s), ``rays`` (settings -> rays of its own per texel,
+  for sizing the work; None when it casts none) and ``accumulate`` (the dtype
+  of its sums).
 - ``Option``: a keyword argument of ``meshbake.bake`` (and ``meshbake.toml`` key,
   and ``--flag`` with "-" for "_") that only some maps use. ``default`` None
   means "worked out at bake time"; ``check(value)`` returns an error message or
@@ -81,6 +83,7 @@ class MapSpec:
     report: Callable | None = None
     gltf_slot: str | None = None
     options: tuple = ()
+    rays: Callable | None = None
     accumulate: type = np.float32
 
     def __post_init__(self):

@@ -57,4 +57,5 @@ def image(result, m, convention=None):
 MAP = MapSpec(name="thickness", help="thickness, 16-bit, range in the PNG and report (--thickness-rays, "
               "--thickness-distance)", suffix="_thickness.png", channels=1, combine="mean", background=0.0,
               sample=sample, image=image, needs=frozenset({"high_normal", "position", "rays"}),
-              report=range_report, options=(THICKNESS_RAYS, THICKNESS_DISTANCE), accumulate=np.float64)
+              report=range_report, options=(THICKNESS_RAYS, THICKNESS_DISTANCE), accumulate=np.float64,
+              rays=lambda settings: settings.option("thickness_rays"))

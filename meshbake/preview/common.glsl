@@ -13,6 +13,8 @@ uniform sampler2D u_albedo_tex;
 uniform sampler2D u_normal_map;
 uniform sampler2D u_height_map;
 uniform bool u_has_normal_map;
+uniform sampler2D u_ao_map;     // baked ambient occlusion (red), multiplies the ambient term
+uniform bool u_has_ao_map;
 uniform vec2 u_height_texel;   // (1 / W, 1 / H) of the height map
 uniform float u_height_scale;  // object units per unit of map value
 uniform float u_height_mid;    // map value of zero height
@@ -86,7 +88,8 @@ vec3 shade(vec3 n, vec3 base) {
     vec3 V = normalize(u_eye - v_pos);
     float ndl = max(dot(n, u_light), 0.0);
     float spec = ndl > 0.0 ? pow(max(dot(n, normalize(u_light + V)), 0.0), SHININESS) : 0.0;
-    return base * (AMBIENT + DIFFUSE * ndl) + SPECULAR * spec;
+    float ao = u_has_ao_map ? texture(u_ao_map, v_uv).r : 1.0;
+    return base * (AMBIENT * ao + DIFFUSE * ndl) + SPECULAR * spec;
 }
 
 void emit(vec3 c) {

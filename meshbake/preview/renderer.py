@@ -2,7 +2,7 @@
 
 Contract
 - ``render(mesh, mode=None, normal_map=None, height_map=None, albedo=None, eye=None,
-  target=None, up=None, light=None, size=(512, 512), height_scale=None, ...)
+  target=None, up=None, light=None, size=(512, 512), height_scale=None, ao_map=None, ...)
   -> (H, W, 3) uint8``, row 0 = the top of the image. ``mode``: one of MODES;
   None picks "normal" when there is a normal map, "bump" when only a height map,
   else "phong". ``with_coverage=True`` also returns the (H, W) bool mask of
@@ -109,6 +109,7 @@ class GpuScene:
                                           else None, 3),
             "u_normal_map": self._texture(scene.normal_map, 3),
             "u_height_map": self._texture(scene.height_map, 1),
+            "u_ao_map": self._texture(scene.ao_map, 1),
         }
 
     def _keep(self, obj):
@@ -198,6 +199,7 @@ class Renderer:
         _set(prog, "u_albedo_mode", mode)
         _set(prog, "u_albedo_color", ALBEDO_GREY)
         _set(prog, "u_has_normal_map", s.normal_map is not None)
+        _set(prog, "u_has_ao_map", s.ao_map is not None)
         if s.height_map is not None:
             h, w = s.height_map.data.shape[:2]
             _set(prog, "u_height_texel", (1.0 / w, 1.0 / h))
@@ -209,7 +211,7 @@ class Renderer:
         _set(prog, "u_height_hi", ends[1])
         _set(prog, "u_min_steps", POM_STEPS[0])
         _set(prog, "u_max_steps", POM_STEPS[1])
-        for unit_index, name in enumerate(("u_albedo_tex", "u_normal_map", "u_height_map")):
+        for unit_index, name in enumerate(("u_albedo_tex", "u_normal_map", "u_height_map", "u_ao_map")):
             gpu.textures[name].use(unit_index)
             _set(prog, name, unit_index)
         self.ctx.viewport = viewport
@@ -262,14 +264,15 @@ def parse_size(size) -> tuple:
 
 
 def setup(mesh, mode=None, normal_map=None, height_map=None, albedo=None, eye=None, target=None, up=None,
-          light=None, height_scale=None, height_range=None, tangents=None, fov=40.0, frames=False):
+          light=None, height_scale=None, height_range=None, tangents=None, fov=40.0, frames=False, ao_map=None):
     """(scene, mode, camera, light): everything but GL, checked before any GL work.
 
     ``frames=True`` computes tangents even for phong (the window switches modes)."""
     if mode is not None and mode not in MODES:
         raise UsageError(f"unknown mode {mode!r} (choose from {', '.join(MODES)})")
     scene = prepare(mesh, normal_map=normal_map, height_map=height_map, albedo=albedo, tangents=tangents,
-                    height_range=height_range, height_scale=height_scale, frames=frames or mode != "phong")
+                    height_range=height_range, height_scale=height_scale, frames=frames or mode != "phong",
+                    ao_map=ao_map)
     mode = resolve_mode(scene, mode)
     if mode != "compare":
         scene.require(mode)
@@ -283,11 +286,11 @@ def setup(mesh, mode=None, normal_map=None, height_map=None, albedo=None, eye=No
 
 def render(mesh, mode=None, normal_map=None, height_map=None, albedo=None, eye=None, target=None, up=None,
            light=None, size=(512, 512), height_scale=None, height_range=None, tangents=None, fov=40.0,
-           with_coverage=False):
+           with_coverage=False, ao_map=None):
     """Render one frame headless; see the module contract."""
     size = parse_size(size)
     scene, mode, camera, light = setup(mesh, mode, normal_map, height_map, albedo, eye, target, up, light,
-                                       height_scale, height_range, tangents, fov)
+                                       height_scale, height_range, tangents, fov, ao_map=ao_map)
     ctx = get_context()
     gpu = GpuScene(ctx, scene)
     try:

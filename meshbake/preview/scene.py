@@ -10,7 +10,8 @@ Contract
   ``split_handedness``, i.e. exactly the frames the bake uses.
 - Maps are ``(H, W[, C])`` arrays in [0, 1] with row 0 = top of the image
   (v = 1), or paths read with ``meshbake.pngio``. A GLB's embedded normal
-  texture stands in when no normal map is given.
+  texture stands in when no normal map is given, its occlusionTexture (red
+  channel) when no ``ao_map`` is given; the AO map multiplies the ambient term.
 - Heights in object units: ``h = (value - mid) * scale``. From the map's
   ``meshbake:height_min/max`` (or ``height_range``): scale = max - min,
   mid = -min / (max - min). Without a range: Welsh's s = 0.04, b = -0.02 in
@@ -63,6 +64,7 @@ class Scene:
     tangents: np.ndarray | None
     normal_map: Map | None = None
     height_map: Map | None = None
+    ao_map: Map | None = None  # multiplies the ambient term
     albedo: Map | str | None = None  # None = plain grey, "checker", or a Map
     height_scale: float = 0.0
     height_mid: float = 0.5
@@ -117,7 +119,7 @@ class Scene:
 
 
 def prepare(mesh, normal_map=None, height_map=None, albedo=None, tangents=None, height_range=None,
-            height_scale=None, frames=True) -> Scene:
+            height_scale=None, frames=True, ao_map=None) -> Scene:
     from ..load import load_mesh
     from ..uv_unwrap import has_uvs
 
@@ -126,9 +128,9 @@ def prepare(mesh, normal_map=None, height_map=None, albedo=None, tangents=None, 
     name = mesh.metadata.get("name") or (os.path.basename(os.fspath(source)) if _is_path(source) else "mesh")
     uv = np.asarray(mesh.visual.uv, dtype=np.float64) if has_uvs(mesh) else None
     want_frames = frames
-    frames, embedded = None, None
+    frames, embedded, embedded_ao = None, None, None
     if _is_path(source) and os.fspath(source).lower().endswith((".glb", ".gltf")):
-        frames, embedded = _glb_extras(source, mesh)
+        frames, embedded, embedded_ao = _glb_extras(source, mesh)
     if tangents is not None:
         frames = np.asarray(tangents, dtype=np.float64)
         if frames.shape != (len(mesh.vertices), 4):
@@ -150,6 +152,12 @@ def prepare(mesh, normal_map=None, height_map=None, albedo=None, tangents=None, 
         scene.normal_map = load_map(normal_map, "normal map", channels=3)
     elif embedded is not None:
         scene.normal_map = _decode_embedded(embedded, name)
+    if ao_map is not None:
+        if uv is None:
+            raise InputError(f"{name}: has no UVs, so the AO map cannot be applied")
+        scene.ao_map = load_map(ao_map, "AO map", channels=1)
+    elif embedded_ao is not None:
+        scene.ao_map = _decode_embedded(embedded_ao, name, "occlusion texture")
     if height_map is not None:
         _set_height(scene, height_map, height_range, height_scale)
     if albedo is not None:
@@ -217,13 +225,13 @@ def uv_to_object_scale(positions, uv, faces) -> tuple:
 
 
 def _glb_extras(path, mesh):
-    """(TANGENT or None, embedded normal texture bytes or None) of a GLB, when they fit ``mesh``."""
+    """(TANGENT or None, embedded normal and occlusion texture bytes or None) of a GLB, when they fit ``mesh``."""
     from ..gltf import read_glb
 
     try:
         g = read_glb(path)
     except InputError:
-        return None, None
+        return None, None, None
     frames = None
     t = g.get("TANGENT")
     pos = g.get("POSITION")
@@ -236,10 +244,16 @@ def _glb_extras(path, mesh):
             xyz /= np.maximum(np.linalg.norm(xyz, axis=1, keepdims=True), 1e-30)
             w = np.where(t[:, 3] < 0, -1.0, 1.0) * np.sign(np.linalg.det(m[:3, :3]) or 1.0)
             frames = np.column_stack([xyz, w])
-    return frames, g.get("normal_texture_png")
+    return frames, g.get("normal_texture_png"), g.get("occlusion_texture_png")
 
 
-def _decode_embedded(data: bytes, name: str) -> Map:
+def _decode_embedded(data: bytes, name: str, role: str = "normal texture") -> Map:
+    if role == "occlusion texture":  # glTF reads occlusion from the red channel, at the file's bit depth
+        from ..png_read import read_png_bytes
+
+        img, info = read_png_bytes(data, f"{name}: embedded {role}")
+        red = img if img.ndim == 2 else img[..., 0]
+        return Map(red, info["bit_depth"], f"{name} (embedded {role})")
     from PIL import Image
 
     try:
