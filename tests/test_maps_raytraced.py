@@ -219,10 +219,10 @@ def wall_files(floor_and_wall, tmp_path_factory):
     return d / "floor_high.ply", d / "floor_low.obj"
 
 
-@pytest.mark.parametrize("flags, needle", [(["--ao-rays", "0"], "ao-rays must be 1 to 4096"),
-                                           (["--thickness-rays", "5000"], "thickness-rays must be 1 to 4096"),
-                                           (["--ao-distance", "nan"], "ao-distance must be a positive"),
-                                           (["--thickness-distance", "-2"], "thickness-distance must be a positive")])
+@pytest.mark.parametrize("flags, needle", [(["--ao-rays", "0"], "ao-rays must be between 1 and 4096"),
+                                           (["--thickness-rays", "5000"], "thickness-rays must be between 1 and 4096"),
+                                           (["--ao-distance", "nan"], "ao-distance must be a finite number"),
+                                           (["--thickness-distance", "-2"], "thickness-distance must be greater than 0")])
 def test_cli_bad_ray_options_exit_2_and_write_nothing(wall_files, tmp_path, flags, needle):
     from test_cli import assert_one_line_error, run_cli
 
@@ -257,8 +257,8 @@ def test_batch_settings_take_the_ray_maps_and_their_options(tmp_path):
     assert settings["maps"] == ["ao", "bent_normal"]
     assert (settings["ao_rays"], settings["ao_distance"]) == (32, 2.0)
     assert "thickness_rays" not in settings  # not a map of this bake: left out of its settings (and key)
-    for text, needle in (("ao_rays = 0\n", "ao-rays must be 1 to 4096"), ("ao_rays = 1.5\n", "an integer"),
-                         ("thickness_distance = -1\n", "must be a positive")):
+    for text, needle in (("ao_rays = 0\n", "ao-rays must be between 1 and 4096"), ("ao_rays = 1.5\n", "an integer"),
+                         ("thickness_distance = -1\n", "must be greater than 0")):
         (tmp_path / "sub" / "meshbake.toml").write_text(text)
         with pytest.raises(UsageError, match=needle):
             Config(tmp_path).settings_for("sub")

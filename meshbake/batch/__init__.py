@@ -25,10 +25,12 @@ Contract
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from meshbake import validate
 from meshbake.errors import InputError, UsageError
 
 from . import report as _report
@@ -79,6 +81,7 @@ class Plan(list):
     def __init__(self, jobs, problems, root, out, state, seconds):
         super().__init__(jobs)
         self.problems, self.root, self.out, self.state, self.seconds = problems, root, out, state, seconds
+        self.warnings = []  # e.g. a state file that had to be ignored
 
 
 def plan(assets, out, *, config=None, options: dict | None = None, patterns: dict | None = None,
@@ -86,6 +89,11 @@ def plan(assets, out, *, config=None, options: dict | None = None, patterns: dic
     from meshbake import __version__
 
     t0 = time.perf_counter()
+    for name, value in (("assets", assets), ("out", out)):
+        if not isinstance(value, (str, os.PathLike)):
+            raise UsageError(f"{name} must be a folder path, got {type(value).__name__}")
+    if not isinstance(force, bool):
+        raise UsageError(f"force must be True or False, got {force!r}")
     root, out = Path(assets).resolve(), Path(out).resolve()
     if not root.is_dir():
         raise InputError(f"{assets}: no such folder" if not root.exists() else f"{assets}: is not a folder")
@@ -96,11 +104,17 @@ def plan(assets, out, *, config=None, options: dict | None = None, patterns: dic
         raise InputError(f"{assets}: no assets found (no {p['high']}.EXT / {p['low']}.EXT mesh pairs)")
     state = State(out)
     jobs, problems = [], list(found.problems)
+    every_input = [p for f in found.assets for p in (f.high, f.low, f.cage) if p is not None]
     for f in found.assets:
         settings, used = cfg.settings_for(f.folder)
         if not f.folder and f"{f.name}_report.json".lower() == _report.REPORT_NAME:
             problems.append({"id": f.asset_id, "status": "failed", "files": [f.low.name, f.high.name],
                              "reason": f"its report would overwrite OUT/{_report.REPORT_NAME}: rename it"})
+            continue
+        clash = _overwrites_input(out / f.folder if f.folder else out, f.name, settings["maps"], every_input)
+        if clash:
+            problems.append({"id": f.asset_id, "status": "failed", "files": [f.low.name, f.high.name],
+                             "reason": clash})
             continue
         try:
             inputs = state.inputs(f.asset_id, {"high": f.high, "low": f.low, "cage": f.cage}, root)
@@ -112,7 +126,21 @@ def plan(assets, out, *, config=None, options: dict | None = None, patterns: dic
         action, reason = state.decide(f.asset_id, inputs, settings_key(settings), __version__, out, force)
         jobs.append(Job(f.asset_id, f.name, f.folder, f.high, f.low, f.cage, out_dir, f.name, settings, action,
                         reason, root=root, out=out, inputs=inputs, config_files=used))
-    return Plan(jobs, problems, root, out, state, time.perf_counter() - t0)
+    the_plan = Plan(jobs, problems, root, out, state, time.perf_counter() - t0)
+    the_plan.warnings = [state.problem] if state.problem else []
+    return the_plan
+
+
+def _overwrites_input(out_dir: Path, stem: str, maps, inputs) -> str | None:
+    """Why this asset's outputs would overwrite an input of the batch, or None."""
+    from meshbake.output import output_files
+    from meshbake.paths import check_outputs
+
+    try:
+        check_outputs(output_files(out_dir, stem, maps).values(), inputs)
+    except UsageError as exc:
+        return str(exc)
+    return None
 
 
 def run(jobs, executor: str = "local", *, workers: int | None = None, scheduler: str | None = None,
@@ -123,8 +151,8 @@ def run(jobs, executor: str = "local", *, workers: int | None = None, scheduler:
 
     if executor not in EXECUTORS:
         raise UsageError(f"executor must be local or dask, got {executor!r}")
-    if workers is not None and workers < 1:
-        raise UsageError(f"--jobs must be >= 1, got {workers}")
+    if workers is not None:
+        validate.integer("--jobs", workers, 1)
     if scheduler and executor != "dask":
         raise UsageError("a scheduler address needs the dask executor (--executor dask)")
     started = time.time()
@@ -150,6 +178,9 @@ def run(jobs, executor: str = "local", *, workers: int | None = None, scheduler:
         prog.log(f"meshbake: {len(todo)} of {len(jobs)} assets to bake ({where})")
     for p in problems:
         prog.log(f"meshbake: {p['status']} {p['id']}: {p['reason']}")
+    batch_warnings = list(getattr(the_plan, "warnings", []))
+    for w in batch_warnings:
+        prog.log(f"meshbake: warning: {w}")
 
     def on_result(task, res):
         job = by_id[task["id"]]
@@ -175,6 +206,7 @@ def run(jobs, executor: str = "local", *, workers: int | None = None, scheduler:
     root = the_plan.root if the_plan is not None else jobs[0].root if jobs else None
     rep = _report.build(entries, root, out, info, started,
                         {"plan": plan_s, "bake": bake_s, "total": plan_s + bake_s})
+    rep["warnings"] = batch_warnings
     if out is not None:
         _report.write(out, rep)
     return rep

@@ -18,12 +18,12 @@ from __future__ import annotations
 import numpy as np
 
 from .hemisphere import directions, per_sample_sum, ray_counts, rays_per_sample, sample_chunks
-from .spec import MapSpec, Option, positive_distance, ray_count
+from .spec import MAX_RAYS, MapSpec, Option
 
-AO_RAYS = Option("ao_rays", 128, int, "rays per texel for ao and bent-normal (default 128, 1 to 4096)",
-                 check=ray_count())
+AO_RAYS = Option("ao_rays", 128, int, f"rays per texel for ao and bent-normal (default 128, 1 to {MAX_RAYS})",
+                 lo=1, hi=MAX_RAYS)
 AO_DISTANCE = Option("ao_distance", None, float, "how far an occluder counts for ao and bent-normal "
-                     "(default: unlimited)", metavar="D", check=positive_distance)
+                     "(default: unlimited)", metavar="D")
 LIFT = 1e-5  # ray origins leave the surface by this fraction of the high's diagonal
 UNLIMITED = float(np.finfo(np.float32).max)
 NEEDS = frozenset({"high_normal", "position", "rays"})

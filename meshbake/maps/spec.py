@@ -17,19 +17,20 @@ Contract
   of its sums).
 - ``Option``: a keyword argument of ``meshbake.bake`` (and ``meshbake.toml`` key,
   and ``--flag`` with "-" for "_") that only some maps use. ``default`` None
-  means "worked out at bake time"; ``check(value)`` returns an error message or
-  None.
+  means "worked out at bake time". ``validate(value)``: an int option must be a
+  whole number in [lo, hi], a float option a finite number > 0 (and <= hi,
+  else :data:`meshbake.validate.LIMIT`); ``UsageError`` naming the flag.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
 NEEDS = ("high_normal", "frame", "height", "position", "rays")
+MAX_RAYS = 4096  # per texel, for the maps that cast rays of their own
 COMBINES = ("mean", "normalised", "mask")
 
 
@@ -40,33 +41,23 @@ class Option:
     kind: type  # int or float
     help: str
     metavar: str = "N"
-    check: Callable | None = None
+    lo: float | None = None
+    hi: float | None = None
 
     @property
     def flag(self) -> str:
         return "--" + self.name.replace("_", "-")
 
     def validate(self, value):
-        """The value converted to ``kind``; ValueError with the reason when it is invalid."""
+        """The value as ``kind`` (None stays None); UsageError when it is invalid."""
+        from .. import validate
+
+        label = self.name.replace("_", "-")
         if value is None:
             return None
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or \
-                (self.kind is int and not float(value).is_integer()):
-            raise ValueError(f"{self.name.replace('_', '-')} must be {'an integer' if self.kind is int else 'a number'}, "
-                             f"got {value!r}")
-        value = self.kind(value)
-        problem = self.check(value) if self.check else None
-        if problem:
-            raise ValueError(f"{self.name.replace('_', '-')} {problem}, got {value!r}")
-        return value
-
-
-def ray_count(lo: int = 1, hi: int = 4096):
-    return lambda n: None if lo <= n <= hi else f"must be {lo} to {hi}"
-
-
-def positive_distance(d: float):
-    return None if math.isfinite(d) and d > 0 else "must be a positive, finite distance"
+        if self.kind is int:
+            return validate.integer(label, value, self.lo, self.hi)
+        return validate.number(label, value, self.lo, validate.LIMIT if self.hi is None else self.hi, positive=True)
 
 
 @dataclass(frozen=True)

@@ -21,12 +21,12 @@ import numpy as np
 
 from .ao import LIFT
 from .hemisphere import directions, per_sample_sum, ray_counts, rays_per_sample, sample_chunks
-from .spec import MapSpec, Option, positive_distance, range_image, range_report, ray_count
+from .spec import MAX_RAYS, MapSpec, Option, range_image, range_report
 
-THICKNESS_RAYS = Option("thickness_rays", 64, int, "rays per texel for thickness (default 64, 1 to 4096)",
-                        check=ray_count())
+THICKNESS_RAYS = Option("thickness_rays", 64, int, f"rays per texel for thickness (default 64, 1 to {MAX_RAYS})",
+                        lo=1, hi=MAX_RAYS)
 THICKNESS_DISTANCE = Option("thickness_distance", None, float, "longest distance thickness measures "
-                            "(default: the high's bounding-box diagonal)", metavar="D", check=positive_distance)
+                            "(default: the high's bounding-box diagonal)", metavar="D")
 
 
 def sample(s):

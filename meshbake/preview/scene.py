@@ -29,7 +29,6 @@ Contract
 
 from __future__ import annotations
 
-import io
 import os
 from dataclasses import dataclass, field
 
@@ -248,20 +247,18 @@ def _glb_extras(path, mesh):
 
 
 def _decode_embedded(data: bytes, name: str, role: str = "normal texture") -> Map:
-    if role == "occlusion texture":  # glTF reads occlusion from the red channel, at the file's bit depth
-        from ..png_read import read_png_bytes
-
-        img, info = read_png_bytes(data, f"{name}: embedded {role}")
-        red = img if img.ndim == 2 else img[..., 0]
-        return Map(red, info["bit_depth"], f"{name} (embedded {role})")
-    from PIL import Image
+    """An embedded texture: RGB for the normal texture, the red channel for the occlusion texture (as glTF)."""
+    from ..png_read import read_png_bytes
 
     try:
-        im = Image.open(io.BytesIO(data))
-        im.load()
-    except Exception as exc:
-        raise InputError(f"{name}: embedded normal texture is not a decodable image ({exc})") from None
-    return Map(np.asarray(im.convert("RGB"), dtype=np.float64) / 255.0, 8, f"{name} (embedded normal texture)")
+        img, info = read_png_bytes(data)  # the same size checks before decoding as a PNG file
+    except InputError as exc:
+        raise InputError(f"{name}: embedded {role}: {exc}") from None
+    if role == "occlusion texture":
+        return Map(img if img.ndim == 2 else img[..., 0], info["bit_depth"], f"{name} (embedded {role})")
+    if img.ndim != 3:
+        raise InputError(f"{name}: embedded {role} is not an RGB image")
+    return Map(img[..., :3], info["bit_depth"], f"{name} (embedded {role})")
 
 
 def _tessellate(scene: Scene):
