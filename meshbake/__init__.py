@@ -1,4 +1,4 @@
-"""meshbake: bake normal and height maps from a high-poly mesh onto a low-poly mesh.
+"""meshbake: bake normal, height, AO, bent-normal and thickness maps from a high-poly mesh onto a low-poly mesh.
 
 The public API (see README.md, "Library"):
     bake(high, low, ...) -> BakeResult     (high: a path, a mesh, or prepare_high(path))

@@ -84,8 +84,13 @@ class BakeSettings:
 
     def unused_options(self) -> list:
         """Warnings for map options given without any map that uses them."""
-        return [f"{OPTIONS[k].flag} has no effect without --maps {' or '.join(m.replace('_', '-') for m in option_maps(k))}"
-                for k in self.map_options if not set(option_maps(k)) & set(self.maps)]
+        out = []
+        for name in self.map_options:
+            users = option_maps(name)
+            if not set(users) & set(self.maps):
+                out.append(f"{OPTIONS[name].flag} has no effect without --maps "
+                           + " or ".join(m.replace("_", "-") for m in users))
+        return out
 
 
 MAX_PADDING = 1024
@@ -305,8 +310,8 @@ class _BandBaker:
             c["hits"] += len(hit)
             c["samples"] += len(rec)
             c["overlap"] += rec.stats.get("overlapping_samples", 0)
-            for name, n in s.counts.items():
-                c["map_rays"][name] = c["map_rays"].get(name, 0) + n
+            for name, cast in s.counts.items():
+                c["map_rays"][name] = c["map_rays"].get(name, 0) + cast
             if self.progress is not None:
                 self.progress(len(rec))
 
