@@ -54,6 +54,10 @@ def _read(path: Path):
     ext = path.suffix.lower()
     if ext not in SUPPORTED:
         raise InputError(f"{path}: unsupported mesh format '{ext}' (use {', '.join(SUPPORTED)})")
+    if ext == ".obj":  # large sculpts: trimesh's OBJ reader is ~10x slower (see obj_fast)
+        from .obj_fast import load_obj_mesh
+
+        return load_obj_mesh(path)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -78,7 +82,9 @@ def _flatten(obj, name: str) -> trimesh.Trimesh:
             warnings.warn(f"{name}: scene with {len(geoms)} meshes merged into one", stacklevel=3)
         return _concatenate(geoms)
     if isinstance(obj, trimesh.Trimesh):
-        return _copy(obj)
+        mesh = _copy(obj)
+        mesh.metadata.update({k: obj.metadata[k] for k in ("obj_runs",) if k in obj.metadata})
+        return mesh
     if isinstance(obj, trimesh.PointCloud) or obj is None or not hasattr(obj, "faces"):
         raise InputError(f"{name}: mesh has no faces")
     raise InputError(f"{name}: contains no triangle mesh (got {type(obj).__name__})")

@@ -1,0 +1,279 @@
+"""Fast, exact Wavefront OBJ reader for large meshes: vectorised numpy over the file's bytes.
+
+Contract
+- ``read_obj(path, progress=None) -> ObjData``: ``vertices`` (V, 3) float64,
+  ``faces`` (F, 3) int64, ``uv`` (V, 2) float64 or None, ``normals`` (V, 3)
+  float64 or None (as written in the file, not normalised), ``runs``.
+- Vertices are split per unique (v, vt, vn) corner triple, as trimesh does,
+  so UV seams and hard edges survive; unreferenced ``v`` lines are dropped.
+  Numbers are parsed exactly as trimesh parses them (``np.fromstring`` for
+  coordinates, exact integer arithmetic for indices), so positions, normals
+  and UVs are bit-identical to trimesh's; only the vertex order may differ.
+- Faces with n >= 4 corners become n - 2 triangles, a fan from the first
+  corner (the triangles trimesh makes). Faces with fewer than 3 corners are
+  skipped. Indices are 1-based; negative ones count back from the last
+  ``v``/``vt``/``vn`` line read before the face (the OBJ rule).
+- UVs (normals) are kept when every face corner has a ``vt`` (``vn``) index.
+  ``vt`` keeps u, v (a w is dropped); ``v`` keeps x, y, z (w or colours dropped).
+- ``runs``: {"object" | "group" | "material": (first triangle (k,) int64,
+  names [k])}: from each ``o``, ``g`` and ``usemtl`` line on, the triangles
+  that follow carry that name (see :func:`face_labels`).
+- ``progress(nbytes)`` is called after each block of the file is parsed.
+- Errors: ``InputError`` with a one-line message naming the file: an index
+  that is 0 or points past the file's ``v``/``vt``/``vn`` lines, a malformed
+  number or face, a file with no faces.
+- Memory: the file is read in blocks of ``BLOCK`` bytes; per block the
+  temporaries are a few times the block's size. The whole file is never in
+  memory at once; the arrays above plus one transient copy at the end are.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+from .obj_faces import first_bad_byte, parse_face_lines, split_corners
+from .obj_numbers import parse_floats
+
+BLOCK = 1 << 20  # 1 MiB of text per parse step: its temporaries stay in cache
+_WS = np.zeros(256, dtype=bool)
+_WS[[9, 10, 13, 32]] = True
+_KINDS = {b"v": 0, b"vt": 1, b"vn": 2, b"f": 3}
+_WIDTH = {0: 3, 1: 2, 2: 3}  # components kept per kind
+
+
+@dataclass
+class ObjData:
+    vertices: np.ndarray
+    faces: np.ndarray
+    uv: np.ndarray | None
+    normals: np.ndarray | None
+    runs: dict = field(default_factory=dict)
+
+
+def face_labels(runs: dict, kind: str, face_count: int):
+    """(per-triangle label index (F,) int32, names) for one of "object", "group", "material".
+
+    Triangles before the first such line get label -1.
+    """
+    starts, names = runs.get(kind, (np.zeros(0, np.int64), []))
+    labels = np.full(face_count, -1, dtype=np.int32)
+    uniq = list(dict.fromkeys(names))
+    ids = np.array([uniq.index(n) for n in names], dtype=np.int32)
+    for i, s in enumerate(starts):  # one slice per o/g/usemtl line: few
+        labels[s:] = ids[i]
+    return labels, uniq
+
+
+class _Parser:
+    """Accumulates the per-block parts; ``finish`` assembles the mesh."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.parts = {0: [], 1: [], 2: []}
+        self.count = [0, 0, 0]  # v, vt, vn lines so far
+        self.corners = {"v": [], "t": [], "n": []}
+        self.has = {"t": True, "n": True}
+        self.triangles = 0
+        self.line = 0  # lines before the current block, for messages
+        self.events = {"object": ([], []), "group": ([], []), "material": ([], [])}
+
+    def fail(self, what: str, line: int | None = None):
+        where = f" (line {line})" if line is not None else ""
+        raise InputError(f"{self.path}: {what}{where}")
+
+    # ----------------------------------------------------------- one block
+    def block(self, buf: np.ndarray):
+        """Parse whole lines ``buf`` (ends with a newline)."""
+        ends = np.flatnonzero(buf == 10) + 1
+        starts = np.concatenate([[0], ends[:-1]])
+        kind = self._kinds(buf, starts)
+        faces = np.flatnonzero(kind == 3)
+        before = {k: np.flatnonzero(kind == k) for k in range(3)}
+        for k in range(3):
+            if len(before[k]):
+                self.parts[k].append(self._floats(buf, starts, ends, before[k], k))
+        tri_per_face = self._faces(buf, starts, ends, faces, before) if len(faces) else np.zeros(0, np.int64)
+        self._events(buf, starts, ends, kind, faces, tri_per_face)
+        for k in range(3):
+            self.count[k] += len(before[k])
+        self.triangles += int(tri_per_face.sum())
+        self.line += len(starts)
+
+    def _kinds(self, buf, starts):
+        """Per line: 0 v, 1 vt, 2 vn, 3 f, 4 o/g/usemtl, -1 anything else (comments, s, l, ...)."""
+        pad = np.concatenate([buf, np.full(8, 10, np.uint8)])
+        b0, b1, b2 = pad[starts], pad[starts + 1], pad[starts + 2]
+        kind = np.full(len(starts), -1, dtype=np.int8)
+        kind[(b0 == ord("v")) & _WS[b1]] = 0
+        kind[(b0 == ord("v")) & (b1 == ord("t")) & _WS[b2]] = 1
+        kind[(b0 == ord("v")) & (b1 == ord("n")) & _WS[b2]] = 2
+        kind[(b0 == ord("f")) & _WS[b1]] = 3
+        named = ((b0 == ord("o")) | (b0 == ord("g"))) & _WS[b1]
+        named |= (b0 == ord("u")) & (b1 == ord("s"))  # usemtl, checked per line later
+        kind[named] = 4
+        return kind
+
+    def _gather(self, buf, starts, ends, lines, skip):
+        """The bytes of ``lines`` as one array, their first ``skip`` bytes blanked; and its line starts."""
+        lengths = ends[lines] - starts[lines]
+        breaks = np.flatnonzero(np.diff(lines) != 1)
+        if len(breaks) < 256:  # lines of one kind come in long runs: copy the runs' slices
+            first = np.concatenate([[0], breaks + 1])
+            last = np.concatenate([breaks, [len(lines) - 1]])
+            out = np.concatenate([buf[starts[lines[a]]:ends[lines[b]]] for a, b in zip(first, last)])
+        else:
+            mark = np.zeros(len(buf) + 1, dtype=np.int8)
+            mark[starts[lines]] += 1
+            mark[ends[lines]] -= 1
+            out = buf[np.cumsum(mark[:-1], dtype=np.int8).view(bool)]
+        local = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+        for j in range(skip):
+            out[local + j] = 32
+        return out, local
+
+    def _floats(self, buf, starts, ends, lines, k):
+        text, local = self._gather(buf, starts, ends, lines, 1 if k == 0 else 2)
+        width = _WIDTH[k]
+        values = parse_floats(text)
+        if values is None:  # exponents, nan, long mantissas: numpy's strtod
+            values = self._fromstring(text, np.float64, lines[0])
+        if len(values) == width * len(lines):
+            return values.reshape(-1, width)
+        # Lines with more (or fewer) numbers: count them per line and keep the first ``width``.
+        ws = _WS[text]
+        token = np.flatnonzero(~ws & np.concatenate([[True], ws[:-1]]))
+        if len(token) != len(values):
+            self.fail("malformed number on a v/vt/vn line", self.line + int(lines[0]) + 1)
+        per_line = np.diff(np.searchsorted(token, np.concatenate([local, [len(text)]])))
+        if per_line.min() < width:
+            bad = int(lines[np.argmax(per_line < width)])
+            self.fail(f"expected {width} numbers", self.line + bad + 1)
+        rank = np.arange(len(token)) - np.repeat(np.cumsum(per_line) - per_line, per_line)
+        return values[rank < width].reshape(-1, width)
+
+    def _fromstring(self, text, dtype, first_line):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # numpy warns (not raises) when it stops early
+            try:
+                return np.fromstring(text.tobytes(), dtype=dtype, sep=" ")
+            except (ValueError, DeprecationWarning):
+                self.fail("malformed number", self.line + int(first_line) + 1)
+
+    def _faces(self, buf, starts, ends, lines, before):
+        text, local = self._gather(buf, starts, ends, lines, 1)
+        at = first_bad_byte(text)
+        if at >= 0:
+            bad = int(np.searchsorted(local, at, side="right")) - 1
+            self.fail("unexpected character on a face line", self.line + int(lines[bad]) + 1)
+        try:
+            parsed = parse_face_lines(text, local)
+        except ValueError as exc:
+            line = getattr(exc, "line", None)
+            self.fail(str(exc), None if line is None else self.line + int(lines[line]) + 1)
+        for key, k in (("v", 0), ("t", 1), ("n", 2)):
+            idx = parsed.get(key)
+            if key != "v" and idx is None:
+                self.has[key] = False
+            if idx is None or not self.has.get(key, True):
+                continue
+            self.corners[key].append(self._resolve(idx, parsed["line"], lines, before[k], k))
+        return parsed["triangles"]
+
+    def _resolve(self, idx, corner_line, lines, kind_lines, k):
+        """1-based and negative OBJ indices -> 0-based, by the lines of that kind read before the face."""
+        if (idx == 0).any():
+            self.fail("face index 0 (OBJ indices start at 1)")
+        out = idx - 1
+        neg = idx < 0
+        if neg.any():
+            seen = self.count[k] + np.searchsorted(kind_lines, lines)  # per face line
+            out[neg] = seen[corner_line[neg]] + idx[neg]
+        return out
+
+    def _events(self, buf, starts, ends, kind, faces, tri_per_face):
+        named = np.flatnonzero(kind == 4)
+        if not len(named):
+            return
+        tri_before = self.triangles + np.concatenate([[0], np.cumsum(tri_per_face)])
+        at = tri_before[np.searchsorted(faces, named)]
+        for line, tri in zip(named, at):  # o / g / usemtl lines: few
+            words = bytes(buf[starts[line]:ends[line]]).decode("utf-8", "replace").split(None, 1)
+            key = {"o": "object", "g": "group", "usemtl": "material"}.get(words[0])
+            if key is not None:
+                self.events[key][0].append(int(tri))
+                self.events[key][1].append(words[1].strip() if len(words) > 1 else "")
+
+    # ------------------------------------------------------------ assembly
+    def finish(self) -> ObjData:
+        if self.triangles == 0:  # the words load.py uses for any format
+            raise InputError(f"{self.path.name}: mesh has no faces")
+        v = self._stack(0)
+        cv = np.concatenate(self.corners["v"])
+        self.corners["v"] = None
+        self._check_range(cv, len(v), "v")
+        t = self._stack(1) if self.has["t"] else None
+        n = self._stack(2) if self.has["n"] else None
+        ct = np.concatenate(self.corners["t"]) if t is not None else None
+        cn = np.concatenate(self.corners["n"]) if n is not None else None
+        for c, arr, name in ((ct, t, "vt"), (cn, n, "vn")):
+            if c is not None:
+                self._check_range(c, len(arr), name)
+        src_v, src_t, src_n, faces = split_corners(cv, ct, cn, len(v))
+        runs = {k: (np.asarray(s, dtype=np.int64), names) for k, (s, names) in self.events.items() if s}
+        return ObjData(vertices=v[src_v], faces=faces.reshape(-1, 3),
+                       uv=None if t is None else t[src_t], normals=None if n is None else n[src_n], runs=runs)
+
+    def _stack(self, k):
+        parts, self.parts[k] = self.parts[k], []
+        return np.concatenate(parts) if parts else np.zeros((0, _WIDTH[k]))
+
+    def _check_range(self, corners, available, name):
+        lo, hi = int(corners.min()), int(corners.max())
+        if lo < 0 or hi >= available:
+            bad = hi + 1 if hi >= available else lo + 1
+            self.fail(f"face refers to {name} {bad} but the file has {available} {name} lines")
+
+
+def read_obj(path, progress=None) -> ObjData:
+    """Read an OBJ file (see the module contract)."""
+    path = Path(path)
+    parser = _Parser(path)
+    tail = b""
+    with open(path, "rb") as fh:
+        while True:
+            data = fh.read(BLOCK)
+            if not data:
+                break
+            chunk = tail + data
+            cut = chunk.rfind(b"\n") + 1
+            tail = chunk[cut:]
+            if cut:
+                parser.block(np.frombuffer(chunk, dtype=np.uint8, count=cut))
+            if progress is not None:
+                progress(len(data))
+    if tail.strip():
+        parser.block(np.frombuffer(tail + b"\n", dtype=np.uint8))
+    return parser.finish()
+
+
+def load_obj_mesh(path):
+    """``read_obj`` as a ``trimesh.Trimesh`` (``process=False``) for :mod:`meshbake.load`.
+
+    The file's normals go in as the mesh's vertex normals and ``normals_authored`` is set;
+    ``mesh.metadata["obj_runs"]`` holds the o/g/usemtl runs.
+    """
+    import trimesh
+
+    data = read_obj(path)
+    visual = trimesh.visual.TextureVisuals(uv=data.uv) if data.uv is not None else None
+    mesh = trimesh.Trimesh(vertices=data.vertices, faces=data.faces, visual=visual, process=False, validate=False)
+    if data.normals is not None:
+        mesh.vertex_normals = data.normals
+    mesh.metadata["normals_authored"] = data.normals is not None
+    mesh.metadata["obj_runs"] = data.runs
+    return mesh

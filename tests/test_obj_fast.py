@@ -1,0 +1,199 @@
+"""The fast OBJ reader against trimesh's reader, against hand-made ground truth, and on bad files."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+import meshbake
+from meshbake.errors import InputError
+from meshbake.obj_fast import face_labels, read_obj
+from meshbake.obj_numbers import Digits, parse_floats
+
+DATA = Path(__file__).resolve().parent.parent / "data"
+
+
+def triangle_rows(vertices, faces, *attributes):
+    """Each triangle as one row (its corners' positions and attributes), rotated to start at its
+    smallest corner and sorted: the mesh as a set of triangles, whatever the vertex order."""
+    f = np.asarray(faces)
+    per_corner = np.concatenate([np.asarray(a)[f] for a in (vertices, *attributes) if a is not None], axis=2)
+    rows = []
+    for shift in range(3):  # the rotation that puts the lexicographically smallest corner first
+        rows.append(np.roll(per_corner, -shift, axis=1).reshape(len(f), -1))
+    rows = np.stack(rows)
+    best = np.zeros(len(f), dtype=int)
+    for s in (1, 2):
+        a, b = rows[s], rows[best, np.arange(len(f))]
+        diff = a != b
+        first = np.argmax(diff, axis=1)
+        less = diff.any(axis=1) & (a[np.arange(len(f)), first] < b[np.arange(len(f)), first])
+        best[less] = s
+    out = rows[best, np.arange(len(f))]
+    return out[np.lexsort(out.T[::-1])]
+
+
+def trimesh_rows(path):
+    m = trimesh.load(str(path), process=False)
+    geoms = list(m.geometry.values()) if isinstance(m, trimesh.Scene) else [m]
+    rows = []
+    for g in geoms:
+        uv = getattr(g.visual, "uv", None)
+        normals = g._cache.cache.get("vertex_normals")
+        rows.append(triangle_rows(g.vertices, g.faces, uv, normals))
+    out = np.concatenate(rows)
+    return out[np.lexsort(out.T[::-1])]
+
+
+def fast_rows(path):
+    d = read_obj(path)
+    return triangle_rows(d.vertices, d.faces, d.uv, d.normals), d
+
+
+def write(tmp_path, text, name="m.obj"):
+    path = tmp_path / name
+    path.write_bytes(text.encode() if isinstance(text, str) else text)
+    return path
+
+
+def seam_cube_obj(rng):
+    """A cube of quads, each face with its own UVs and normal (v/vt/vn): seams and hard edges everywhere."""
+    v = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float) + rng.random((8, 3)) * 1e-3
+    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    lines = [f"v {x!r} {y!r} {z!r}" for x, y, z in v.tolist()]
+    lines += [f"vt {u!r} {w!r}" for u, w in rng.random((24, 2)).tolist()]
+    lines += [f"vn {a:.9f} {b:.9f} {c:.9f}" for a, b, c in rng.normal(size=(6, 3))]
+    for i, q in enumerate(quads):
+        lines.append("f " + " ".join(f"{a + 1}/{4 * i + k + 1}/{i + 1}" for k, a in enumerate(q)))
+    return "\n".join(lines) + "\n"
+
+
+def test_spot_matches_trimesh():
+    rows, d = fast_rows(DATA / "spot_low.obj")
+    assert d.uv is not None and len(rows) == 5856
+    np.testing.assert_array_equal(rows, trimesh_rows(DATA / "spot_low.obj"))
+
+
+def test_seams_and_quads_match_trimesh(tmp_path):
+    path = write(tmp_path, seam_cube_obj(np.random.default_rng(1)))
+    rows, d = fast_rows(path)
+    assert len(d.faces) == 12 and len(d.vertices) == 24  # every corner its own vertex
+    np.testing.assert_array_equal(rows, trimesh_rows(path))
+
+
+def test_ngons_fan_and_negative_indices_match_trimesh(tmp_path):
+    rng = np.random.default_rng(2)
+    ring = [f"v {float(np.cos(a))!r} {float(np.sin(a))!r} {z!r}" for a, z in zip(np.linspace(0, 6, 7).tolist(), rng.random(7).tolist())]
+    text = "\n".join(ring + [f"vn 0 0 {k + 1}" for k in range(7)]) + "\n"
+    text += "f -7//1 -6//2 -5//3 -4//4 -3//5 -2//6 -1//7\nf 1//1 2//2 3//3 4//4 5//5\nf 1//7 3//6 5//5\n"
+    path = write(tmp_path, text)
+    rows, d = fast_rows(path)
+    assert len(d.faces) == 5 + 3 + 1
+    np.testing.assert_array_equal(rows, trimesh_rows(path))
+
+
+def test_negative_indices_count_from_the_face(tmp_path):
+    # Two objects, each written with relative indices: -3 means the third v line before this face.
+    text = "o a\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf -3 -2 -1\no b\nv 5 0 0\nv 6 0 0\nv 5 1 0\nf -3 -2 -1\n"
+    d = read_obj(write(tmp_path, text))
+    tris = d.vertices[d.faces]
+    np.testing.assert_array_equal(tris[1], [[5, 0, 0], [6, 0, 0], [5, 1, 0]])
+    np.testing.assert_array_equal(tris[0], [[0, 0, 0], [1, 0, 0], [0, 1, 0]])
+
+
+def test_seam_positions_split_per_corner_triple(tmp_path):
+    # One position used with two UVs: two vertices; a position used with one UV stays one.
+    text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nvt 0.5 0.5\n" \
+           "f 1/1 2/2 3/3\nf 2/2 4/4 3/4\n"
+    d = read_obj(write(tmp_path, text))
+    assert len(d.vertices) == 5
+    np.testing.assert_array_equal(d.uv[d.faces[0]], [[0, 0], [1, 0], [0, 1]])
+    np.testing.assert_array_equal(d.uv[d.faces[1]], [[1, 0], [0.5, 0.5], [0.5, 0.5]])
+    np.testing.assert_array_equal(d.vertices[d.faces[1]], [[1, 0, 0], [1, 1, 0], [0, 1, 0]])
+
+
+def test_groups_objects_and_materials_per_triangle(tmp_path):
+    text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\no body\ng left arm\nusemtl skin\n" \
+           "f 1 2 3 4\nusemtl cloth\nf 2 4 3\ng right\nf 1 2 3\n"
+    d = read_obj(write(tmp_path, text))
+    labels, names = face_labels(d.runs, "material", len(d.faces))
+    assert [names[i] if i >= 0 else None for i in labels] == [None, "skin", "skin", "cloth", "cloth"]
+    labels, names = face_labels(d.runs, "group", len(d.faces))
+    assert [names[i] if i >= 0 else None for i in labels] == [None, "left arm", "left arm", "left arm", "right"]
+    labels, names = face_labels(d.runs, "object", len(d.faces))
+    assert names == ["body"] and labels.tolist() == [-1, 0, 0, 0, 0]
+    mesh = meshbake.load_mesh(write(tmp_path, text))
+    assert "material" in mesh.metadata["obj_runs"]
+
+
+def test_messy_but_valid_text_matches_trimesh(tmp_path):
+    # CRLF, comments, exponents, a leading '+', UVW texture coordinates, vertex colours.
+    text = ("# comment\r\nmtllib none.mtl\r\nv 1e-3 +2.5 -0.0 0.5 0.5 0.5\r\nv 1.25E+1 0 .5 1 0 0\r\n"
+            "v 3 4 5. 0 1 0\r\nvt 0.25 0.75 0\r\nvt 1 1 0\r\nvt 0 1 0\r\ns 1\r\nf 1/1 2/2 3/3\r\n")
+    path = write(tmp_path, text)
+    rows, d = fast_rows(path)
+    np.testing.assert_array_equal(rows, trimesh_rows(path))
+    assert np.signbit(d.vertices[d.faces[0, 0], 2])  # -0.0 kept
+
+
+def test_tabs_separate_like_spaces(tmp_path):
+    # (trimesh misses a v line whose keyword is followed by a tab)
+    d = read_obj(write(tmp_path, "v\t1 2 3\nv 4\t5 6\nv 7 8 9\nf\t1 2\t3\n"))
+    np.testing.assert_array_equal(d.vertices[d.faces[0]], [[1, 2, 3], [4, 5, 6], [7, 8, 9]])
+
+
+def test_parse_floats_is_bit_identical_to_strtod():
+    rng = np.random.default_rng(3)
+    x = np.concatenate([rng.normal(size=3000) * 10.0 ** rng.integers(-8, 3, 3000), [0.0, -0.0, 1.0, -1.0]])
+    # up to 15 digits in all: the plain form parse_floats handles itself
+    tokens = [f"{v:.6f}" for v in x] + [f"{v:.{k}f}" for v, k in zip(x, rng.integers(0, 12, len(x)))]
+    tokens += ["+1.5", ".5", "-.25", "5.", "123456789012345", "0.00000000000001", "-0"]
+    text = np.frombuffer((" " + "\n".join(tokens) + "\n").encode(), dtype=np.uint8)
+    got = parse_floats(text)
+    want = np.fromstring(text.tobytes(), sep=" ")
+    np.testing.assert_array_equal(got.view(np.uint64), want.view(np.uint64))
+
+
+@pytest.mark.parametrize("token", ["1e5", "nan", "1.2.3", "1234567890123456", "-", "1-2"])
+def test_parse_floats_leaves_other_forms_to_numpy(token):
+    assert parse_floats(np.frombuffer(f" 1.5 {token}\n".encode(), dtype=np.uint8)) is None
+
+
+def test_digits_exact_up_to_16_digits():
+    rng = np.random.default_rng(4)
+    values = [int(v) for v in rng.integers(0, 10 ** 16, 500)] + [0, 7, 10 ** 8, 10 ** 16 - 1, 12345678, 123456789]
+    text = ("/".join(str(v) for v in values) + "\n").encode()
+    ends = np.array([i for i, c in enumerate(text) if c in b"/\n"])
+    lengths = np.array([len(str(v)) for v in values])
+    got = Digits(np.frombuffer(text, dtype=np.uint8)).value(ends, lengths)
+    assert got.tolist() == values
+
+
+def test_blocks_join_across_boundaries(tmp_path, monkeypatch):
+    import meshbake.obj_fast as obj_fast
+
+    path = write(tmp_path, seam_cube_obj(np.random.default_rng(5)))
+    whole, _ = fast_rows(path)
+    monkeypatch.setattr(obj_fast, "BLOCK", 37)  # lines cut mid-number by the block size
+    rows, _ = fast_rows(path)
+    np.testing.assert_array_equal(rows, whole)
+
+
+@pytest.mark.parametrize("text, words", [
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n", "face refers to v 4 but the file has 3 v lines"),
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf -4 -2 -1\n", "face refers to v 0 but the file has 3 v lines"),
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n", "face index 0"),
+    ("v 0 0 0\nv 1 x 0\nv 0 1 0\nf 1 2 3\n", "malformed number"),
+    ("v 0 0 0\nv 1 0\nv 0 1 0\nf 1 2 3\n", "expected 3 numbers (line 2)"),
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3.5\n", "unexpected character on a face line (line 4)"),
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3\n", "some face corners have a vt index"),
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1///2 2 3\n", "malformed face corner"),
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\n", "mesh has no faces"),
+])
+def test_bad_files_one_line_error_naming_the_file(tmp_path, text, words):
+    path = write(tmp_path, text, "bad_high.obj")
+    with pytest.raises(InputError) as exc:
+        meshbake.load_mesh(path)
+    message = str(exc.value)
+    assert "bad_high.obj" in message and words in message and "\n" not in message
