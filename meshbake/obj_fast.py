@@ -69,6 +69,10 @@ def face_labels(runs: dict, kind: str, face_count: int):
     return labels, uniq
 
 
+class _BlockError(Exception):
+    """(what, line within the block or None): re-raised as InputError once the block's place is known."""
+
+
 class _Parser:
     """Accumulates the per-block parts; ``finish`` assembles the mesh."""
 
@@ -87,22 +91,46 @@ class _Parser:
         raise InputError(f"{self.path}: {what}{where}")
 
     # ----------------------------------------------------------- one block
-    def block(self, buf: np.ndarray):
-        """Parse whole lines ``buf`` (ends with a newline)."""
+    def parse(self, buf: np.ndarray) -> dict:
+        """Parse whole lines ``buf`` (ends with a newline) on its own: safe on any thread."""
         ends = np.flatnonzero(buf == 10) + 1
         starts = np.concatenate([[0], ends[:-1]])
         kind = self._kinds(buf, starts)
-        faces = np.flatnonzero(kind == 3)
-        before = {k: np.flatnonzero(kind == k) for k in range(3)}
+        out = {"lines": len(starts), "kind_lines": {k: np.flatnonzero(kind == k) for k in range(3)}}
+        try:
+            out["floats"] = {k: self._floats(buf, starts, ends, lines, k)
+                             for k, lines in out["kind_lines"].items() if len(lines)}
+            faces = out["face_lines"] = np.flatnonzero(kind == 3)
+            out["faces"] = self._faces(buf, starts, ends, faces) if len(faces) else None
+        except _BlockError as exc:
+            return {"lines": len(starts), "error": exc.args}
+        tris = np.zeros(0, np.int64) if out["faces"] is None else out["faces"]["triangles"]
+        out["triangles"] = int(tris.sum())
+        out["events"] = self._events(buf, starts, ends, kind, faces, tris)
+        return out
+
+    def commit(self, block: dict):
+        """Add a parsed block, in file order: resolve its indices against the lines before it."""
+        if "error" in block:
+            what, line = block["error"]
+            self.fail(what, None if line is None else self.line + line + 1)
+        for k, values in block["floats"].items():
+            self.parts[k].append(values)
+        parsed = block["faces"]
+        for key, k in (("v", 0), ("t", 1), ("n", 2)) if parsed is not None else ():
+            if key != "v" and parsed[key] is None:
+                self.has[key] = False
+            if parsed[key] is not None and self.has.get(key, True):
+                lines = block["face_lines"]
+                self.corners[key].append(self._resolve(parsed[key], parsed["line"], lines,
+                                                       block["kind_lines"][k], k))
+        for key, (tri, names) in block["events"].items():
+            self.events[key][0].extend(t + self.triangles for t in tri)
+            self.events[key][1].extend(names)
         for k in range(3):
-            if len(before[k]):
-                self.parts[k].append(self._floats(buf, starts, ends, before[k], k))
-        tri_per_face = self._faces(buf, starts, ends, faces, before) if len(faces) else np.zeros(0, np.int64)
-        self._events(buf, starts, ends, kind, faces, tri_per_face)
-        for k in range(3):
-            self.count[k] += len(before[k])
-        self.triangles += int(tri_per_face.sum())
-        self.line += len(starts)
+            self.count[k] += len(block["kind_lines"][k])
+        self.triangles += block["triangles"]
+        self.line += block["lines"]
 
     def _kinds(self, buf, starts):
         """Per line: 0 v, 1 vt, 2 vn, 3 f, 4 o/g/usemtl, -1 anything else (comments, s, l, ...)."""
@@ -148,11 +176,11 @@ class _Parser:
         ws = _WS[text]
         token = np.flatnonzero(~ws & np.concatenate([[True], ws[:-1]]))
         if len(token) != len(values):
-            self.fail("malformed number on a v/vt/vn line", self.line + int(lines[0]) + 1)
+            raise _BlockError("malformed number on a v/vt/vn line", int(lines[0]))
         per_line = np.diff(np.searchsorted(token, np.concatenate([local, [len(text)]])))
         if per_line.min() < width:
             bad = int(lines[np.argmax(per_line < width)])
-            self.fail(f"expected {width} numbers", self.line + bad + 1)
+            raise _BlockError(f"expected {width} numbers", bad)
         rank = np.arange(len(token)) - np.repeat(np.cumsum(per_line) - per_line, per_line)
         return values[rank < width].reshape(-1, width)
 
@@ -162,27 +190,18 @@ class _Parser:
             try:
                 return np.fromstring(text.tobytes(), dtype=dtype, sep=" ")
             except (ValueError, DeprecationWarning):
-                self.fail("malformed number", self.line + int(first_line) + 1)
+                raise _BlockError("malformed number", int(first_line)) from None
 
-    def _faces(self, buf, starts, ends, lines, before):
+    def _faces(self, buf, starts, ends, lines):
         text, local = self._gather(buf, starts, ends, lines, 1)
         at = first_bad_byte(text)
         if at >= 0:
             bad = int(np.searchsorted(local, at, side="right")) - 1
-            self.fail("unexpected character on a face line", self.line + int(lines[bad]) + 1)
+            raise _BlockError("unexpected character on a face line", int(lines[bad]))
         try:
-            parsed = parse_face_lines(text, local)
+            return parse_face_lines(text, local)
         except ValueError as exc:
-            line = getattr(exc, "line", None)
-            self.fail(str(exc), None if line is None else self.line + int(lines[line]) + 1)
-        for key, k in (("v", 0), ("t", 1), ("n", 2)):
-            idx = parsed.get(key)
-            if key != "v" and idx is None:
-                self.has[key] = False
-            if idx is None or not self.has.get(key, True):
-                continue
-            self.corners[key].append(self._resolve(idx, parsed["line"], lines, before[k], k))
-        return parsed["triangles"]
+            raise _BlockError(str(exc), None) from None
 
     def _resolve(self, idx, corner_line, lines, kind_lines, k):
         """1-based and negative OBJ indices -> 0-based, by the lines of that kind read before the face."""
@@ -195,18 +214,22 @@ class _Parser:
             out[neg] = seen[corner_line[neg]] + idx[neg]
         return out
 
-    def _events(self, buf, starts, ends, kind, faces, tri_per_face):
+    def _events(self, buf, starts, ends, kind, faces, tri_per_face) -> dict:
+        """{kind: ([first triangle, counted in this block], [name])} of the o / g / usemtl lines."""
+        events = {}
         named = np.flatnonzero(kind == 4)
         if not len(named):
-            return
-        tri_before = self.triangles + np.concatenate([[0], np.cumsum(tri_per_face)])
+            return events
+        tri_before = np.concatenate([[0], np.cumsum(tri_per_face)])
         at = tri_before[np.searchsorted(faces, named)]
         for line, tri in zip(named, at):  # o / g / usemtl lines: few
             words = bytes(buf[starts[line]:ends[line]]).decode("utf-8", "replace").split(None, 1)
             key = {"o": "object", "g": "group", "usemtl": "material"}.get(words[0])
             if key is not None:
-                self.events[key][0].append(int(tri))
-                self.events[key][1].append(words[1].strip() if len(words) > 1 else "")
+                tris, names = events.setdefault(key, ([], []))
+                tris.append(int(tri))
+                names.append(words[1].strip() if len(words) > 1 else "")
+        return events
 
     # ------------------------------------------------------------ assembly
     def finish(self) -> ObjData:
@@ -239,26 +262,50 @@ class _Parser:
             self.fail(f"face refers to {name} {bad} but the file has {available} {name} lines")
 
 
-def read_obj(path, progress=None) -> ObjData:
-    """Read an OBJ file (see the module contract)."""
+def _blocks(fh):
+    """(whole lines as uint8, bytes read) per block of the file."""
+    tail = b""
+    while True:
+        data = fh.read(BLOCK)
+        if not data:
+            break
+        chunk = tail + data
+        cut = chunk.rfind(b"\n") + 1
+        tail = chunk[cut:]
+        yield np.frombuffer(chunk, dtype=np.uint8, count=cut), len(data)
+    if tail.strip():
+        yield np.frombuffer(tail + b"\n", dtype=np.uint8), 0
+
+
+def read_obj(path, progress=None, threads=None) -> ObjData:
+    """Read an OBJ file (see the module contract).
+
+    Blocks are parsed on ``threads`` threads (numpy releases the GIL in its loops) and
+    added in file order; a few blocks at most are in flight, so memory stays flat.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    from .raycast import default_threads
+
     path = Path(path)
     parser = _Parser(path)
-    tail = b""
-    with open(path, "rb") as fh:
-        while True:
-            data = fh.read(BLOCK)
-            if not data:
-                break
-            chunk = tail + data
-            cut = chunk.rfind(b"\n") + 1
-            tail = chunk[cut:]
-            if cut:
-                parser.block(np.frombuffer(chunk, dtype=np.uint8, count=cut))
-            if progress is not None:
-                progress(len(data))
-    if tail.strip():
-        parser.block(np.frombuffer(tail + b"\n", dtype=np.uint8))
+    threads = threads or default_threads()
+    with open(path, "rb") as fh, ThreadPoolExecutor(threads) as pool:
+        pending = []
+        for buf, nbytes in _blocks(fh):
+            pending.append((pool.submit(parser.parse, buf), nbytes))
+            while len(pending) > 2 * threads or (pending and pending[0][0].done()):
+                _commit(parser, pending.pop(0), progress)
+        while pending:
+            _commit(parser, pending.pop(0), progress)
     return parser.finish()
+
+
+def _commit(parser, item, progress):
+    future, nbytes = item
+    parser.commit(future.result())
+    if progress is not None and nbytes:
+        progress(nbytes)
 
 
 def load_obj_mesh(path):

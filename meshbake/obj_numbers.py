@@ -21,9 +21,13 @@ from __future__ import annotations
 
 import numpy as np
 
-_LOW_NIBBLES = np.uint64(0x0F0F0F0F0F0F0F0F)
-# Per digit count L (0-8), the mask of the window's top L bytes (little-endian: the last L).
-_KEEP = np.array([0] + [((1 << 64) - 1) ^ ((1 << (8 * (8 - n))) - 1) for n in range(1, 9)], dtype=np.uint64)
+# Per digit count L (0-8): the low nibbles (a digit's value) of the window's top L bytes
+# (little-endian: its last L bytes).
+_KEEP = np.array([0] + [0x0F0F0F0F0F0F0F0F & ~((1 << (8 * (8 - n))) - 1) for n in range(1, 9)], dtype=np.uint64)
+# x * (1 + k * 2^s) >> s == x * k + (x >> s): one multiply and one shift combine neighbouring lanes.
+_STEPS = [(np.uint64(1 + 10 * 2**8), np.uint64(8), np.uint64(0x00FF00FF00FF00FF)),
+          (np.uint64(1 + 100 * 2**16), np.uint64(16), np.uint64(0x0000FFFF0000FFFF)),
+          (np.uint64(1 + 10000 * 2**32), np.uint64(32), np.uint64(0xFFFFFFFF))]
 _P10 = 10 ** np.arange(19, dtype=np.int64)
 _P10F = 10.0 ** np.arange(23)
 MAX_DIGITS = 15  # mantissas below 2**53
@@ -36,11 +40,13 @@ class Digits:
         self.words = np.ndarray(buffer=self.pad, dtype="<u8", shape=(len(self.pad) - 7,), strides=(1,))
 
     def _eight(self, end: np.ndarray, length: np.ndarray) -> np.ndarray:
-        x = self.words[end] & _LOW_NIBBLES & _KEEP[length]
-        x = (x * np.uint64(10) + (x >> np.uint64(8))) & np.uint64(0x00FF00FF00FF00FF)
-        x = (x * np.uint64(100) + (x >> np.uint64(16))) & np.uint64(0x0000FFFF0000FFFF)
-        x = (x * np.uint64(10000) + (x >> np.uint64(32))) & np.uint64(0xFFFFFFFF)
-        return x.astype(np.int64)
+        x = self.words[end]
+        x &= _KEEP[length]
+        for mul, shift, mask in _STEPS:  # digit pairs, then quads, then the octet (wrapping multiplies)
+            x *= mul
+            x >>= shift
+            x &= mask
+        return x.view(np.int64)
 
     def value(self, end: np.ndarray, length: np.ndarray) -> np.ndarray:
         """Values of the ``length`` (0-16) digits ending before ``end``."""
@@ -53,8 +59,9 @@ class Digits:
 
 def token_bounds(inside: np.ndarray):
     """(starts, ends) of the runs of True in ``inside`` (which starts and ends False)."""
-    edges = np.flatnonzero(inside[1:] != inside[:-1]) + 1
-    return edges[0::2], edges[1::2]
+    edges = np.flatnonzero(inside[1:] != inside[:-1])
+    edges += 1
+    return edges[0::2].copy(), edges[1::2].copy()  # contiguous: they are gathered with many times
 
 
 def parse_floats(text: np.ndarray):
@@ -63,19 +70,20 @@ def parse_floats(text: np.ndarray):
         return np.zeros(0)
     if text.max() > 57:  # letters: exponents, nan, inf
         return None
-    token = text > 32
-    starts, ends = token_bounds(np.concatenate([[False], token, [False]]))
-    starts, ends = starts - 1, ends - 1
+    starts, ends = token_bounds(text > 32)  # the text starts with a blank and ends with a newline
     first = text[starts]
     neg = first == 45
     signed = neg | (first == 43)
     dots = np.flatnonzero(text == 46)
-    owner = np.searchsorted(starts, dots, side="right") - 1
-    if len(dots) and (np.diff(owner) <= 0).any():
-        return None  # two dots in a token
+    if len(dots) == len(starts) and (dots > starts).all() and (dots < ends).all():
+        dot = dots  # the usual case: one dot in every token
+    else:
+        owner = np.searchsorted(starts, dots, side="right") - 1
+        if len(dots) and (np.diff(owner) <= 0).any():
+            return None  # two dots in a token
+        dot = ends.copy()
+        dot[owner] = dots
     digits_start = starts + signed
-    dot = ends.copy()
-    dot[owner] = dots
     int_len = dot - digits_start
     frac_len = np.maximum(ends - dot - 1, 0)
     total = int_len + frac_len
