@@ -58,6 +58,10 @@ def _read(path: Path):
         from .obj_fast import load_obj_mesh
 
         return load_obj_mesh(path)
+    if ext == ".ply":  # before trimesh allocates what the header declares
+        from .ply_check import check_ply_size
+
+        check_ply_size(path)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

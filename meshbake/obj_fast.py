@@ -84,11 +84,13 @@ class _Parser:
         self.has = {"t": True, "n": True}
         self.triangles = 0
         self.line = 0  # lines before the current block, for messages
+        self.ends_mid_line = False  # set for the last block of a file without a final newline
         self.events = {"object": ([], []), "group": ([], []), "material": ([], [])}
 
     def fail(self, what: str, line: int | None = None):
         where = f" (line {line})" if line is not None else ""
-        raise InputError(f"{self.path}: {what}{where}")
+        hint = "; the file ends mid-line: truncated?" if self.ends_mid_line else ""
+        raise InputError(f"{self.path}: {what}{where}{hint}")
 
     # ----------------------------------------------------------- one block
     def parse(self, buf: np.ndarray) -> dict:
@@ -247,6 +249,12 @@ class _Parser:
             if c is not None:
                 self._check_range(c, len(arr), name)
         src_v, src_t, src_n, faces = split_corners(cv, ct, cn, len(v))
+        if self.ends_mid_line:  # cut inside the face list? then the last vertices' faces are gone
+            used = np.zeros(len(v), dtype=bool)
+            used[src_v] = True
+            if not used.all():
+                raise InputError(f"{self.path}: ends mid-line and {len(v) - int(used.sum()):,} of its {len(v):,} "
+                                 "vertices are in no face: truncated file?")
         runs = {k: (np.asarray(s, dtype=np.int64), names) for k, (s, names) in self.events.items() if s}
         return ObjData(vertices=v[src_v], faces=faces.reshape(-1, 3),
                        uv=None if t is None else t[src_t], normals=None if n is None else n[src_n], runs=runs)
@@ -273,8 +281,8 @@ def _blocks(fh):
         cut = chunk.rfind(b"\n") + 1
         tail = chunk[cut:]
         yield np.frombuffer(chunk, dtype=np.uint8, count=cut), len(data)
-    if tail.strip():
-        yield np.frombuffer(tail + b"\n", dtype=np.uint8), 0
+    if tail.strip():  # the file ends mid-line
+        yield np.frombuffer(tail + b"\n", dtype=np.uint8), -1
 
 
 def read_obj(path, progress=None, threads=None) -> ObjData:
@@ -303,8 +311,9 @@ def read_obj(path, progress=None, threads=None) -> ObjData:
 
 def _commit(parser, item, progress):
     future, nbytes = item
+    parser.ends_mid_line = nbytes < 0
     parser.commit(future.result())
-    if progress is not None and nbytes:
+    if progress is not None and nbytes > 0:
         progress(nbytes)
 
 
