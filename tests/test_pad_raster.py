@@ -74,3 +74,26 @@ def test_padding_fills_from_nearest_chart_texel_up_to_the_limit():
     assert np.all(out[10, 10] == [4, 5, 6])  # the corner texel is the nearest to (10, 10)
     assert np.all(out[0, 0] == 0)  # beyond the padding: background
     assert np.all(out[valid] == img[valid])
+
+
+def test_padding_plan_matches_the_dense_chessboard_transform():
+    # Random charts and far chart texels without hits: the band-only plan fills the same texels as
+    # the dense transform (scipy), each from a source at exactly the nearest-hit distance.
+    from meshbake.pad import nearest_valid, padding_plan
+
+    rng = np.random.default_rng(7)
+    for trial in range(20):
+        h, w = rng.integers(8, 90, 2)
+        valid = rng.random((h // 4 + 1, w // 4 + 1)) < rng.uniform(0.05, 0.5)
+        valid = np.kron(valid, np.ones((4, 4), bool))[:h, :w]
+        if not valid.any() or valid.all():
+            continue
+        inside = rng.random((h, w)) < 0.05
+        padding = int(rng.integers(0, 6))
+        idx, source, filled = padding_plan(valid, padding, fill_inside=inside)
+        dist, _, _ = nearest_valid(valid)
+        want = valid | (dist <= padding) | inside
+        np.testing.assert_array_equal(filled, want)
+        assert len(np.unique(idx)) == len(idx) and valid.reshape(-1)[source].all()
+        chess = np.maximum(abs(idx // w - source // w), abs(idx % w - source % w))
+        np.testing.assert_array_equal(chess, dist.reshape(-1)[idx])
