@@ -11,7 +11,8 @@ Contract
   first corner: (0, i+1, i+2).
 - ``split_corners(cv, ct, cn, n_vertices)``: one output vertex per unique
   (v, vt, vn) corner triple; returns (source v, source vt, source vn per
-  output vertex, faces (3 T,) into the output vertices). A position used with
+  output vertex, faces (3 T,) into the output vertices; a slice for
+  a source that is the identity). A position used with
   one (vt, vn) pair only stays one vertex (no sort needed for that: most
   files); only positions used with several pairs are split, by a sort of
   their corners.
@@ -99,10 +100,14 @@ def parse_face_lines(text: np.ndarray, line_starts: np.ndarray) -> dict:
 
 
 def split_corners(cv, ct, cn, n_vertices: int):
-    """See the module contract."""
-    pair = _pair_key(ct, cn)
+    """See the module contract (a source may be a slice: the identity, no copy)."""
     referenced = np.zeros(n_vertices, dtype=bool)
     referenced[cv] = True
+    same = all(c is None or np.array_equal(c, cv) for c in (ct, cn))
+    if same and referenced.all():  # "f 7/7/7 ...": every position has its own vt and vn, all used
+        identity = slice(0, n_vertices)  # (a file may have more vt or vn lines than v lines)
+        return identity, None if ct is None else identity, None if cn is None else identity, cv
+    pair = _pair_key(ct, cn)
     if pair is None:
         new = np.cumsum(referenced) - 1
         src = np.flatnonzero(referenced)
@@ -134,9 +139,9 @@ def _pair_key(ct, cn):
     if ct is None and cn is None:
         return None
     if ct is None:
-        return cn.copy()
+        return cn  # read only below
     if cn is None:
-        return ct.copy()
+        return ct
     return ct * (int(cn.max()) + 1) + cn
 
 

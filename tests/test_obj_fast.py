@@ -197,3 +197,11 @@ def test_bad_files_one_line_error_naming_the_file(tmp_path, text, words):
         meshbake.load_mesh(path)
     message = str(exc.value)
     assert "bad_high.obj" in message and words in message and "\n" not in message
+
+
+def test_more_normals_than_positions_with_matching_indices(tmp_path):
+    text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nvn 0 1 0\nvn 1 0 0\nvn 9 9 9\nf 1//1 2//2 3//3\n"
+    path = write(tmp_path, text)
+    rows, d = fast_rows(path)
+    assert len(d.normals) == len(d.vertices) == 3
+    np.testing.assert_array_equal(rows, trimesh_rows(path))
