@@ -25,12 +25,16 @@ from .errors import MeshbakeError
 from .pad import apply_padding, padding_plan
 
 
+_BAND = 1 << 20  # texels normalised per step: temporaries stay small at 8192^2
+
+
 def _vector_map(acc_vectors, hit_idx, n_texels, background):
     """Normalised per-texel averages on hit texels, ``background`` elsewhere: (n, 3) float32."""
     out = np.empty((n_texels, 3), dtype=np.float32)
     out[:] = background
-    v = acc_vectors[hit_idx].T
-    out[hit_idx] = normalised(v).T
+    for s in range(0, len(hit_idx), _BAND):
+        idx = hit_idx[s:s + _BAND]
+        out[idx] = normalised(acc_vectors[idx].T).T
     return out
 
 

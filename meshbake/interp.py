@@ -16,17 +16,23 @@ import numpy as np
 
 class CornerTable:
     def __init__(self, faces: np.ndarray, **attributes):
-        faces = np.asarray(faces, dtype=np.int64)
-        parts, self.slices, start = [], {}, 0
+        faces = np.asarray(faces)
+        columns, self.slices, start = [], {}, 0
         for name, values in attributes.items():
             if values is None:
                 continue
-            values = np.asarray(values, dtype=np.float32)
+            values = np.asarray(values)
             values = values[:, None] if values.ndim == 1 else values
-            parts.append(values[faces].transpose(1, 2, 0))  # (3, C, F)
+            columns += [values[:, c] for c in range(values.shape[1])]
             self.slices[name] = slice(start, start + values.shape[1])
             start += values.shape[1]
-        self.table = np.ascontiguousarray(np.concatenate(parts, axis=1))
+        # Filled in place, one (corner, channel) row at a time: no full-size temporaries
+        # (a 20M-triangle high's normal table is 0.7 GB).
+        self.table = np.empty((3, len(columns), len(faces)), dtype=np.float32)
+        for k in range(3):
+            corner = np.ascontiguousarray(faces[:, k])
+            for c, column in enumerate(columns):
+                self.table[k, c] = column[corner]
 
     def at(self, face: np.ndarray, bary: np.ndarray) -> dict:
         g = self.table.take(face, axis=2)  # (3, C, N)

@@ -29,22 +29,25 @@ from .interp import normalised, scatter_sum
 SUPPORTED = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
 
 
-def load_mesh(source, role: str = "mesh") -> trimesh.Trimesh:
-    """Load ``source`` (path or trimesh object) as one mesh; ``role`` names it in errors."""
+def load_mesh(source, role: str = "mesh", progress=None) -> trimesh.Trimesh:
+    """Load ``source`` (path or trimesh object) as one mesh; ``role`` names it in errors.
+
+    ``progress``: a bar for a large OBJ on a terminal (None), always (True) or never (False).
+    """
     if isinstance(source, (trimesh.Trimesh, trimesh.Scene)):
         name = f"{role} mesh"
         mesh = _flatten(source, name)
     else:
         path = Path(os.fspath(source))
         name = path.name
-        mesh = _flatten(_read(path), name)
+        mesh = _flatten(_read(path, progress), name)
     _check(mesh, name)
     _ensure_normals(mesh)
     mesh.metadata["name"] = name
     return mesh
 
 
-def _read(path: Path):
+def _read(path: Path, progress=None):
     if not path.exists():
         raise InputError(f"{path}: no such file")
     if path.is_dir():
@@ -57,7 +60,7 @@ def _read(path: Path):
     if ext == ".obj":  # large sculpts: trimesh's OBJ reader is ~10x slower (see obj_fast)
         from .obj_fast import load_obj_mesh
 
-        return load_obj_mesh(path)
+        return load_obj_mesh(path, progress)
     if ext == ".ply":  # before trimesh allocates what the header declares
         from .ply_check import check_ply_size
 

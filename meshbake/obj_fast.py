@@ -18,7 +18,9 @@ Contract
 - ``runs``: {"object" | "group" | "material": (first triangle (k,) int64,
   names [k])}: from each ``o``, ``g`` and ``usemtl`` line on, the triangles
   that follow carry that name (see :func:`face_labels`).
-- ``progress(nbytes)`` is called after each block of the file is parsed.
+- ``progress(nbytes)`` is called after each block of the file is parsed;
+  ``load_obj_mesh`` shows a tqdm bar of bytes read for files over 100 MiB
+  on a terminal.
 - Errors: ``InputError`` with a one-line message naming the file: an index
   that is 0 or points past the file's ``v``/``vt``/``vn`` lines, a malformed
   number or face, a file with no faces.
@@ -40,6 +42,7 @@ from .obj_faces import first_bad_byte, parse_face_lines, split_corners
 from .obj_numbers import parse_floats
 
 BLOCK = 1 << 20  # 1 MiB of text per parse step: its temporaries stay in cache
+BAR_BYTES = 100 << 20  # files this large get a progress bar on a terminal
 _WS = np.zeros(256, dtype=bool)
 _WS[[9, 10, 13, 32]] = True
 _KINDS = {b"v": 0, b"vt": 1, b"vn": 2, b"f": 3}
@@ -317,15 +320,35 @@ def _commit(parser, item, progress):
         progress(nbytes)
 
 
-def load_obj_mesh(path):
+def _progress_bar(path: Path, progress):
+    """A tqdm bar of bytes read for a file over ``BAR_BYTES``: on a terminal (``progress`` None),
+    always (True) or never (False)."""
+    import sys
+
+    if progress is False or path.stat().st_size < BAR_BYTES:
+        return None
+    if progress is None and not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=path.stat().st_size, unit="B", unit_scale=True, desc=f"reading {path.name}",
+                leave=False, dynamic_ncols=True)
+
+
+def load_obj_mesh(path, progress=None):
     """``read_obj`` as a ``trimesh.Trimesh`` (``process=False``) for :mod:`meshbake.load`.
 
     The file's normals go in as the mesh's vertex normals and ``normals_authored`` is set;
-    ``mesh.metadata["obj_runs"]`` holds the o/g/usemtl runs.
+    ``mesh.metadata["obj_runs"]`` holds the o/g/usemtl runs. ``progress``: see ``_progress_bar``.
     """
     import trimesh
 
-    data = read_obj(path)
+    bar = _progress_bar(Path(path), progress)
+    try:
+        data = read_obj(path, progress=None if bar is None else bar.update)
+    finally:
+        if bar is not None:
+            bar.close()
     visual = trimesh.visual.TextureVisuals(uv=data.uv) if data.uv is not None else None
     mesh = trimesh.Trimesh(vertices=data.vertices, faces=data.faces, visual=visual, process=False, validate=False)
     if data.normals is not None:

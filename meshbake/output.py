@@ -25,6 +25,7 @@ from .atomic import write_bytes, write_text
 from .encode import vectors_to_rgb
 from .gltf import write_glb
 from .pngio import encode_png
+from .pngio import _quantise as quantise
 
 FILE_SUFFIX = {"normal": "_normal.png", "object_normal": "_normal_object.png",
                "height": "_height.png", "misses": "_misses.png"}
@@ -36,18 +37,32 @@ def stem_of(path) -> str:
     return stem[:-4] if stem.lower().endswith("_low") and len(stem) > 4 else stem
 
 
+_BAND_ROWS_TEXELS = 1 << 20  # texels converted per step (see _quantised)
+
+
+def _quantised(m: np.ndarray, to_unit, bits: int) -> np.ndarray:
+    """``to_unit(m)`` quantised to ``bits`` as PNG writes it, a band of rows at a time: no
+    full-size float temporaries (three of them at 8192^2 were 2.4 GB)."""
+    rows = max(1, _BAND_ROWS_TEXELS // max(1, m.shape[1]))
+    out = np.empty(m.shape[:2] + m.shape[2:], dtype=np.uint8 if bits == 8 else np.uint16)
+    for y in range(0, m.shape[0], rows):
+        out[y:y + rows] = quantise(to_unit(m[y:y + rows]), bits)
+    return out
+
+
 def map_image(result, name: str, convention: str | None = None) -> tuple:
-    """(array in [0, 1], bit depth, text chunks) of one map as it is written."""
+    """(array in [0, 1] or its quantised integers, bit depth, text chunks) of one map as it is written."""
     s = result.settings
     m = result.maps[name]
     if name == "normal":
-        return vectors_to_rgb(m, convention or s.normal_convention), s.bit_depth, None
+        to_rgb = lambda v: vectors_to_rgb(v, convention or s.normal_convention)  # noqa: E731
+        return _quantised(m, to_rgb, s.bit_depth), s.bit_depth, None
     if name == "object_normal":
-        return vectors_to_rgb(m, "opengl"), s.bit_depth, None
+        return _quantised(m, lambda v: vectors_to_rgb(v, "opengl"), s.bit_depth), s.bit_depth, None
     if name == "height":
         info = result.report["maps"]["height"]
-        img, text = height_image(m, info["min"], info["max"])
-        return img, 16, text
+        text = height_image(m[:1], info["min"], info["max"])[1]
+        return _quantised(m, lambda h: height_image(h, info["min"], info["max"])[0], 16), 16, text
     return m, 8, None
 
 

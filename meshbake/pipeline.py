@@ -258,10 +258,11 @@ class _BandBaker:
                 self.progress(len(rec))
 
 
-def _load_inputs(high, low, cage, timer, warn):
+def _load_inputs(high, low, cage, timer, warn, progress=None):
     with timer.stage("load"), warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        high_mesh = high.mesh if isinstance(high, HighScene) else load_mesh(high, "high")
+        bar = None if progress is None else progress is True  # a loading bar only with the cast's bar
+        high_mesh = high.mesh if isinstance(high, HighScene) else load_mesh(high, "high", bar)
         low_mesh = load_mesh(low, "low")
         cage_mesh = load_mesh(cage, "cage") if cage is not None else None
     warn.extend(str(w.message) for w in caught)
@@ -279,10 +280,10 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
                              normal_convention=normal_convention, bit_depth=bit_depth, unwrap=unwrap,
                              threads=threads, ray_normals=ray_normals, keep_backfaces=keep_backfaces,
                              unwrap_timeout=unwrap_timeout)
-    _check_memory(settings)
+    _check_memory(settings, high)
     start = time.perf_counter()
     timer, warn = _Timer(), []
-    high_mesh, low_mesh, cage_mesh = _load_inputs(high, low, cage, timer, warn)
+    high_mesh, low_mesh, cage_mesh = _load_inputs(high, low, cage, timer, warn, progress)
     low_mesh, vertex_map, frames = _prepare_low(low_mesh, settings, timer)
     if cage_mesh is not None:
         cage_mesh = _remap_cage(cage_mesh, low_mesh, vertex_map)
@@ -337,16 +338,40 @@ def _progress_bar(progress, rasteriser):
                 dynamic_ncols=True)
 
 
-def estimate_bytes(settings) -> int:
-    """Peak memory of a bake, from its map size (measured: ~1.6 GB at 4096^2 with two normal maps)."""
+def estimate_bytes(settings, high_triangles: int = 0) -> int:
+    """Peak memory of a bake: its maps (measured: ~1.6 GB at 4096^2 with two normal maps) plus
+    the high mesh and its Embree scene (measured: ~260 bytes per triangle at 5.2M triangles)."""
     width, height = settings.size
     vectors = sum(m in settings.maps for m in ("normal", "object_normal"))
     per_texel = 40 + 30 * vectors + 20 * ("height" in settings.maps)
-    return width * height * per_texel + (300 << 20)
+    return width * height * per_texel + HIGH_BYTES_PER_TRIANGLE * high_triangles + (300 << 20)
 
 
-def _check_memory(settings):
-    need, have = estimate_bytes(settings), memory.available_bytes()
+HIGH_BYTES_PER_TRIANGLE = 260
+# Fewest file bytes one triangle can take, per format: file size / this bounds the triangle
+# count from above before the file is read (an OBJ "f a b c" line plus half a "v" line; a binary
+# PLY face row plus half a float32 vertex; STL's 50-byte binary records).
+_FILE_BYTES_PER_TRIANGLE = {".obj": 40, ".ply": 19, ".stl": 50, ".off": 40}
+
+
+def high_triangles(high) -> int:
+    """Triangles of ``high`` for the estimate: counted when loaded, bounded by its file's size when not."""
+    import os
+    from pathlib import Path
+
+    if isinstance(high, HighScene):
+        return 0  # already in memory
+    if hasattr(high, "faces"):
+        return len(high.faces)
+    try:
+        path = Path(os.fspath(high))
+        return path.stat().st_size // _FILE_BYTES_PER_TRIANGLE.get(path.suffix.lower(), 40)
+    except (OSError, TypeError):
+        return 0  # a missing file is reported by the loader
+
+
+def _check_memory(settings, high=None):
+    need, have = estimate_bytes(settings, high_triangles(high)), memory.available_bytes()
     if need > 0.9 * have:
         w, h = settings.size
         raise UsageError(f"a {w}x{h} bake of {', '.join(settings.maps)} needs about {need / 2**30:.1f} GiB, "

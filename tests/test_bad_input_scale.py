@@ -104,3 +104,23 @@ def test_valid_ply_still_loads(tmp_path, ascii):
     loaded = meshbake.load_mesh(path)
     assert len(loaded.faces) == len(m.faces)
     np.testing.assert_allclose(loaded.vertices, m.vertices, atol=1e-6)
+
+
+def test_memory_estimate_counts_the_high_before_reading_it(tmp_path, monkeypatch):
+    # A high whose file alone implies more triangles than memory can hold is refused up front,
+    # from its size (the file here is sparse: nothing of it is read).
+    import meshbake.memory
+    from meshbake.pipeline import HIGH_BYTES_PER_TRIANGLE, estimate_bytes, high_triangles, make_settings
+
+    path = tmp_path / "big_high.obj"
+    with open(path, "wb") as fh:
+        fh.truncate(4 << 30)
+    assert high_triangles(path) == (4 << 30) // 40
+    assert high_triangles(sphere(2)) == 320
+    settings = make_settings(size=64)
+    assert estimate_bytes(settings, 1000) - estimate_bytes(settings) == 1000 * HIGH_BYTES_PER_TRIANGLE
+    monkeypatch.setattr(meshbake.memory, "available_bytes", lambda: 16 << 30)
+    t0 = time.perf_counter()
+    with pytest.raises(meshbake.UsageError, match="GiB"):
+        meshbake.bake(path, sphere(1), size=64)
+    assert time.perf_counter() - t0 < 1

@@ -205,3 +205,20 @@ def test_more_normals_than_positions_with_matching_indices(tmp_path):
     rows, d = fast_rows(path)
     assert len(d.normals) == len(d.vertices) == 3
     np.testing.assert_array_equal(rows, trimesh_rows(path))
+
+
+def test_progress_counts_every_byte_and_bar_only_for_big_files(tmp_path, monkeypatch, capsys):
+    import meshbake.obj_fast as obj_fast
+
+    path = write(tmp_path, seam_cube_obj(np.random.default_rng(6)))
+    seen = []
+    monkeypatch.setattr(obj_fast, "BLOCK", 100)
+    read_obj(path, progress=seen.append)
+    assert sum(seen) == path.stat().st_size and len(seen) > 1
+    assert obj_fast._progress_bar(path, True) is None  # small file: no bar
+    meshbake.load_mesh(path, progress=True)
+    assert "reading" not in capsys.readouterr().err
+    monkeypatch.setattr(obj_fast, "BAR_BYTES", 10)
+    assert obj_fast._progress_bar(path, False) is None and obj_fast._progress_bar(path, None) is None  # no tty
+    meshbake.load_mesh(path, progress=True)
+    assert "reading m.obj" in capsys.readouterr().err
