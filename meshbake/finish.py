@@ -44,13 +44,15 @@ def _maps(acc, width, height, plan, names):
     hit_idx = np.flatnonzero(acc.hits > 0)
     out = {}
     if acc.ts is not None:
-        out["normal"] = apply_padding(_vector_map(acc.ts, hit_idx, n, (0.0, 0.0, 1.0)).reshape(height, width, 3), plan, True)
+        ts = _vector_map(acc.ts, hit_idx, n, (0.0, 0.0, 1.0))
+        out["normal"] = apply_padding(ts.reshape(height, width, 3), plan, in_place=True)
     if acc.obj is not None:
-        out["object_normal"] = apply_padding(_vector_map(acc.obj, hit_idx, n, 0.0).reshape(height, width, 3), plan, True)
+        obj = _vector_map(acc.obj, hit_idx, n, 0.0)
+        out["object_normal"] = apply_padding(obj.reshape(height, width, 3), plan, in_place=True)
     if acc.height is not None:
         h = np.zeros(n, dtype=np.float64)
         h[hit_idx] = acc.height[hit_idx] / acc.hits[hit_idx]
-        out["height"] = apply_padding(h.reshape(shape2), plan, True)
+        out["height"] = apply_padding(h.reshape(shape2), plan, in_place=True)
     if "misses" in names:
         out["misses"] = ((acc.covered > 0) & (acc.hits == 0)).reshape(shape2).astype(np.float32)
     return {k: out[k] for k in names if k in out}

@@ -289,7 +289,7 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
         cage_mesh = _remap_cage(cage_mesh, low_mesh, vertex_map)
     threads = settings.threads or default_threads()
     with timer.stage("scene"):
-        scene = high if isinstance(high, HighScene) else HighScene.from_mesh(high_mesh)
+        scene = high if isinstance(high, HighScene) else HighScene.from_mesh(high_mesh).commit()  # BVH now
     normals = low_ray_normals(low_mesh, settings.ray_normals)
     with timer.stage("ray_distance"):
         distance, source = _ray_distance(settings, scene, low_mesh, normals, cage_mesh, threads)
@@ -348,10 +348,11 @@ def estimate_bytes(settings, high_triangles: int = 0) -> int:
 
 
 HIGH_BYTES_PER_TRIANGLE = 260
-# Fewest file bytes one triangle can take, per format: file size / this bounds the triangle
-# count from above before the file is read (an OBJ "f a b c" line plus half a "v" line; a binary
-# PLY face row plus half a float32 vertex; STL's 50-byte binary records).
-_FILE_BYTES_PER_TRIANGLE = {".obj": 40, ".ply": 19, ".stl": 50, ".off": 40}
+# File bytes per triangle, per format, to count a high's triangles from its size before reading
+# it: a binary PLY face row plus half a float32 vertex (19), STL's 50-byte records; for OBJ, 60
+# is between a sculpt with positions only (~41: "f a b c" plus half a "v" line, 7-digit indices)
+# and one with normals (~82) or UVs too (~110).
+_FILE_BYTES_PER_TRIANGLE = {".obj": 60, ".ply": 19, ".stl": 50, ".off": 40}
 
 
 def high_triangles(high) -> int:

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .interp import CornerTable, normalised
-from .load import bounding_diagonal, load_mesh
+from .load import load_mesh
 
 _CHUNK = 1 << 15
 _MAX_BACKFACE_SKIPS = 8
@@ -64,7 +64,8 @@ class HighScene:
         self.normal_table = None if vertex_normals is None else CornerTable(self.faces, n=vertex_normals)
         self.scene = rtcore_scene.EmbreeScene(robust=True)
         TriangleMesh(self.scene, self.vertices.astype(np.float32), self.faces.astype(np.int32))
-        diag = bounding_diagonal(self.vertices)
+        self.bounds = np.stack([self.vertices.min(axis=0), self.vertices.max(axis=0)])
+        diag = float(np.linalg.norm(self.bounds[1] - self.bounds[0]))
         self.diagonal = diag if diag > 0 else 1.0
         # Step past a rejected back face by a few float32 ulps of the scene's size.
         self._step = 1e-6 * self.diagonal

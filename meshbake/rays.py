@@ -64,7 +64,7 @@ def auto_ray_distance(scene, low, normals, count: int = 4000, threads=None, seed
     """(distance, fraction of probes that found the high) for the ray setup above."""
     rng = np.random.default_rng(seed)
     p, n = _probe_points(low, normals, count, rng)
-    diag = bounding_diagonal(low.vertices, scene.vertices)
+    diag = bounding_diagonal(low.vertices, scene.bounds)  # the high's box: no pass over its vertices
     reach = 0.25 * diag
     best = np.full(len(p), np.inf)
     for sign in (1.0, -1.0):

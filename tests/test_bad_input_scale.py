@@ -115,7 +115,7 @@ def test_memory_estimate_counts_the_high_before_reading_it(tmp_path, monkeypatch
     path = tmp_path / "big_high.obj"
     with open(path, "wb") as fh:
         fh.truncate(4 << 30)
-    assert high_triangles(path) == (4 << 30) // 40
+    assert high_triangles(path) == (4 << 30) // 60
     assert high_triangles(sphere(2)) == 320
     settings = make_settings(size=64)
     assert estimate_bytes(settings, 1000) - estimate_bytes(settings) == 1000 * HIGH_BYTES_PER_TRIANGLE

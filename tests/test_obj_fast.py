@@ -84,7 +84,8 @@ def test_seams_and_quads_match_trimesh(tmp_path):
 
 def test_ngons_fan_and_negative_indices_match_trimesh(tmp_path):
     rng = np.random.default_rng(2)
-    ring = [f"v {float(np.cos(a))!r} {float(np.sin(a))!r} {z!r}" for a, z in zip(np.linspace(0, 6, 7).tolist(), rng.random(7).tolist())]
+    angles, heights = np.linspace(0, 6, 7).tolist(), rng.random(7).tolist()
+    ring = [f"v {float(np.cos(a))!r} {float(np.sin(a))!r} {z!r}" for a, z in zip(angles, heights)]
     text = "\n".join(ring + [f"vn 0 0 {k + 1}" for k in range(7)]) + "\n"
     text += "f -7//1 -6//2 -5//3 -4//4 -3//5 -2//6 -1//7\nf 1//1 2//2 3//3 4//4 5//5\nf 1//7 3//6 5//5\n"
     path = write(tmp_path, text)
