@@ -28,12 +28,17 @@ from .maps import MAPS
 from .pad import apply_padding, padding_plan
 
 
+_BAND = 1 << 20  # texels normalised per step: temporaries stay small at 8192^2
+
+
 def _combined(spec, sums, hits, hit_idx):
     """(texels, channels) values of one map: its samples combined on hit texels, background elsewhere."""
     out = np.empty(sums.shape, dtype=sums.dtype)
     out[:] = spec.background
     if spec.combine == "normalised":
-        out[hit_idx] = normalised(sums[hit_idx].T).T
+        for s in range(0, len(hit_idx), _BAND):
+            idx = hit_idx[s:s + _BAND]
+            out[idx] = normalised(sums[idx].T).T
     else:  # mean
         out[hit_idx] = sums[hit_idx] / hits[hit_idx, None]
     return out
@@ -49,7 +54,7 @@ def _maps(acc, width, height, plan, names):
             continue
         values = _combined(spec, acc.sums[name], acc.hits, hit_idx)
         shape = (height, width) if spec.channels == 1 else (height, width, spec.channels)
-        out[name] = apply_padding(values.reshape(shape), plan)
+        out[name] = apply_padding(values.reshape(shape), plan, in_place=True)
     return out
 
 

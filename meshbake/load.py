@@ -31,8 +31,11 @@ from .paths import regular_file
 SUPPORTED = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
 
 
-def load_mesh(source, role: str = "mesh") -> trimesh.Trimesh:
-    """Load ``source`` (path or trimesh object) as one mesh; ``role`` names it in errors."""
+def load_mesh(source, role: str = "mesh", progress=None) -> trimesh.Trimesh:
+    """Load ``source`` (path or trimesh object) as one mesh; ``role`` names it in errors.
+
+    ``progress``: a bar for a large OBJ on a terminal (None), always (True) or never (False).
+    """
     validate.mesh_source(role, source)
     if isinstance(source, (trimesh.Trimesh, trimesh.Scene)):
         name = f"{role} mesh"
@@ -40,14 +43,14 @@ def load_mesh(source, role: str = "mesh") -> trimesh.Trimesh:
     else:
         path = Path(os.fspath(source))
         name = path.name
-        mesh = _flatten(_read(path), name)
+        mesh = _flatten(_read(path, progress), name)
     _check(mesh, name)
     _ensure_normals(mesh)
     mesh.metadata["name"] = name
     return mesh
 
 
-def _read(path: Path):
+def _read(path: Path, progress=None):
     regular_file(path, "mesh file")  # a FIFO or device could block the read forever
     if path.stat().st_size == 0:
         raise InputError(f"{path}: file is empty")
@@ -58,6 +61,14 @@ def _read(path: Path):
         return _gltf_scene(path)
     if ext == ".stl":
         _check_binary_stl(path)
+    if ext == ".obj":  # large sculpts: trimesh's OBJ reader is ~10x slower (see obj_fast)
+        from .obj_fast import load_obj_mesh
+
+        return load_obj_mesh(path, progress)
+    if ext == ".ply":  # before trimesh allocates what the header declares
+        from .ply_check import check_ply_size
+
+        check_ply_size(path)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -132,7 +143,9 @@ def _flatten(obj, name: str) -> trimesh.Trimesh:
             warnings.warn(f"{name}: scene with {len(geoms)} meshes merged into one", stacklevel=3)
         return _concatenate(geoms)
     if isinstance(obj, trimesh.Trimesh):
-        return _copy(obj)
+        mesh = _copy(obj)
+        mesh.metadata.update({k: obj.metadata[k] for k in ("obj_runs",) if k in obj.metadata})
+        return mesh
     if isinstance(obj, trimesh.PointCloud) or obj is None or not hasattr(obj, "faces"):
         raise InputError(f"{name}: mesh has no faces")
     raise InputError(f"{name}: contains no triangle mesh (got {type(obj).__name__})")

@@ -30,6 +30,7 @@ from .gltf import write_glb
 from .maps import MAPS
 from .maps.spec import range_image
 from .paths import check_outputs, output_stem
+from .pngio import _quantise as quantise
 from .pngio import encode_png
 
 FILE_SUFFIX = {name: spec.suffix for name, spec in MAPS.items()}
@@ -51,9 +52,18 @@ def output_files(out_dir, stem: str, maps) -> dict:
     return files
 
 
+_BAND_ROWS_TEXELS = 1 << 20  # texels converted per step (see map_image)
+
+
 def map_image(result, name: str, convention: str | None = None) -> tuple:
-    """(array in [0, 1], bit depth, text chunks) of one map as it is written."""
-    return MAPS[name].image(result, result.maps[name], convention)
+    """(the map quantised as PNG writes it, bit depth, text chunks), a band of rows at a time:
+    no full-size float temporaries (three of them at 8192^2 were 2.4 GB)."""
+    m = result.maps[name]
+    image = MAPS[name].image
+    rows = max(1, _BAND_ROWS_TEXELS // max(1, m.shape[1]))
+    bands = [image(result, m[y:y + rows], convention) for y in range(0, m.shape[0], rows)]
+    bits, text = bands[0][1], bands[0][2]
+    return np.concatenate([quantise(np.asarray(b[0]), bits) for b in bands]), bits, text
 
 
 def height_image(height: np.ndarray, lo: float, hi: float) -> tuple:
