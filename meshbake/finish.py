@@ -39,6 +39,8 @@ def _combined(spec, sums, hits, hit_idx):
         for s in range(0, len(hit_idx), _BAND):
             idx = hit_idx[s:s + _BAND]
             out[idx] = normalised(sums[idx].T).T
+    elif spec.combine == "majority":  # the winning label, already chosen per texel
+        out[hit_idx] = sums[hit_idx]
     else:  # mean
         out[hit_idx] = sums[hit_idx] / hits[hit_idx, None]
     return out
@@ -72,7 +74,7 @@ def _warnings(warn, counts, rasteriser, miss_texels, chart_texels):
 
 
 def finish(acc, baker, rasteriser, settings, low, frames, timer, warn, start, *, distance,
-           distance_source, high_mesh):
+           distance_source, high_mesh, prepared=None):
     from .pipeline import BakeResult
 
     width, height = settings.size
@@ -110,6 +112,8 @@ def finish(acc, baker, rasteriser, settings, low, frames, timer, warn, start, *,
         "warnings": _warnings(warn, counts, rasteriser, miss_texels, int(covered.sum())),
     }
     for name, values in maps.items():
-        if MAPS[name].report is not None:
-            report["maps"][name] = MAPS[name].report(values, plan[2])
+        spec = MAPS[name]
+        if spec.report is not None:
+            state = () if spec.prepare is None else ((prepared or {}).get(name),)
+            report["maps"][name] = spec.report(values, plan[2], *state)
     return BakeResult(maps=maps, low=low, tangents=frames, report=report, valid=plan[2], settings=settings)

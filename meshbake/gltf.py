@@ -61,7 +61,7 @@ _FLOAT, _U16, _U32 = 5126, 5123, 5125
 _LINEAR, _LINEAR_MIPMAP_LINEAR, _REPEAT = 9729, 9987, 10497
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 _DTYPES = {5120: "<i1", 5121: "<u1", 5122: "<i2", 5123: "<u2", 5125: "<u4", 5126: "<f4"}
-_SLOTS = ("normalTexture", "occlusionTexture")  # material texture slots, in image order
+_SLOTS = ("normalTexture", "occlusionTexture", "baseColorTexture")  # material texture slots, in image order
 _NCOMP = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
 
 
@@ -188,7 +188,10 @@ def encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png=None
                             "wrapS": _REPEAT, "wrapT": _REPEAT}]
         doc["textures"] = [{"sampler": 0, "source": i} for i in range(len(doc["images"]))]
         for i, slot in enumerate(slot for slot in _SLOTS if slot in textures):
-            material[slot] = {"index": i}
+            if slot == "baseColorTexture":  # the baked colour is the colour: factor 1
+                material["pbrMetallicRoughness"].update(baseColorFactor=[1.0, 1.0, 1.0, 1.0], baseColorTexture={"index": i})
+            else:
+                material[slot] = {"index": i}
     doc["buffers"] = [{"byteLength": offset}]
 
     js = json.dumps(doc, separators=(",", ":")).encode("utf-8")
@@ -321,6 +324,8 @@ def _parse(data: bytes, path: Path) -> dict:
     material = doc["materials"][prim["material"]] if "material" in prim else {}
     for slot, key in (("normalTexture", "normal_texture_png"), ("occlusionTexture", "occlusion_texture_png")):
         out[key] = _texture_bytes(doc, buffer, material.get(slot), path)
+    base = (material.get("pbrMetallicRoughness") or {}).get("baseColorTexture")
+    out["base_color_texture_png"] = _texture_bytes(doc, buffer, base, path)
 
     nodes = doc.get("nodes", [])
     parent = {c: p for p, node in enumerate(nodes) for c in node.get("children", [])}

@@ -5,14 +5,16 @@ Contract
   every mesh instance reachable from the default scene (or every root node
   when there is no scene), in world space: ``vertices`` (N, 3) float64,
   ``faces`` (M, 3) int64, ``uv`` (N, 2) or None in the OBJ convention (v up:
-  v = 1 - glTF's t), ``normals`` (N, 3) or None, ``name`` (node or mesh).
+  v = 1 - glTF's t), ``normals`` (N, 3) or None, ``name`` (node or mesh),
+  ``surface``: its material and ``COLOR_0`` (:mod:`meshbake.gltf_materials`).
   UVs are kept whether or not the primitive has a material.
 - Accessors are decoded as the specification says: every component type,
   ``normalized`` integers, ``byteStride``, and **sparse** substitution.
   Triangle strips and fans are converted; points and lines are skipped.
 - The files read are exactly ``resources(path)``: the GLB or .gltf itself
   and its buffers (a ``data:`` URI, the GLB's BIN chunk, or a relative URI
-  to a regular file). Images are not read (the bake needs only geometry).
+  to a regular file), and the image files of base-colour textures (read only
+  when a bake needs them, by the same rules).
 - Errors (``InputError``, one line naming the file): not JSON / not glTF 2,
   a required extension meshbake cannot decode (Draco, meshopt, ...), a
   buffer URI that is absolute, remote or not a regular file, an accessor or
@@ -34,6 +36,8 @@ from urllib.parse import unquote, urlparse
 import numpy as np
 
 from .errors import InputError
+from .surface import Surface
+from .gltf_materials import MaterialError, Materials, image_files, vertex_colors
 from .paths import regular_file
 
 _COMPONENT = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}
@@ -52,6 +56,7 @@ class Part:
     faces: np.ndarray
     uv: np.ndarray | None
     normals: np.ndarray | None
+    surface: object = None
 
 
 class _Bad(Exception):
@@ -107,8 +112,8 @@ def resources(path) -> list:
     try:
         gltf, _ = _document(path)
         return [_buffer_uri(path, b["uri"]) for b in _list(gltf, "buffers")
-                if isinstance(b.get("uri"), str) and not b["uri"].startswith("data:")]
-    except (_Bad, OSError, AttributeError, TypeError):
+                if isinstance(b.get("uri"), str) and not b["uri"].startswith("data:")] + image_files(path, gltf)
+    except (_Bad, MaterialError, OSError, AttributeError, TypeError):
         return []
 
 
@@ -289,7 +294,7 @@ def _triangles(prim, acc, n_vertices):
     return None  # points and lines have no faces
 
 
-def _parts(gltf, acc) -> list:
+def _parts(gltf, acc, materials) -> list:
     meshes, nodes = _list(gltf, "meshes"), _list(gltf, "nodes")
     out = []
     for index, world in _instances(gltf):
@@ -303,6 +308,9 @@ def _parts(gltf, acc) -> list:
         for prim in meshes[m].get("primitives", []):
             part = _primitive(prim, acc, world, name)
             if part is not None:
+                part.surface = Surface([materials.get(prim.get("material"))],
+                                       np.zeros(len(part.faces), np.int32),
+                                       vertex_colors(acc, prim.get("attributes", {}), len(part.vertices)))
                 out.append(part)
     return out
 
@@ -345,8 +353,8 @@ def read_gltf(path) -> list:
         gltf, binary = _document(path)
         _check_extensions(gltf)
         acc = _Accessors(gltf, _buffers(path, gltf, binary))
-        return _parts(gltf, acc)
-    except _Bad as exc:
+        return _parts(gltf, acc, Materials(path, gltf, acc))
+    except (_Bad, MaterialError) as exc:
         raise InputError(f"{path}: {exc}") from None
     except (KeyError, IndexError, TypeError, ValueError, AttributeError, OverflowError) as exc:
         raise InputError(f"{path}: malformed glTF ({type(exc).__name__}: {exc})") from None

@@ -104,6 +104,9 @@ def _gltf_scene(path: Path):
     if not parts:
         raise InputError(f"{path.name}: mesh has no faces")
     meshes = [_make(p.vertices, p.faces, p.uv, p.normals) for p in parts]
+    for mesh, part in zip(meshes, parts):
+        if part.surface is not None:
+            mesh.metadata["surface"] = part.surface
     if len(meshes) > 1:
         warnings.warn(f"{path.name}: scene with {len(meshes)} meshes merged into one", stacklevel=3)
     return _concatenate(meshes)
@@ -145,6 +148,7 @@ def _flatten(obj, name: str) -> trimesh.Trimesh:
     if isinstance(obj, trimesh.Trimesh):
         mesh = _copy(obj)
         mesh.metadata.update({k: obj.metadata[k] for k in ("obj_runs",) if k in obj.metadata})
+        _keep_surface(mesh, obj)
         return mesh
     if isinstance(obj, trimesh.PointCloud) or obj is None or not hasattr(obj, "faces"):
         raise InputError(f"{name}: mesh has no faces")
@@ -170,8 +174,19 @@ def _scene_meshes(scene: trimesh.Scene) -> list:
             normals = normals @ np.linalg.inv(m[:3, :3])  # inverse transpose, row vectors
         if np.linalg.det(m[:3, :3]) < 0:
             faces = faces[:, ::-1]  # a mirroring node flips the winding
-        out.append(_make(vertices, faces, _uv(geom), normals))
+        out.append(_keep_surface(_make(vertices, faces, _uv(geom), normals), geom))
     return out
+
+
+def _keep_surface(mesh, source):
+    """Carry the colours and materials of ``source`` (see :mod:`meshbake.surface`) onto ``mesh``."""
+    from .surface import from_trimesh
+
+    surface = source.metadata.get("surface") if hasattr(source, "metadata") else None
+    surface = surface if surface is not None else from_trimesh(source)
+    if surface is not None:
+        mesh.metadata["surface"] = surface
+    return mesh
 
 
 def _authored_normals(mesh: trimesh.Trimesh):
@@ -214,7 +229,12 @@ def _concatenate(geoms) -> trimesh.Trimesh:
     faces = np.concatenate([g.faces + o for g, o in zip(geoms, offsets)])
     uv = np.concatenate(uvs) if all(u is not None for u in uvs) else None
     nrm = np.concatenate(normals) if all(n is not None for n in normals) else None
-    return _make(vertices, faces, uv, nrm)
+    mesh = _make(vertices, faces, uv, nrm)
+    if any("surface" in g.metadata for g in geoms):  # every part keeps its materials
+        from .surface import concatenate, surface_of
+
+        mesh.metadata["surface"] = concatenate([(surface_of(g), len(g.vertices)) for g in geoms])
+    return mesh
 
 
 def _check(mesh: trimesh.Trimesh, name: str) -> None:

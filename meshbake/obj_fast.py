@@ -14,10 +14,12 @@ Contract
   skipped. Indices are 1-based; negative ones count back from the last
   ``v``/``vt``/``vn`` line read before the face (the OBJ rule).
 - UVs (normals) are kept when every face corner has a ``vt`` (``vn``) index.
-  ``vt`` keeps u, v (a w is dropped); ``v`` keeps x, y, z (w or colours dropped).
+  ``vt`` keeps u, v (a w is dropped); ``v`` keeps x, y, z, and ``colors``
+  (V, 3) float64 r g b when every ``v`` line is ``v x y z r g b`` (else None).
 - ``runs``: {"object" | "group" | "material": (first triangle (k,) int64,
   names [k])}: from each ``o``, ``g`` and ``usemtl`` line on, the triangles
-  that follow carry that name (see :func:`face_labels`).
+  that follow carry that name (see :func:`face_labels`); "mtllib" lists the
+  ``mtllib`` file names (see :mod:`meshbake.mtl`).
 - ``progress(nbytes)`` is called after each block of the file is parsed;
   ``load_obj_mesh`` shows a tqdm bar of bytes read for files over 100 MiB
   on a terminal.
@@ -47,6 +49,7 @@ _WS = np.zeros(256, dtype=bool)
 _WS[[9, 10, 13, 32]] = True
 _KINDS = {b"v": 0, b"vt": 1, b"vn": 2, b"f": 3}
 _WIDTH = {0: 3, 1: 2, 2: 3}  # components kept per kind
+_COLOUR_WIDTH = 6  # v x y z r g b
 
 
 @dataclass
@@ -56,6 +59,7 @@ class ObjData:
     uv: np.ndarray | None
     normals: np.ndarray | None
     runs: dict = field(default_factory=dict)
+    colors: np.ndarray | None = None
 
 
 def face_labels(runs: dict, kind: str, face_count: int):
@@ -88,7 +92,7 @@ class _Parser:
         self.triangles = 0
         self.line = 0  # lines before the current block, for messages
         self.ends_mid_line = False  # set for the last block of a file without a final newline
-        self.events = {"object": ([], []), "group": ([], []), "material": ([], [])}
+        self.events = {"object": ([], []), "group": ([], []), "material": ([], []), "mtllib": ([], [])}
 
     def fail(self, what: str, line: int | None = None):
         where = f" (line {line})" if line is not None else ""
@@ -148,6 +152,7 @@ class _Parser:
         kind[(b0 == ord("f")) & _WS[b1]] = 3
         named = ((b0 == ord("o")) | (b0 == ord("g"))) & _WS[b1]
         named |= (b0 == ord("u")) & (b1 == ord("s"))  # usemtl, checked per line later
+        named |= (b0 == ord("m")) & (b1 == ord("t"))  # mtllib
         kind[named] = 4
         return kind
 
@@ -177,6 +182,10 @@ class _Parser:
             values = self._fromstring(text, np.float64, lines[0])
         if len(values) == width * len(lines):
             return values.reshape(-1, width)
+        if k == 0 and len(values) == _COLOUR_WIDTH * len(lines):  # every line "v x y z r g b": keep them
+            colours = values.reshape(-1, _COLOUR_WIDTH)
+            if np.isfinite(colours).all():
+                return colours
         # Lines with more (or fewer) numbers: count them per line and keep the first ``width``.
         ws = _WS[text]
         token = np.flatnonzero(~ws & np.concatenate([[True], ws[:-1]]))
@@ -229,7 +238,7 @@ class _Parser:
         at = tri_before[np.searchsorted(faces, named)]
         for line, tri in zip(named, at):  # o / g / usemtl lines: few
             words = bytes(buf[starts[line]:ends[line]]).decode("utf-8", "replace").split(None, 1)
-            key = {"o": "object", "g": "group", "usemtl": "material"}.get(words[0])
+            key = {"o": "object", "g": "group", "usemtl": "material", "mtllib": "mtllib"}.get(words[0])
             if key is not None:
                 tris, names = events.setdefault(key, ([], []))
                 tris.append(int(tri))
@@ -241,6 +250,7 @@ class _Parser:
         if self.triangles == 0:  # the words load.py uses for any format
             raise InputError(f"{self.path.name}: mesh has no faces")
         v = self._stack(0)
+        colors, v = (v[:, 3:], v[:, :3]) if v.shape[1] == _COLOUR_WIDTH else (None, v)
         cv = np.concatenate(self.corners["v"])
         self.corners["v"] = None
         self._check_range(cv, len(v), "v")
@@ -260,10 +270,13 @@ class _Parser:
                                  "vertices are in no face: truncated file?")
         runs = {k: (np.asarray(s, dtype=np.int64), names) for k, (s, names) in self.events.items() if s}
         return ObjData(vertices=v[src_v], faces=faces.reshape(-1, 3),
-                       uv=None if t is None else t[src_t], normals=None if n is None else n[src_n], runs=runs)
+                       uv=None if t is None else t[src_t], normals=None if n is None else n[src_n], runs=runs,
+                       colors=None if colors is None else colors[src_v])
 
     def _stack(self, k):
         parts, self.parts[k] = self.parts[k], []
+        if len({p.shape[1] for p in parts}) > 1:  # colours on some v lines only: positions alone
+            parts = [p[:, :3] for p in parts]
         return np.concatenate(parts) if parts else np.zeros((0, _WIDTH[k]))
 
     def _check_range(self, corners, available, name):
@@ -355,4 +368,20 @@ def load_obj_mesh(path, progress=None):
         mesh.vertex_normals = data.normals
     mesh.metadata["normals_authored"] = data.normals is not None
     mesh.metadata["obj_runs"] = data.runs
+    from .mtl import obj_surface
+
+    colors = None if data.colors is None else _vertex_colours(data.colors)
+    surface = obj_surface(path, data.runs, len(data.faces), colors)
+    if surface is not None:
+        mesh.metadata["surface"] = surface
     return mesh
+
+
+def _vertex_colours(rgb):
+    """``v x y z r g b`` colours (sRGB in [0, 1], or 0..255 when any exceeds 1) as linear RGBA."""
+    from .surface import srgb_to_linear
+
+    rgb = rgb / 255.0 if rgb.max(initial=0.0) > 1.0 else rgb
+    out = np.ones((len(rgb), 4), dtype=np.float32)
+    out[:, :3] = srgb_to_linear(np.clip(rgb, 0.0, 1.0))
+    return out

@@ -41,6 +41,7 @@ from .errors import InputError, MeshbakeError, UsageError
 from .load import load_mesh
 from .maps import MAPS, OPTIONS, option_maps
 from .maps.samples import Samples
+from .maps.vote import majority
 from .raster import VALID_SAMPLES, UVRasteriser
 from .raycast import HighScene, default_threads
 from .rays import RAY_NORMAL_MODES, RaySetup, auto_ray_distance, heights
@@ -207,6 +208,9 @@ class _Accumulator:
         self.hits = np.zeros(n, dtype=np.int32)
         self.sums = {name: np.zeros((n, MAPS[name].channels), dtype=MAPS[name].accumulate)
                      for name in maps if MAPS[name].sample is not None}
+        for name in maps:
+            if MAPS[name].combine == "majority":
+                self.sums[name][:] = -1
 
     def add(self, row0, row1, texel, hit, values):
         """``values``: {map: (channels, hits) per hit sample} of texels in rows [row0, row1)."""
@@ -219,6 +223,10 @@ class _Accumulator:
         self.hits[sl] += np.bincount(lh, minlength=count).astype(np.int32)
         for name, val in values.items():
             acc = self.sums[name]
+            if MAPS[name].combine == "majority":  # all of a texel's samples are in its band
+                texels, labels = majority(lh, val[0])
+                acc[base + texels, 0] = labels
+                continue
             for k in range(acc.shape[1]):
                 acc[sl, k] += np.bincount(lh, weights=val[k], minlength=count)
 
@@ -259,11 +267,12 @@ def _prepare_low(low, settings, timer):
 class _BandBaker:
     """Everything one band needs; ``run`` is called concurrently on disjoint bands."""
 
-    def __init__(self, scene, low, frames, rays, rasteriser, settings, acc, timer, progress):
+    def __init__(self, scene, low, frames, rays, rasteriser, settings, acc, timer, progress, prepared=None):
         self.progress = progress if callable(progress) else None
         faces = np.asarray(low.faces)
         self.scene, self.rays, self.rasteriser = scene, rays, rasteriser
         self.settings, self.acc, self.timer = settings, acc, timer
+        self.prepared = prepared or {}
         # After split_handedness every vertex of a face has the face's handedness.
         self.face_w = np.where(frames[faces, 3].sum(axis=1) < 0, -1.0, 1.0).astype(np.float32)
         self.specs = [MAPS[m] for m in settings.maps if MAPS[m].sample is not None]
@@ -296,7 +305,7 @@ class _BandBaker:
         pick = (lambda x: x) if every else (lambda x: x[..., hit])
         frame = (pick(a["N"]), pick(a["T"]), pick(self.face_w[rec.face])) if "frame" in self.needs else None
         s = Samples(self.scene, self.settings, pick(rec.texel), pick(rec.stratum), pick(face), pick(bary),
-                    None if h is None else pick(h), frame)
+                    None if h is None else pick(h), frame, self.prepared)
         values = {spec.name: spec.sample(s) for spec in self.specs} if len(hit) else {}
         self.acc.add(row0, row1, rec.texel, hit, values)
         t3 = time.perf_counter()
@@ -350,6 +359,7 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
     low_mesh, vertex_map, frames = _prepare_low(low_mesh, settings, timer)
     if cage_mesh is not None:
         cage_mesh = _remap_cage(cage_mesh, low_mesh, vertex_map)
+    prepared = {m: MAPS[m].prepare(high_mesh, settings, warn) for m in settings.maps if MAPS[m].prepare}
     threads = settings.threads or default_threads()
     with timer.stage("scene"):
         scene = high if isinstance(high, HighScene) else HighScene.from_mesh(high_mesh).commit()  # BVH now
@@ -365,7 +375,7 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
         same = np.array_equal(normals, np.asarray(low_mesh.vertex_normals))
         extra = {"T": frames[:, :3]} if same else {"N": low_mesh.vertex_normals, "T": frames[:, :3]}
     baker = _BandBaker(scene, low_mesh, frames, RaySetup(low_mesh, normals, distance, cage_mesh, extra),
-                       rasteriser, settings, acc, timer, progress)
+                       rasteriser, settings, acc, timer, progress, prepared)
     bands = rasteriser.band_rows(_band_samples(settings))
     bar = _progress_bar(progress, rasteriser)
     if bar is not None:
@@ -380,7 +390,7 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
     from .finish import finish
 
     result = finish(acc, baker, rasteriser, settings, low_mesh, frames, timer, warn, start,
-                    distance=distance, distance_source=source, high_mesh=high_mesh)
+                    distance=distance, distance_source=source, high_mesh=high_mesh, prepared=prepared)
     result.report["low"]["stem"] = _stem(low)
     result.inputs = tuple(p for p in (getattr(high, "path", high), low, cage) if isinstance(p, (str, os.PathLike)))
     return result

@@ -17,7 +17,8 @@ Contract
     double spaces (colons are fine, e.g. ``"meshbake:height_min"``).
     The file holds only IHDR, tEXt/iTXt, IDAT and IEND: never gAMA, sRGB,
     iCCP or cHRM, because maps are linear data and must not be colour
-    managed.  Compression: see below.
+    managed; except ``srgb=True`` (the base-colour map, which is colour):
+    one sRGB chunk.  Compression: see below.
 
 ``write_png(path, array, bit_depth=8, text=None) -> Path``
     ``encode_png`` then ``meshbake.atomic.write_bytes`` (temporary file in
@@ -88,13 +89,14 @@ _COLOR_TYPE = {1: 0, 3: 2, 4: 6}  # channels written -> IHDR colour type
 # --------------------------------------------------------------------- encode
 
 
-def encode_png(array, bit_depth: int = 8, text: dict[str, str] | None = None) -> bytes:
-    """Encode a float or integer image array as PNG bytes (see module doc)."""
+def encode_png(array, bit_depth: int = 8, text: dict[str, str] | None = None, srgb: bool = False) -> bytes:
+    """Encode a float or integer image array as PNG bytes (see module doc); ``srgb``: the
+    samples are sRGB-encoded colour (an sRGB chunk, perceptual intent), not linear data."""
     a = _check_array(array, bit_depth)
     height, width = a.shape[:2]
     channels = 1 if a.ndim == 2 else a.shape[2]
     ihdr = struct.pack(">IIBBBBB", width, height, bit_depth, _COLOR_TYPE[channels], 0, 0, 0)
-    parts = [PNG_SIGNATURE, _chunk(b"IHDR", ihdr)]
+    parts = [PNG_SIGNATURE, _chunk(b"IHDR", ihdr)] + ([_chunk(b"sRGB", b"\x00")] if srgb else [])
     parts += [_text_chunk(key, value) for key, value in (text or {}).items()]  # checked first: cheap
     view = memoryview(_deflate_rows(a, bit_depth))
     parts += [_chunk(b"IDAT", view[i : i + IDAT_CHUNK]) for i in range(0, len(view), IDAT_CHUNK)]

@@ -11,7 +11,7 @@ Contract
 
 from __future__ import annotations
 
-from . import ao, bent_normal, height, misses, normal, object_normal, thickness
+from . import ao, bent_normal, curvature, height, misses, normal, object_normal, position, thickness
 
 MAPS = {
     "normal": normal.MAP,
@@ -21,6 +21,8 @@ MAPS = {
     "ao": ao.MAP,
     "bent_normal": bent_normal.MAP,
     "thickness": thickness.MAP,
+    "position": position.MAP,
+    "curvature": curvature.MAP,
 }
 
 OPTIONS = {o.name: o for spec in MAPS.values() for o in spec.options}  # shared options appear once

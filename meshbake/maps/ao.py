@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from .hemisphere import directions, per_sample_sum, ray_counts, rays_per_sample, sample_chunks
-from .spec import MAX_RAYS, MapSpec, Option
+from .spec import MAX_RAYS, MapSpec, Option, raw
 
 AO_RAYS = Option("ao_rays", 128, int, f"rays per texel for ao and bent-normal (default 128, 1 to {MAX_RAYS})",
                  lo=1, hi=MAX_RAYS)
@@ -83,4 +83,4 @@ def image(result, m, convention=None):
 
 MAP = MapSpec(name="ao", help="ambient occlusion, 1 = open (--ao-rays, --ao-distance)", suffix="_ao.png",
               channels=1, combine="mean", background=1.0, sample=sample, image=image, needs=NEEDS,
-              gltf_slot="occlusionTexture", options=(AO_RAYS, AO_DISTANCE), rays=ao_rays)
+              gltf_slot="occlusionTexture", options=(AO_RAYS, AO_DISTANCE), rays=ao_rays, exr=raw)

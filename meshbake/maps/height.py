@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .spec import MapSpec, range_image, range_report
+from .spec import MapSpec, range_image, range_report, raw
 
 
 def sample(s):
@@ -25,4 +25,4 @@ def image(result, m, convention=None):
 
 MAP = MapSpec(name="height", help="height map, 16-bit, range in the PNG and report", suffix="_height.png",
               channels=1, combine="mean", background=0.0, sample=sample, image=image,
-              needs=frozenset({"height"}), report=range_report, accumulate=np.float64)
+              needs=frozenset({"height"}), report=range_report, accumulate=np.float64, exr=raw)

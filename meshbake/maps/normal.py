@@ -9,6 +9,8 @@ the GLB's normalTexture (always OpenGL, glTF's convention).
 from __future__ import annotations
 
 from ..encode import vectors_to_rgb
+import numpy as np
+
 from .spec import MapSpec
 
 
@@ -20,6 +22,14 @@ def image(result, m, convention=None):
     return vectors_to_rgb(m, convention or result.settings.normal_convention), result.settings.bit_depth, None
 
 
+def raw_vectors(result, m, convention=None):
+    """Unit vectors in the map's convention (``--format exr``): DirectX's green is -B."""
+    v = np.array(m, dtype=np.float32)
+    if (convention or result.settings.normal_convention) == "directx":
+        v[..., 1] *= -1
+    return v
+
+
 MAP = MapSpec(name="normal", help="tangent-space normal map", suffix="_normal.png", channels=3,
               combine="normalised", background=(0.0, 0.0, 1.0), sample=sample, image=image,
-              needs=frozenset({"high_normal", "frame"}), gltf_slot="normalTexture")
+              needs=frozenset({"high_normal", "frame"}), gltf_slot="normalTexture", exr=raw_vectors)

@@ -8,7 +8,7 @@ n * 0.5 + 0.5 at ``--bit-depth``.
 from __future__ import annotations
 
 from ..encode import vectors_to_rgb
-from .spec import MapSpec
+from .spec import MapSpec, raw
 
 
 def sample(s):
@@ -21,4 +21,4 @@ def image(result, m, convention=None):
 
 MAP = MapSpec(name="object_normal", help="object-space normal map", suffix="_normal_object.png", channels=3,
               combine="normalised", background=0.0, sample=sample, image=image,
-              needs=frozenset({"high_normal"}))
+              needs=frozenset({"high_normal"}), exr=raw)

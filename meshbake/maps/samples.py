@@ -13,7 +13,10 @@ Contract
   ``to_tangent(v)``: (3, N) vectors into the low's tangent frame at each
   sample (the frame the normal map uses; needs "frame").
 - ``shared`` is a dict for results two maps compute the same way (the AO
-  rays of ao and bent-normal); ``counts`` collects the rays maps cast.
+  rays of ao and bent-normal); ``counts`` collects the rays maps cast;
+  ``prepared[name]`` is what map ``name``'s ``prepare`` made for the bake;
+  ``interpolate(per_vertex)`` (C, N): values of the high's vertices (V, C)
+  at the hits, by the hits' barycentrics.
 """
 
 from __future__ import annotations
@@ -27,12 +30,13 @@ from ..interp import cross, dot, normalised
 
 
 class Samples:
-    def __init__(self, scene, settings, texel, stratum, face, bary, height=None, frame=None):
+    def __init__(self, scene, settings, texel, stratum, face, bary, height=None, frame=None, prepared=None):
         self.scene, self.settings = scene, settings
         self.texel, self.stratum, self.face, self.bary = texel, stratum, face, bary
         self.height = height
         self._frame = frame  # (N, T, w) of the low at each sample
         self.shared, self.counts = {}, {}
+        self.prepared = prepared or {}
 
     def __len__(self) -> int:
         return len(self.face)
@@ -58,6 +62,11 @@ class Samples:
         a, b, c = self._corners
         ng = normalised(cross(b - a, c - a))
         return ng * np.where(dot(ng, self.high_normal) < 0, -1.0, 1.0)
+
+    def interpolate(self, per_vertex: np.ndarray) -> np.ndarray:
+        f = self.scene.faces[self.face]
+        w = np.asarray(self.bary, dtype=np.float64)
+        return (per_vertex[f[:, 0]] * w[:, :1] + per_vertex[f[:, 1]] * w[:, 1:2] + per_vertex[f[:, 2]] * w[:, 2:]).T
 
     def to_tangent(self, v: np.ndarray) -> np.ndarray:
         normal, tangent, w = self._frame

@@ -5,16 +5,21 @@ Contract
   the ``--maps`` spelling is ``name`` with "-" for "_"), ``help`` (one line
   for ``--help``), ``suffix`` (the file name after the stem), ``needs`` (what
   the map reads from a sample, see :mod:`meshbake.maps.samples`),
-  ``channels`` (1 or 3), ``combine`` (how a texel's samples become its value:
-  "mean", "normalised" mean of vectors, or "mask" for maps made from the hit
-  counts alone), ``background`` (value outside the charts), ``sample``
+  ``channels`` (1, 3 or 4), ``combine`` (how a texel's samples become its value:
+  "mean", "normalised" mean of vectors, "majority" (the most frequent of
+  integer labels, never a blend; ties to the smaller label) or "mask" for maps
+  made from the hit counts alone), ``background`` (value outside the charts), ``sample``
   (Samples -> (channels, hits) values, or None for "mask"), ``image``
   ((result, array, convention) -> (image in [0, 1], bit depth, PNG text
   chunks)), ``report`` ((array, valid) -> the report entry, or None),
   ``gltf_slot`` (the glTF material texture it fills, or None), ``options``
   (its :class:`Option` s), ``rays`` (settings -> rays of its own per texel,
-  for sizing the work; None when it casts none) and ``accumulate`` (the dtype
-  of its sums).
+  for sizing the work; None when it casts none), ``accumulate`` (the dtype
+  of its sums), ``prepare`` ((high mesh, settings, warnings list) -> state,
+  once per bake before the rays; the state is ``Samples.prepared[name]`` and
+  the third argument of ``report``), ``srgb`` (the PNG is sRGB colour, not
+  linear data) and ``exr`` ((result, array, convention) -> float32 raw values
+  for ``--format exr``, or None: the map stays PNG).
 - ``Option``: a keyword argument of ``meshbake.bake`` (and ``meshbake.toml`` key,
   and ``--flag`` with "-" for "_") that only some maps use. ``default`` None
   means "worked out at bake time". ``validate(value)``: an int option must be a
@@ -31,7 +36,7 @@ import numpy as np
 
 NEEDS = ("high_normal", "frame", "height", "position", "rays")
 MAX_RAYS = 4096  # per texel, for the maps that cast rays of their own
-COMBINES = ("mean", "normalised", "mask")
+COMBINES = ("mean", "normalised", "majority", "mask")
 
 
 @dataclass(frozen=True)
@@ -76,6 +81,9 @@ class MapSpec:
     options: tuple = ()
     rays: Callable | None = None
     accumulate: type = np.float32
+    prepare: Callable | None = None
+    srgb: bool = False
+    exr: Callable | None = None
 
     def __post_init__(self):
         assert self.combine in COMBINES and set(self.needs) <= set(NEEDS), self.name
@@ -95,6 +103,11 @@ def range_image(values: np.ndarray, lo: float, hi: float, key: str) -> tuple:
     """Values -> ([0, 1] image over [lo, hi], the meshbake:{key}_min/max text chunks)."""
     img = (values - lo) / (hi - lo) if hi > lo else np.zeros_like(values)
     return np.clip(img, 0.0, 1.0), {f"meshbake:{key}_min": repr(float(lo)), f"meshbake:{key}_max": repr(float(hi))}
+
+
+def raw(result, m, convention=None) -> np.ndarray:
+    """The map's own values as float32 (``MapSpec.exr`` of maps stored in their units)."""
+    return np.asarray(m, dtype=np.float32)
 
 
 def range_report(values: np.ndarray, valid: np.ndarray) -> dict:

@@ -21,7 +21,7 @@ import numpy as np
 
 from .ao import LIFT
 from .hemisphere import directions, per_sample_sum, ray_counts, rays_per_sample, sample_chunks
-from .spec import MAX_RAYS, MapSpec, Option, range_image, range_report
+from .spec import MAX_RAYS, MapSpec, Option, range_image, range_report, raw
 
 THICKNESS_RAYS = Option("thickness_rays", 64, int, f"rays per texel for thickness (default 64, 1 to {MAX_RAYS})",
                         lo=1, hi=MAX_RAYS)
@@ -58,4 +58,4 @@ MAP = MapSpec(name="thickness", help="thickness, 16-bit, range in the PNG and re
               "--thickness-distance)", suffix="_thickness.png", channels=1, combine="mean", background=0.0,
               sample=sample, image=image, needs=frozenset({"high_normal", "position", "rays"}),
               report=range_report, options=(THICKNESS_RAYS, THICKNESS_DISTANCE), accumulate=np.float64,
-              rays=lambda settings: settings.option("thickness_rays"))
+              rays=lambda settings: settings.option("thickness_rays"), exr=raw)

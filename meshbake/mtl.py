@@ -1,0 +1,86 @@
+"""Wavefront MTL materials for an OBJ's ``usemtl`` runs.
+
+Contract
+- ``obj_surface(obj_path, runs, face_count, colors)`` -> :class:`meshbake.surface.Surface`
+  or None (no ``usemtl`` and no vertex colours): one material per ``usemtl``
+  name, in order of first use, from the ``mtllib`` files (paths relative to
+  the OBJ): ``Kd`` r g b (linear) and ``d`` (alpha) as the colour factor,
+  ``map_Kd`` (the last word of the line, after any options, relative to the
+  MTL) as the base-colour texture. A name no MTL defines is white. Triangles
+  before the first ``usemtl`` get the name "default".
+- A ``mtllib`` file that is missing is a warning (the names are kept); a
+  ``map_Kd`` that does not resolve to a regular file is an ``InputError``
+  naming the material and the path. Texture files are read when first used.
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+from .surface import DEFAULT_NAME, Material, Surface, Texture
+
+
+def obj_surface(obj_path, runs: dict, face_count: int, colors) -> Surface | None:
+    from .obj_fast import face_labels
+
+    labels, names = face_labels(runs, "material", face_count)
+    if not names and colors is None:
+        return None
+    defined = {}
+    for lib in runs.get("mtllib", ((), []))[1]:
+        defined.update(_read_mtl(Path(obj_path).parent / lib, Path(obj_path).name))
+    if (labels < 0).any() or not names:
+        names = names + [DEFAULT_NAME]
+        labels = np.where(labels < 0, len(names) - 1, labels).astype(np.int32)
+    materials = [defined.get(n) or Material(n) for n in names]
+    return Surface(materials, labels, colors)
+
+
+def _read_mtl(path: Path, obj_name: str) -> dict:
+    if not path.is_file():
+        warnings.warn(f"{obj_name}: material library {path.name} not found; materials keep their names only",
+                      stacklevel=2)
+        return {}
+    out, current = {}, None
+    for raw in path.read_text(encoding="utf-8", errors="replace").splitlines():
+        words = raw.strip().split()
+        if not words or words[0].startswith("#"):
+            continue
+        key = words[0]
+        if key == "newmtl":
+            current = Material(" ".join(words[1:]))
+            out[current.name] = current
+        elif current is None:
+            continue
+        elif key == "Kd" and len(words) >= 4:
+            current.color[:3] = _numbers(words[1:4], path)
+        elif key == "d" and len(words) >= 2:
+            current.color[3] = _numbers(words[1:2], path)[0]
+        elif key == "map_Kd" and len(words) >= 2:
+            current.texture_source = _texture(path, current.name, words[-1])
+    return out
+
+
+def _numbers(words, path):
+    try:
+        values = np.array([float(w) for w in words])
+    except ValueError:
+        raise InputError(f"{path}: malformed number in {' '.join(words)!r}") from None
+    if not np.isfinite(values).all():
+        raise InputError(f"{path}: non-finite colour {' '.join(words)!r}")
+    return np.clip(values, 0.0, 1.0)
+
+
+def _texture(mtl: Path, material: str, name: str) -> Texture:
+    from .paths import regular_file
+
+    file = mtl.parent / name.replace("\\", "/")
+    try:
+        regular_file(file, "texture file")
+    except InputError as exc:
+        raise InputError(f"{mtl.name}: material {material!r}: texture {exc}") from None
+    return Texture(str(file), file.read_bytes)
