@@ -33,6 +33,8 @@ def add_bake_options(p) -> None:
     p.add_argument("--threads", type=int, default=None, metavar="N", help="threads (default: all cores)")
     p.add_argument("--unwrap-timeout", type=float, default=300.0, metavar="S",
                    help="seconds xatlas may take to unwrap LOW before the bake fails (default 300)")
+    p.add_argument("--format", choices=("png", "exr"), default="png",
+                   help="png (default) or exr: float maps as 32-bit OpenEXR with raw values (needs meshbake[exr])")
     for o in OPTIONS.values():  # the maps' own options; checked by the library
         p.add_argument(o.flag, type=o.kind, default=None, metavar=o.metavar, help=o.help)
 
@@ -45,7 +47,7 @@ def bake_kwargs(args) -> dict:
                 cage=args.cage, padding=args.padding, normal_convention=args.normal_convention,
                 bit_depth=args.bit_depth, unwrap=args.unwrap, threads=args.threads,
                 ray_normals=args.ray_normals, keep_backfaces=args.keep_backfaces,
-                unwrap_timeout=args.unwrap_timeout, **given)
+                unwrap_timeout=args.unwrap_timeout, format=args.format, **given)
 
 
 def add_parser(sub) -> None:
@@ -67,7 +69,8 @@ def check_paths(args, stem: str) -> None:
     from meshbake.pipeline import normalise_maps
 
     check_output_folder(args.out)
-    check_outputs(output_files(args.out, stem, normalise_maps(args.maps)).values(), [args.high, args.low, args.cage])
+    files = output_files(args.out, stem, normalise_maps(args.maps), args.format)
+    check_outputs(files.values(), [args.high, args.low, args.cage])
 
 
 def run(args) -> int:

@@ -42,17 +42,24 @@ def stem_of(path) -> str:
     return stem[:-4] if stem.lower().endswith("_low") and len(stem) > 4 else stem
 
 
-def output_files(out_dir, stem: str, maps) -> dict:
+def output_files(out_dir, stem: str, maps, file_format: str = "png") -> dict:
     """{name: path} of every file ``save_result`` writes for these maps (checked before any work)."""
     out = Path(out_dir)
     stem = output_stem(stem)
-    files = {name: out / f"{stem}{FILE_SUFFIX[name]}" for name in maps}
+    files = {name: out / f"{stem}{map_suffix(name, file_format)}" for name in maps}
     files["glb"] = out / f"{stem}.glb"
     files["report"] = out / f"{stem}_report.json"
     return files
 
 
 _BAND_ROWS_TEXELS = 1 << 20  # texels converted per step (see map_image)
+
+
+def map_suffix(name: str, file_format: str = "png") -> str:
+    """The map's file suffix: ``.exr`` for maps with float values under ``--format exr``, else its PNG's."""
+    if file_format == "exr" and MAPS[name].exr is not None:
+        return FILE_SUFFIX[name][:-len(".png")] + ".exr"
+    return FILE_SUFFIX[name]
 
 
 def map_image(result, name: str, convention: str | None = None) -> tuple:
@@ -74,23 +81,32 @@ def height_image(height: np.ndarray, lo: float, hi: float) -> tuple:
 def _encoded_maps(result) -> dict:
     """({name: PNG bytes}, {glTF slot: PNG bytes}); a slot shares the map's bytes when they are the same."""
     out, slots = {}, {}
+    exr = getattr(result.settings, "format", "png") == "exr"
     for name in result.maps:
+        spec = MAPS[name]
+        if exr and spec.exr is not None:  # raw float values; the GLB still gets a PNG
+            from .exr import encode_exr
+
+            out[name] = encode_exr(spec.exr(result, result.maps[name], None))
+            if spec.gltf_slot is None:
+                continue
         img, bits, text = map_image(result, name)
-        out[name] = encode_png(img, bit_depth=bits, text=text)
-        slot = MAPS[name].gltf_slot
+        png = encode_png(img, bit_depth=bits, text=text, srgb=spec.srgb)
+        out.setdefault(name, png)
+        slot = spec.gltf_slot
         if slot is not None:
             # glTF's normal maps are OpenGL's (green = +B); other maps ignore the convention.
             if result.settings.normal_convention == "opengl":
-                slots[slot] = out[name]
+                slots[slot] = png
             else:
                 gl_img, gl_bits, _ = map_image(result, name, "opengl")
                 same = gl_bits == bits and np.array_equal(gl_img, img)
-                slots[slot] = out[name] if same else encode_png(gl_img, bit_depth=gl_bits)
+                slots[slot] = png if same else encode_png(gl_img, bit_depth=gl_bits)
     return out, slots
 
 
 def save_result(result, out_dir, stem: str = "bake") -> dict:
-    planned = output_files(out_dir, stem, result.maps)
+    planned = output_files(out_dir, stem, result.maps, getattr(result.settings, "format", "png"))
     check_outputs(planned.values(), result.inputs)
     ensure_folder(out_dir)
     t0 = time.perf_counter()

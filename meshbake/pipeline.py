@@ -68,6 +68,7 @@ class BakeSettings:
     ray_normals: str = "averaged"
     keep_backfaces: bool = False
     unwrap_timeout: float = 300.0
+    format: str = "png"  # "exr": float maps as 32-bit OpenEXR (meshbake.exr)
     map_options: dict = field(default_factory=dict)  # {option: value} given for the maps' own options
 
     def option(self, name: str):
@@ -97,6 +98,7 @@ class BakeSettings:
 MAX_PADDING = 1024
 MAX_THREADS = 256
 MAX_UNWRAP_TIMEOUT = 86400.0
+FORMATS = ("png", "exr")
 
 
 def parse_size(size) -> tuple:
@@ -169,6 +171,11 @@ def make_settings(**kw) -> BakeSettings:
     if not isinstance(s.keep_backfaces, bool):
         raise UsageError(f"keep_backfaces must be True or False, got {s.keep_backfaces!r}")
     s.unwrap_timeout = validate.number("unwrap timeout", s.unwrap_timeout, hi=MAX_UNWRAP_TIMEOUT, positive=True)
+    validate.choice("format", s.format, FORMATS)
+    if s.format == "exr":
+        from .exr import require
+
+        require()  # before any work: a one-line error telling how to install it
     try:
         check_convention(s.normal_convention)
     except (ValueError, TypeError) as exc:
@@ -304,7 +311,7 @@ class _BandBaker:
         every = len(hit) == len(face)  # the common case: skip the gathers
         pick = (lambda x: x) if every else (lambda x: x[..., hit])
         frame = (pick(a["N"]), pick(a["T"]), pick(self.face_w[rec.face])) if "frame" in self.needs else None
-        s = Samples(self.scene, self.settings, pick(rec.texel), pick(rec.stratum), pick(face), pick(bary),
+        s = Samples(self.scene, self.settings, pick(rec.texel), pick(rec.stratum), pick(face), bary if every else bary[hit],
                     None if h is None else pick(h), frame, self.prepared)
         values = {spec.name: spec.sample(s) for spec in self.specs} if len(hit) else {}
         self.acc.add(row0, row1, rec.texel, hit, values)
@@ -341,7 +348,7 @@ def _load_inputs(high, low, cage, timer, warn, progress=None):
 
 def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_distance=None, cage=None,
          padding=16, normal_convention="opengl", bit_depth=8, unwrap="auto", threads=None,
-         ray_normals="averaged", keep_backfaces=False, progress=None, unwrap_timeout=300.0,
+         ray_normals="averaged", keep_backfaces=False, progress=None, unwrap_timeout=300.0, format="png",
          **map_options) -> BakeResult:
     """Bake maps from ``high`` onto ``low``; see the module contract."""
     validate.mesh_source("high", high, extra=(HighScene,))
@@ -351,7 +358,7 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
     settings = make_settings(size=size, samples=samples, maps=maps, ray_distance=ray_distance, padding=padding,
                              normal_convention=normal_convention, bit_depth=bit_depth, unwrap=unwrap,
                              threads=threads, ray_normals=ray_normals, keep_backfaces=keep_backfaces,
-                             unwrap_timeout=unwrap_timeout, **map_options)
+                             unwrap_timeout=unwrap_timeout, format=format, **map_options)
     _check_memory(settings, high)
     start = time.perf_counter()
     timer, warn = _Timer(), settings.unused_options()

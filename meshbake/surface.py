@@ -146,8 +146,16 @@ def from_trimesh(mesh) -> Surface | None:
     return s
 
 
+def _placeholder(mat) -> bool:
+    """trimesh's stand-in for "no material": grey diffuse, no image or a tiny one."""
+    image = getattr(mat, "image", None)
+    diffuse = getattr(mat, "diffuse", None)
+    return (diffuse is not None and np.array_equal(np.asarray(diffuse).reshape(-1)[:4], [102, 102, 102, 255])
+            and (image is None or max(image.size) <= 2))
+
+
 def _trimesh_material(mat):
-    if mat is None:
+    if mat is None or _placeholder(mat):
         return None
     factor = getattr(mat, "baseColorFactor", None)
     if factor is None:

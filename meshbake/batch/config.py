@@ -5,7 +5,7 @@ Contract
   keyword arguments of ``meshbake.bake`` (``ray_distance``) or like the
   command-line flags (``ray-distance``): size, samples, maps, ray_distance,
   padding, normal_convention, bit_depth, unwrap, threads, ray_normals,
-  keep_backfaces, unwrap_timeout, and the options of the maps
+  keep_backfaces, unwrap_timeout, format, and the options of the maps
   (``meshbake.maps.OPTIONS``, e.g. ao_rays). ``maps`` is a list or a comma string,
   ``size`` an integer, "WxH" or [W, H].
 - The root file (``ASSETS/meshbake.toml``, or ``config=`` instead of it) may
@@ -50,6 +50,7 @@ _TYPES = {"size": ((int, str, list), "an integer, \"WxH\" or [W, H]"),
           "normal_convention": (str, "a string"), "bit_depth": (int, "an integer"),
           "unwrap": (str, "a string"), "threads": (int, "an integer"), "ray_normals": (str, "a string"),
           "keep_backfaces": (bool, "true or false"), "unwrap_timeout": (_NUMBER, "a number"),
+          "format": (str, "\"png\" or \"exr\""),
           **{name: ((int, "an integer") if o.kind is int else (_NUMBER, "a number")) for name, o in MAP_OPTIONS.items()}}
 assert set(_TYPES) == set(OPTION_NAMES), "BakeSettings changed: update meshbake.batch.config._TYPES"
 

@@ -11,7 +11,7 @@ Contract
 
 from __future__ import annotations
 
-from . import ao, bent_normal, curvature, height, misses, normal, object_normal, position, thickness
+from . import ao, base_color, bent_normal, curvature, height, material_id, misses, normal, object_normal, position, thickness
 
 MAPS = {
     "normal": normal.MAP,
@@ -23,6 +23,8 @@ MAPS = {
     "thickness": thickness.MAP,
     "position": position.MAP,
     "curvature": curvature.MAP,
+    "base_color": base_color.MAP,
+    "material_id": material_id.MAP,
 }
 
 OPTIONS = {o.name: o for spec in MAPS.values() for o in spec.options}  # shared options appear once
