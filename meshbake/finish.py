@@ -2,7 +2,8 @@
 
 Contract
 - A texel's value combines its samples whose rays hit, as its map declares
-  (``MapSpec.combine``: the mean, or the normalised mean of vectors); a chart
+  (``MapSpec.combine``: the mean, the normalised mean of vectors, or the
+  majority label chosen per band in the pipeline); a chart
   texel (covered by a UV triangle) whose rays all missed is a miss, filled
   from the nearest hit texel; texels outside the charts are padded from the
   nearest hit texel up to ``padding`` texels away; the rest is the map's

@@ -13,8 +13,10 @@ Contract
   first needs them (:class:`meshbake.surface.Texture`).
 - ``vertex_colors(acc, attrs, n)`` -> (n, 4) float32 linear RGBA of ``COLOR_0``
   (VEC3 or VEC4, float or normalised integers), or None.
-- A baseColorTexture naming a texture or image that does not exist, or an
-  image URI that is absolute or remote, is an error naming the material.
+- A baseColorTexture naming a texture or image that does not exist (or one
+  only an extension describes), or an image URI that is absolute or remote,
+  is an ``InputError`` naming the material, raised when a bake reads the
+  texture (a normal-map bake of the file does not need it).
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from urllib.parse import unquote, urlparse
 
 import numpy as np
 
+from .errors import InputError
 from .surface import DEFAULT_NAME, Material, Texture
 
 _WRAP = {10497: "repeat", 33071: "clamp", 33648: "mirror"}
@@ -40,7 +43,10 @@ def image_files(path, gltf) -> list:
     for i in _texture_images(gltf):
         uri = images[i].get("uri") if 0 <= i < len(images) and isinstance(images[i], dict) else None
         if isinstance(uri, str) and not uri.startswith("data:"):
-            out.append(_image_path(path, uri, f"image {i}"))
+            try:
+                out.append(_image_path(path, uri, f"image {i}"))
+            except MaterialError:
+                pass  # never read: the bake that needs it fails on it
     return out
 
 
@@ -58,7 +64,8 @@ def _texture_images(gltf) -> list:
 def _image_path(path, uri: str, what: str):
     parsed = urlparse(uri)
     if parsed.scheme or uri.startswith(("/", "\\")):
-        raise MaterialError(f"{what} URI {uri[:80]!r} is not a relative file path (only files beside the glTF are read)")
+        raise MaterialError(f"{what} URI {uri[:80]!r} is not a relative file path "
+                            "(only files beside the glTF are read)")
     return path.parent / unquote(uri)
 
 
@@ -87,31 +94,34 @@ class Materials:
         material = Material(name, np.clip(color, 0.0, 1.0))
         ref = pbr.get("baseColorTexture")
         if isinstance(ref, dict):
-            material.texture_source, material.wrap = self._texture(name, ref.get("index"))
+            try:
+                material.texture_source, material.wrap = self._texture(ref.get("index"))
+            except MaterialError as exc:
+                material.texture_source = Texture(str(self.path), _raiser(f"{self.path}: {exc}"))
         return material
 
-    def _texture(self, name, t):
+    def _texture(self, t):
         textures, images = self.gltf.get("textures") or [], self.gltf.get("images") or []
         if not isinstance(t, int) or not 0 <= t < len(textures):
-            raise MaterialError(f"material {name!r}: baseColorTexture names a missing texture {t!r}")
+            raise MaterialError(f"baseColorTexture names a missing texture {t!r}")
         tex = textures[t]
         i = tex.get("source")
         if not isinstance(i, int) or not 0 <= i < len(images):
-            raise MaterialError(f"material {name!r}: texture {t} names a missing image {i!r}")
+            raise MaterialError(f"texture {t} names no image meshbake can read (source {i!r})")
         wrap = ("repeat", "repeat")
         samplers = self.gltf.get("samplers") or []
         s = tex.get("sampler")
         if isinstance(s, int) and 0 <= s < len(samplers):
             wrap = (_WRAP.get(samplers[s].get("wrapS", 10497), "repeat"),
                     _WRAP.get(samplers[s].get("wrapT", 10497), "repeat"))
-        return self._image(name, i, images[i]), wrap
+        return self._image(i, images[i]), wrap
 
-    def _image(self, name, i, image) -> Texture:
+    def _image(self, i, image) -> Texture:
         uri = image.get("uri")
         if isinstance(uri, str) and uri.startswith("data:"):
             return Texture(f"image {i} (data URI)", lambda: base64.b64decode(uri.split(",", 1)[-1]))
         if isinstance(uri, str):
-            file = _image_path(self.path, uri, f"material {name!r}: image {i}")
+            file = _image_path(self.path, uri, f"image {i}")
 
             def read():
                 from .paths import regular_file
@@ -121,8 +131,15 @@ class Materials:
             return Texture(str(file), read)
         view = image.get("bufferView")
         if not isinstance(view, int) or not 0 <= view < len(self.acc.views):
-            raise MaterialError(f"material {name!r}: image {i} has neither a URI nor a valid bufferView")
+            raise MaterialError(f"image {i} has neither a URI nor a valid bufferView")
         return Texture(f"{self.path.name} image {i}", lambda: bytes(self.acc._view(view)[0]))
+
+
+def _raiser(message):
+    def read():
+        raise InputError(message)
+
+    return read
 
 
 def vertex_colors(acc, attrs, n):

@@ -10,6 +10,9 @@ Contract
   area-weighted vertex normals computed over vertices that share a position
   (so a triangle soup or UV seams still shade smooth). ``normals_authored``
   in ``mesh.metadata`` says which.
+- What the mesh carries besides its shape (vertex colours, materials per
+  face, textures; :mod:`meshbake.surface`) is ``mesh.metadata["surface"]``,
+  kept through the flattening of a scene.
 - Errors: ``InputError`` with a one-line message naming the file for a
   missing, empty or undecodable file, no faces, or non-finite coordinates.
 """

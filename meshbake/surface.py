@@ -77,7 +77,7 @@ def _decode(tex: Texture, material: str) -> np.ndarray:
         img, _ = read_png_bytes(data, tex.label)
     except InputError as exc:
         raise InputError(f"material {material!r}: texture {exc}") from None
-    except OSError as exc:
+    except (OSError, ValueError) as exc:  # ValueError: a malformed data: URI
         raise InputError(f"material {material!r}: texture {tex.label}: cannot read ({exc})") from None
     img = np.asarray(img, dtype=np.float64)
     if img.ndim == 2:

@@ -146,6 +146,82 @@ def test_base_color_from_vertex_colours(tmp_path):
     assert mean <= 1.5, mean
 
 
+def write_ply(path, vertices, faces, colors):
+    """ASCII PLY with uchar red/green/blue/alpha per vertex."""
+    rgba = np.round(np.column_stack([colors, np.ones(len(colors))]) * 255).astype(int)
+    head = ["ply", "format ascii 1.0", f"element vertex {len(vertices)}", "property float x", "property float y",
+            "property float z", "property uchar red", "property uchar green", "property uchar blue",
+            "property uchar alpha", f"element face {len(faces)}", "property list uchar int vertex_indices",
+            "end_header"]
+    rows = [" ".join(f"{x:.9f}" for x in v) + " " + " ".join(map(str, c)) for v, c in zip(vertices, rgba)]
+    rows += ["3 " + " ".join(map(str, f)) for f in faces]
+    path.write_text("\n".join(head + rows) + "\n")
+    return path
+
+
+def write_gltf(path, parts):
+    """A .gltf with one mesh node per part: (vertices, faces, COLOR_0 linear RGB or None, material name)."""
+    import base64
+
+    blob, views, accessors, nodes, meshes, materials = b"", [], [], [], [], []
+
+    def add(array, kind, component):
+        nonlocal blob
+        views.append({"buffer": 0, "byteOffset": len(blob), "byteLength": array.nbytes})
+        blob += array.tobytes()
+        accessors.append({"bufferView": len(views) - 1, "componentType": component, "count": len(array),
+                          "type": kind})
+        return len(accessors) - 1
+
+    for vertices, faces, colors, name in parts:
+        attrs = {"POSITION": add(np.asarray(vertices, np.float32), "VEC3", 5126)}
+        if colors is not None:
+            attrs["COLOR_0"] = add(np.asarray(colors, np.float32), "VEC3", 5126)
+        prim = {"attributes": attrs, "indices": add(np.asarray(faces, np.uint32).reshape(-1), "SCALAR", 5125)}
+        if name is not None:
+            materials.append({"name": name})
+            prim["material"] = len(materials) - 1
+        meshes.append({"primitives": [prim]})
+        nodes.append({"mesh": len(meshes) - 1})
+    doc = {"asset": {"version": "2.0"}, "scenes": [{"nodes": list(range(len(nodes)))}], "nodes": nodes,
+           "meshes": meshes, "materials": materials, "accessors": accessors, "bufferViews": views,
+           "buffers": [{"uri": "data:application/octet-stream;base64," + base64.b64encode(blob).decode(),
+                        "byteLength": len(blob)}]}
+    path.write_text(json.dumps(doc))
+    return path
+
+
+@pytest.mark.parametrize("fmt", ["ply", "gltf"])
+def test_base_color_from_ply_and_gltf_vertex_colours(fmt, tmp_path):
+    high = heightfield_mesh(150)
+    V = np.asarray(high.vertices)
+    truth = np.stack([0.2 + 0.6 * V[:, 0], 0.3 + 0.5 * V[:, 1], 0.5 + 0.4 * np.sin(3 * V[:, 0])], axis=-1)
+    if fmt == "ply":  # PLY colours are stored sRGB
+        path = write_ply(tmp_path / "h.ply", V, high.faces, truth)
+    else:  # glTF COLOR_0 is linear
+        path = write_gltf(tmp_path / "h.gltf", [(V, high.faces, ((truth + 0.055) / 1.055) ** 2.4, None)])
+    result = meshbake.bake(path, flat_grid(2), size=SIZE, samples=4, maps="base-color", padding=2)
+    img, _ = read_png(result.save(tmp_path, stem="vc")["base_color"])
+    U, Vv = texel_uv(SIZE, SIZE)
+    f = np.stack([0.2 + 0.6 * U, 0.3 + 0.5 * Vv, 0.5 + 0.4 * np.sin(3 * U)], axis=-1)
+    mean, _ = colour_error(img, f)
+    assert mean <= 1.5, mean
+
+
+def test_flattened_gltf_scene_keeps_each_parts_material(tmp_path):
+    high, names = split_high(21)
+    faces = np.asarray(high.faces)
+    parts = [(high.vertices, faces[names == n], None, n) for n in ("steel", "rubber")]
+    path = write_gltf(tmp_path / "two.gltf", parts)
+    result = meshbake.bake(path, flat_grid(2), size=32, samples=1, maps="material-id", padding=0)
+    colors = result.report["maps"]["material_id"]["colors"]
+    assert sorted(colors) == ["rubber", "steel"]
+    steel, rubber = list(colors).index("steel"), list(colors).index("rubber")
+    U, _ = texel_uv(32, 32)
+    m = result.maps["material_id"]
+    assert (m[U < X_SPLIT - 1 / 32] == steel).all() and (m[U > X_SPLIT + 1 / 32] == rubber).all()
+
+
 def split_high(n=51, names=("steel", "rubber")):
     """A flat grid whose faces left of x = X_SPLIT are names[0], the rest names[1]."""
     high = flat_grid(n)
@@ -356,6 +432,11 @@ def test_gltf_missing_image_and_resources(tmp_path):
         meshbake.bake(path, low, size=16, maps="base-color")
     assert "skin" in str(exc.value) and "skin.png" in str(exc.value)
     meshbake.bake(path, low, size=16, maps="normal")  # a map that needs no texture does not read it
+    doc["textures"] = [{"extensions": {"EXT_texture_webp": {"source": 0}}}]  # no image meshbake reads
+    path.write_text(json.dumps(doc))
+    meshbake.bake(path, low, size=16, maps="normal")
+    with pytest.raises(InputError, match="skin.*no image meshbake can read"):
+        meshbake.bake(path, low, size=16, maps="base-color")
 
 
 def test_format_exr_without_the_extra(monkeypatch, tmp_path):
