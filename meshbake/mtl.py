@@ -27,9 +27,9 @@ from .surface import DEFAULT_NAME, Material, Surface, Texture
 def obj_surface(obj_path, runs: dict, face_count: int, colors) -> Surface | None:
     from .obj_fast import face_labels
 
-    labels, names = face_labels(runs, "material", face_count)
-    if not names and colors is None:
+    if "material" not in runs and colors is None:  # most sculpts: nothing to keep
         return None
+    labels, names = face_labels(runs, "material", face_count)
     defined = {}
     for lib in runs.get("mtllib", ((), []))[1]:
         defined.update(_read_mtl(Path(obj_path).parent / lib, Path(obj_path).name))

@@ -99,6 +99,11 @@ def test_base_color_from_an_obj_texture(textured_obj, tmp_path):
     mean, p99 = colour_error(img, truth)
     assert mean <= 1.5 and p99 <= 4.0, (mean, p99)
     assert np.all(img[..., 3] == 1.0)
+    from meshbake.gltf import read_glb
+    from test_bake_assets import assert_valid_gltf
+
+    assert read_glb(files["glb"])["base_color_texture_png"] == files["base_color"].read_bytes()
+    assert_valid_gltf(files["glb"])
 
 
 def test_base_color_glb_texture_factor_and_clamp(tmp_path):
@@ -468,3 +473,21 @@ def test_batch_settings_know_the_new_names(tmp_path):
     assert opts["format"] == "exr" and opts["curvature_range"] == 2.5
     with pytest.raises(UsageError):
         check_options({"format": "tiff"}, "meshbake.toml")
+
+
+def test_cli_bakes_the_transfer_maps(tmp_path):
+    from meshbake_cli.main import main
+
+    high, names = split_high(11)
+    path = write_obj(tmp_path / "h_high.obj", high.vertices, high.faces, materials=names)
+    low = write_obj(tmp_path / "h_low.obj", flat_grid(2).vertices, flat_grid(2).faces,
+                    uv=np.asarray(flat_grid(2).visual.uv))
+    out = tmp_path / "out"
+    args = ["bake", str(path), str(low), "-o", str(out), "--size", "16", "--samples", "1", "-q",
+            "--maps", "base-color,material-id,position,curvature"]
+    assert main(args + ["--curvature-range", "0"]) == 2 and not out.exists()
+    assert main(args + ["--curvature-range", "3"]) == 0
+    report = json.loads((out / "h_report.json").read_text())
+    assert report["maps"]["curvature"]["range"] == 3.0 and report["settings"]["format"] == "png"
+    for suffix in ("_base_color.png", "_material_id.png", "_position.png", "_curvature.png"):
+        assert (out / f"h{suffix}").exists()
