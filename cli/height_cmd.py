@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-import numpy as np
-
-from meshbake.errors import UsageError
+from meshbake import validate
+from meshbake.errors import InputError, UsageError
 
 from .common import add_common, info
 
@@ -35,9 +34,12 @@ def add_parser(sub) -> None:
     q.set_defaults(run=run_normal2height)
 
 
-def _out_png(path):
+def _out_png(path, source):
+    from meshbake.paths import check_outputs
+
     if not str(path).lower().endswith(".png"):
         raise UsageError(f"{path}: output must be a .png file")
+    check_outputs([path], [source])
 
 
 def run_height2normal(args) -> int:
@@ -45,10 +47,12 @@ def run_height2normal(args) -> int:
     from meshbake.heightmap import height_to_normal, read_height_map
     from meshbake.pngio import write_png
 
-    _out_png(args.out)
-    if not np.isfinite(args.strength):
-        raise UsageError(f"--strength must be a finite number, got {args.strength}")
+    _out_png(args.out, args.height)
+    validate.number("--strength", args.strength, -validate.LIMIT, validate.LIMIT)
     img, _, notes = read_height_map(args.height)
+    if min(img.shape) < 2:
+        raise InputError(f"{args.height}: a height map needs at least 2 x 2 texels to differentiate, "
+                         f"got {img.shape[1]} x {img.shape[0]}")
     for note in notes:
         info(args, f"warning: {note}")
     n = height_to_normal(img, strength=args.strength, filter=args.filter, wrap=args.wrap,
@@ -65,7 +69,7 @@ def run_normal2height(args) -> int:
     from meshbake.output import height_image
     from meshbake.pngio import read_png, write_png
 
-    _out_png(args.out)
+    _out_png(args.out, args.normal)
     rgb, _ = read_png(args.normal)
     if rgb.ndim != 3:
         raise UsageError(f"{args.normal}: a normal map needs RGB channels")

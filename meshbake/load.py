@@ -25,6 +25,8 @@ import trimesh
 
 from .errors import InputError
 from .interp import normalised, scatter_sum
+from . import validate
+from .paths import regular_file
 
 SUPPORTED = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
 
@@ -34,6 +36,7 @@ def load_mesh(source, role: str = "mesh", progress=None) -> trimesh.Trimesh:
 
     ``progress``: a bar for a large OBJ on a terminal (None), always (True) or never (False).
     """
+    validate.mesh_source(role, source)
     if isinstance(source, (trimesh.Trimesh, trimesh.Scene)):
         name = f"{role} mesh"
         mesh = _flatten(source, name)
@@ -48,10 +51,7 @@ def load_mesh(source, role: str = "mesh", progress=None) -> trimesh.Trimesh:
 
 
 def _read(path: Path, progress=None):
-    if not path.exists():
-        raise InputError(f"{path}: no such file")
-    if path.is_dir():
-        raise InputError(f"{path}: is a folder, not a mesh file")
+    regular_file(path, "mesh file")  # a FIFO or device could block the read forever
     if path.stat().st_size == 0:
         raise InputError(f"{path}: file is empty")
     ext = path.suffix.lower()
@@ -65,14 +65,68 @@ def _read(path: Path, progress=None):
         from .ply_check import check_ply_size
 
         check_ply_size(path)
+    if ext in (".gltf", ".glb"):
+        return _gltf_scene(path)
+    if ext == ".stl":
+        _check_binary_stl(path)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             # process=False: no merging, no normal recomputation. Not maintain_order:
             # for OBJ it keeps one UV per position and so scrambles UV seams.
-            return trimesh.load(str(path), process=False)
+            loaded = trimesh.load(str(path), process=False)
     except Exception as exc:  # trimesh raises many types on garbage input
-        raise InputError(f"{path}: could not read mesh ({_short(exc)})") from exc
+        kind = f"malformed {ext[1:].upper()} file" if ext in (".ply", ".off", ".stl") else "could not read mesh"
+        raise InputError(f"{path}: {kind} ({_short(exc)})") from exc
+    if ext == ".ply" and len(getattr(loaded, "faces", ())) == 0:
+        declared = _ply_face_count(path)
+        if declared:
+            raise InputError(f"{path}: malformed PLY file (its header declares {declared} faces, none could be read)")
+    return loaded
+
+
+def _ply_face_count(path: Path) -> int:
+    """The face count a PLY header declares (0 when it declares none or has no readable header)."""
+    head = _peek(path, 1 << 16)
+    end = head.find(b"end_header")
+    for line in head[:end if end >= 0 else 0].decode("latin-1").splitlines():
+        parts = line.split()
+        if len(parts) == 3 and parts[:2] == ["element", "face"] and parts[2].isdigit():
+            return int(parts[2])
+    return 0
+
+
+def _gltf_scene(path: Path):
+    """meshbake's own strict glTF reader (trimesh drops UVs without a material and ignores sparse data)."""
+    from .gltf_read import read_gltf
+
+    parts = read_gltf(path)
+    if not parts:
+        raise InputError(f"{path.name}: mesh has no faces")
+    meshes = [_make(p.vertices, p.faces, p.uv, p.normals) for p in parts]
+    if len(meshes) > 1:
+        warnings.warn(f"{path.name}: scene with {len(meshes)} meshes merged into one", stacklevel=3)
+    return _concatenate(meshes)
+
+
+def _check_binary_stl(path: Path) -> None:
+    """A binary STL is 84 bytes + 50 per triangle: say so when the file is cut short."""
+    size = path.stat().st_size
+    with open(path, "rb") as f:
+        head = f.read(84)
+    if head[:5].lower() == b"solid" and b"facet" in _peek(path, 4096):
+        return  # ASCII STL: trimesh parses it
+    if len(head) < 84:
+        raise InputError(f"{path}: truncated binary STL ({size} bytes, the header alone is 84)")
+    count = int.from_bytes(head[80:84], "little")
+    if size < 84 + 50 * count:
+        raise InputError(f"{path}: truncated binary STL (declares {count} triangles, "
+                         f"the file holds {(size - 84) // 50})")
+
+
+def _peek(path: Path, n: int) -> bytes:
+    with open(path, "rb") as f:
+        return f.read(n)
 
 
 def _short(exc: Exception) -> str:
@@ -164,6 +218,11 @@ def _concatenate(geoms) -> trimesh.Trimesh:
 
 
 def _check(mesh: trimesh.Trimesh, name: str) -> None:
+    v, f = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    if v.ndim != 2 or v.shape[1] != 3 or v.dtype.kind not in "fiu":
+        raise InputError(f"{name}: vertices must have 3 numeric coordinates, got shape {v.shape}")
+    if f.ndim != 2 or f.shape[1] != 3 or (len(f) and f.dtype.kind not in "iu"):
+        raise InputError(f"{name}: faces must be triangles of vertex indices, got shape {f.shape}")
     if len(mesh.faces) == 0:
         raise InputError(f"{name}: mesh has no faces")
     if not np.isfinite(mesh.vertices).all():

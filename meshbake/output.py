@@ -1,16 +1,20 @@
 """Write a bake's files: maps as linear PNGs, the low as GLB, and the report.
 
 Contract
-- Files in ``out_dir``: ``{stem}_normal.png``, ``{stem}_normal_object.png``,
-  ``{stem}_height.png``, ``{stem}_misses.png`` (those baked), ``{stem}.glb``
+- Files in ``out_dir``: one PNG per baked map, ``{stem}`` + the map's suffix
+  (``{stem}_normal.png``, ``{stem}_normal_object.png``, ``{stem}_height.png``,
+  ``{stem}_misses.png``, ...; see :data:`meshbake.maps.MAPS`), ``{stem}.glb``
   and ``{stem}_report.json``. Each goes to a temporary name first and is
   renamed into place, so an interrupted run leaves no half-written file.
-- PNGs are linear data: no gamma, sRGB or ICC chunk. Normal maps are RGB at
-  the chosen bit depth; the height map is 16-bit grayscale normalised to
-  [0, 1] with ``meshbake:height_min`` / ``meshbake:height_max`` text chunks
-  in object units; the misses map is 8-bit grayscale (white = no hit).
-- The GLB's normalTexture is the tangent-space map in glTF's own (OpenGL,
-  green = +B) convention, whatever convention the PNG was asked in.
+- PNGs are linear data: no gamma, sRGB or ICC chunk. Each map's module says
+  how it is written (channels, bit depth, value range and text chunks):
+  normal maps are RGB at the chosen bit depth; the height map is 16-bit
+  grayscale normalised to [0, 1] with ``meshbake:height_min`` /
+  ``meshbake:height_max`` text chunks in object units; the misses map is
+  8-bit grayscale (white = no hit).
+- The GLB's material textures are the maps with a glTF slot: its
+  normalTexture is the tangent-space map in glTF's own (OpenGL, green = +B)
+  convention, whatever convention the PNG was asked in.
 """
 
 from __future__ import annotations
@@ -21,14 +25,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import write_bytes, write_text
-from .encode import vectors_to_rgb
+from .atomic import ensure_folder, write_bytes, write_text
 from .gltf import write_glb
+from .maps import MAPS
+from .maps.spec import range_image
+from .paths import check_outputs, output_stem
 from .pngio import encode_png
-from .pngio import _quantise as quantise
 
-FILE_SUFFIX = {"normal": "_normal.png", "object_normal": "_normal_object.png",
-               "height": "_height.png", "misses": "_misses.png"}
+FILE_SUFFIX = {name: spec.suffix for name, spec in MAPS.items()}
 
 
 def stem_of(path) -> str:
@@ -37,73 +41,62 @@ def stem_of(path) -> str:
     return stem[:-4] if stem.lower().endswith("_low") and len(stem) > 4 else stem
 
 
-_BAND_ROWS_TEXELS = 1 << 20  # texels converted per step (see _quantised)
-
-
-def _quantised(m: np.ndarray, to_unit, bits: int) -> np.ndarray:
-    """``to_unit(m)`` quantised to ``bits`` as PNG writes it, a band of rows at a time: no
-    full-size float temporaries (three of them at 8192^2 were 2.4 GB)."""
-    rows = max(1, _BAND_ROWS_TEXELS // max(1, m.shape[1]))
-    out = np.empty(m.shape[:2] + m.shape[2:], dtype=np.uint8 if bits == 8 else np.uint16)
-    for y in range(0, m.shape[0], rows):
-        out[y:y + rows] = quantise(to_unit(m[y:y + rows]), bits)
-    return out
+def output_files(out_dir, stem: str, maps) -> dict:
+    """{name: path} of every file ``save_result`` writes for these maps (checked before any work)."""
+    out = Path(out_dir)
+    stem = output_stem(stem)
+    files = {name: out / f"{stem}{FILE_SUFFIX[name]}" for name in maps}
+    files["glb"] = out / f"{stem}.glb"
+    files["report"] = out / f"{stem}_report.json"
+    return files
 
 
 def map_image(result, name: str, convention: str | None = None) -> tuple:
-    """(array in [0, 1] or its quantised integers, bit depth, text chunks) of one map as it is written."""
-    s = result.settings
-    m = result.maps[name]
-    if name == "normal":
-        to_rgb = lambda v: vectors_to_rgb(v, convention or s.normal_convention)  # noqa: E731
-        return _quantised(m, to_rgb, s.bit_depth), s.bit_depth, None
-    if name == "object_normal":
-        return _quantised(m, lambda v: vectors_to_rgb(v, "opengl"), s.bit_depth), s.bit_depth, None
-    if name == "height":
-        info = result.report["maps"]["height"]
-        text = height_image(m[:1], info["min"], info["max"])[1]
-        return _quantised(m, lambda h: height_image(h, info["min"], info["max"])[0], 16), 16, text
-    return m, 8, None
+    """(array in [0, 1], bit depth, text chunks) of one map as it is written."""
+    return MAPS[name].image(result, result.maps[name], convention)
 
 
 def height_image(height: np.ndarray, lo: float, hi: float) -> tuple:
     """Heights -> ([0, 1] image over [lo, hi], the meshbake:height_min/max text chunks)."""
-    img = (height - lo) / (hi - lo) if hi > lo else np.zeros_like(height)
-    return np.clip(img, 0.0, 1.0), {"meshbake:height_min": repr(float(lo)), "meshbake:height_max": repr(float(hi))}
+    return range_image(height, lo, hi, "height")
 
 
 def _encoded_maps(result) -> dict:
-    """{name: PNG bytes}, plus "glb_normal": the GLB's OpenGL-convention map (shared when it is the same)."""
-    out = {}
+    """({name: PNG bytes}, {glTF slot: PNG bytes}); a slot shares the map's bytes when they are the same."""
+    out, slots = {}, {}
     for name in result.maps:
         img, bits, text = map_image(result, name)
         out[name] = encode_png(img, bit_depth=bits, text=text)
-    if "normal" in result.maps:
-        if result.settings.normal_convention == "opengl":
-            out["glb_normal"] = out["normal"]
-        else:
-            img, bits, _ = map_image(result, "normal", "opengl")
-            out["glb_normal"] = encode_png(img, bit_depth=bits)
-    return out
+        slot = MAPS[name].gltf_slot
+        if slot is not None:
+            # glTF's normal maps are OpenGL's (green = +B); other maps ignore the convention.
+            if result.settings.normal_convention == "opengl":
+                slots[slot] = out[name]
+            else:
+                gl_img, gl_bits, _ = map_image(result, name, "opengl")
+                same = gl_bits == bits and np.array_equal(gl_img, img)
+                slots[slot] = out[name] if same else encode_png(gl_img, bit_depth=gl_bits)
+    return out, slots
 
 
 def save_result(result, out_dir, stem: str = "bake") -> dict:
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    planned = output_files(out_dir, stem, result.maps)
+    check_outputs(planned.values(), result.inputs)
+    ensure_folder(out_dir)
     t0 = time.perf_counter()
     files = {}
-    encoded = _encoded_maps(result)
+    encoded, textures = _encoded_maps(result)
     for name in result.maps:
-        path = write_bytes(out / f"{stem}{FILE_SUFFIX[name]}", encoded[name])
+        path = write_bytes(planned[name], encoded[name])
         files[name] = path
         result.report["maps"].setdefault(name, {})["file"] = path.name
     low = result.low
-    glb = write_glb(out / f"{stem}.glb", low.vertices, low.vertex_normals, low.visual.uv,
-                    result.tangents, low.faces, normal_texture_png=encoded.get("glb_normal"), name=stem)
+    glb = write_glb(planned["glb"], low.vertices, low.vertex_normals, low.visual.uv,
+                    result.tangents, low.faces, textures=textures, name=stem)
     files["glb"] = glb
     result.report["glb"] = glb.name
     result.report["timings_s"]["write"] = round(time.perf_counter() - t0, 4)
-    report_path = out / f"{stem}_report.json"
+    report_path = planned["report"]
     write_text(report_path, json.dumps(result.report, indent=2, default=_jsonable) + "\n")
     files["report"] = report_path
     return files

@@ -3,11 +3,17 @@
 Contract
 - ``bake(high, low, ...) -> BakeResult``; ``high``, ``low`` and ``cage`` are
   paths or trimesh meshes. Nothing is written until ``BakeResult.save``.
-- Maps (``maps=``): "normal" (tangent space), "object_normal", "height",
-  "misses" (a debug mask of chart texels whose rays all missed).
-  ``BakeResult.maps`` holds them as float arrays, row 0 = top of the image:
-  normal and object_normal (H, W, 3) unit vectors (normal in the OpenGL
-  convention, +y = +B), height (H, W) in object units, misses (H, W) 0/1.
+- Maps (``maps=``): the names in :data:`meshbake.maps.MAPS` ("normal"
+  (tangent space), "object_normal", "height", "misses" (a debug mask of
+  chart texels whose rays all missed), ...); each map's module says what it
+  holds. ``BakeResult.maps`` holds them as float arrays, row 0 = top of the
+  image: normal and object_normal (H, W, 3) unit vectors (normal in the
+  OpenGL convention, +y = +B), height (H, W) in object units, misses (H, W)
+  0/1. Options only some maps use (``**map_options``, e.g. ``ao_rays``) are
+  declared by those maps; one given without its map is a warning.
+- Each band builds a :class:`meshbake.maps.samples.Samples` record of its hit
+  samples and every requested map turns it into per-sample values, summed
+  per texel here and finished in :mod:`meshbake.finish`.
 - The map is processed in bands of texel rows over a thread pool (one band
   per thread, each band's rays cast on that thread), so memory stays flat
   for large maps and numpy and Embree both keep every core busy.
@@ -20,6 +26,7 @@ Contract
 from __future__ import annotations
 
 import contextlib
+import os
 import threading
 import time
 import warnings
@@ -28,10 +35,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import memory
-from .encode import check_convention, to_tangent_space
+from . import memory, validate
+from .encode import check_convention
 from .errors import InputError, MeshbakeError, UsageError
 from .load import load_mesh
+from .maps import MAPS, OPTIONS, option_maps
+from .maps.samples import Samples
 from .raster import VALID_SAMPLES, UVRasteriser
 from .raycast import HighScene, default_threads
 from .rays import RAY_NORMAL_MODES, RaySetup, auto_ray_distance, heights
@@ -39,7 +48,7 @@ from .rays import ray_normals as low_ray_normals  # bake() has a ray_normals opt
 from .tangent_space import split_handedness, tangents
 from .uv_unwrap import UNWRAP_MODES, has_uvs, needs_unwrap, unwrap
 
-MAP_NAMES = ("normal", "object_normal", "height", "misses")
+MAP_NAMES = tuple(MAPS)
 MAX_SIZE = 16384
 _BAND_SAMPLES = 1 << 17
 
@@ -58,12 +67,35 @@ class BakeSettings:
     ray_normals: str = "averaged"
     keep_backfaces: bool = False
     unwrap_timeout: float = 300.0
+    map_options: dict = field(default_factory=dict)  # {option: value} given for the maps' own options
+
+    def option(self, name: str):
+        """A map option's value: as given, else its default (None = worked out at bake time)."""
+        return self.map_options.get(name, OPTIONS[name].default)
 
     def as_dict(self) -> dict:
+        """Flat options (the keyword arguments of ``bake``), map options only for the maps asked for."""
         d = dict(self.__dict__)
         d["size"] = list(self.size)
         d["maps"] = list(self.maps)
+        del d["map_options"]
+        d.update({k: v for k, v in self.map_options.items() if set(option_maps(k)) & set(self.maps)})
         return d
+
+    def unused_options(self) -> list:
+        """Warnings for map options given without any map that uses them."""
+        out = []
+        for name in self.map_options:
+            users = option_maps(name)
+            if not set(users) & set(self.maps):
+                out.append(f"{OPTIONS[name].flag} has no effect without --maps "
+                           + " or ".join(m.replace("_", "-") for m in users))
+        return out
+
+
+MAX_PADDING = 1024
+MAX_THREADS = 256
+MAX_UNWRAP_TIMEOUT = 86400.0
 
 
 def parse_size(size) -> tuple:
@@ -75,11 +107,11 @@ def parse_size(size) -> tuple:
         except ValueError:
             raise UsageError(f"--size: expected N or WxH, got {size!r}") from None
         size = vals[0] if len(vals) == 1 else tuple(vals)
-    if np.isscalar(size):
+    if isinstance(size, (int, np.integer)) and not isinstance(size, bool):
         size = (size, size)
-    if len(size) != 2:
+    if not isinstance(size, (tuple, list)) or len(size) != 2:
         raise UsageError(f"size: expected N or WxH, got {size!r}")
-    w, h = (int(s) for s in size)
+    w, h = (validate.integer("size", s) for s in size)
     if not (0 < w <= MAX_SIZE and 0 < h <= MAX_SIZE):
         raise UsageError(f"size {w}x{h} out of range: each side must be 1 to {MAX_SIZE}")
     return w, h
@@ -88,6 +120,8 @@ def parse_size(size) -> tuple:
 def normalise_maps(maps) -> tuple:
     if isinstance(maps, str):
         maps = [m for m in maps.split(",") if m.strip()]
+    if not isinstance(maps, (list, tuple)) or not all(isinstance(m, str) for m in maps):
+        raise UsageError(f"maps must be a comma list or a list of map names, got {maps!r}")
     out = []
     for m in maps:
         key = m.strip().replace("-", "_")
@@ -100,27 +134,43 @@ def normalise_maps(maps) -> tuple:
     return tuple(out)
 
 
+def check_map_options(options: dict) -> dict:
+    """{name: validated value} of map options; UsageError for unknown names and invalid values."""
+    out = {}
+    for name, value in options.items():
+        if name not in OPTIONS:
+            raise UsageError(f"unknown option {name!r}")
+        value = OPTIONS[name].validate(value)
+        if value is not None:
+            out[name] = value
+    return out
+
+
 def make_settings(**kw) -> BakeSettings:
+    extra = {k: kw.pop(k) for k in list(kw) if k in OPTIONS}
     s = BakeSettings(**kw)
+    s.map_options = {**check_map_options(s.map_options), **check_map_options(extra)}
     s.size = parse_size(s.size)
     s.maps = normalise_maps(s.maps)
+    s.samples = validate.integer("samples", s.samples)
     if s.samples not in VALID_SAMPLES:
         raise UsageError(f"samples must be one of {', '.join(map(str, VALID_SAMPLES))}, got {s.samples}")
+    s.bit_depth = validate.integer("bit depth", s.bit_depth)
     if s.bit_depth not in (8, 16):
         raise UsageError(f"bit depth must be 8 or 16, got {s.bit_depth}")
-    if s.padding < 0:
-        raise UsageError(f"padding must be >= 0, got {s.padding}")
-    if s.unwrap not in UNWRAP_MODES:
-        raise UsageError(f"unwrap must be auto, always or never, got {s.unwrap!r}")
-    if s.ray_normals not in RAY_NORMAL_MODES:
-        raise UsageError(f"ray normals must be averaged or mesh, got {s.ray_normals!r}")
-    if s.ray_distance is not None and not (np.isfinite(s.ray_distance) and s.ray_distance > 0):
-        raise UsageError(f"ray distance must be a positive number, got {s.ray_distance}")
-    if s.threads is not None and s.threads < 1:
-        raise UsageError(f"threads must be >= 1, got {s.threads}")
+    s.padding = validate.integer("padding", s.padding, 0, MAX_PADDING)
+    validate.choice("unwrap", s.unwrap, UNWRAP_MODES)
+    validate.choice("ray normals", s.ray_normals, RAY_NORMAL_MODES)
+    if s.ray_distance is not None:
+        s.ray_distance = validate.number("ray distance", s.ray_distance, hi=validate.LIMIT, positive=True)
+    if s.threads is not None:
+        s.threads = validate.integer("threads", s.threads, 1, MAX_THREADS)
+    if not isinstance(s.keep_backfaces, bool):
+        raise UsageError(f"keep_backfaces must be True or False, got {s.keep_backfaces!r}")
+    s.unwrap_timeout = validate.number("unwrap timeout", s.unwrap_timeout, hi=MAX_UNWRAP_TIMEOUT, positive=True)
     try:
         check_convention(s.normal_convention)
-    except ValueError as exc:
+    except (ValueError, TypeError) as exc:
         raise UsageError(str(exc)) from None
     return s
 
@@ -133,27 +183,33 @@ class BakeResult:
     report: dict
     valid: np.ndarray  # (H, W) texels holding baked (or padded) data
     settings: BakeSettings = field(default_factory=BakeSettings)
+    inputs: tuple = ()  # the input file paths, which save() never overwrites
 
     def save(self, out_dir, stem: str | None = None) -> dict:
         """Write the maps, the GLB and the report into ``out_dir``; returns {name: path}."""
         from .output import save_result
 
-        return save_result(self, out_dir, stem or self.report["low"].get("stem") or "bake")
+        if stem is None:
+            stem = self.report["low"].get("stem") or "bake"
+        return save_result(self, out_dir, stem)
 
 
 class _Accumulator:
-    """Per-texel sums over the samples of each texel (bands write disjoint rows)."""
+    """Per-texel sums over the samples of each texel (bands write disjoint rows).
+
+    ``sums[name]`` is (texels, channels) for every requested map that samples.
+    """
 
     def __init__(self, width, height, maps):
         n = width * height
         self.width = width
         self.covered = np.zeros(n, dtype=np.int32)
         self.hits = np.zeros(n, dtype=np.int32)
-        self.obj = np.zeros((n, 3), dtype=np.float32) if "object_normal" in maps else None
-        self.ts = np.zeros((n, 3), dtype=np.float32) if "normal" in maps else None
-        self.height = np.zeros(n, dtype=np.float64) if "height" in maps else None
+        self.sums = {name: np.zeros((n, MAPS[name].channels), dtype=MAPS[name].accumulate)
+                     for name in maps if MAPS[name].sample is not None}
 
-    def add(self, row0, row1, texel, hit, obj, ts, h):
+    def add(self, row0, row1, texel, hit, values):
+        """``values``: {map: (channels, hits) per hit sample} of texels in rows [row0, row1)."""
         base = row0 * self.width
         count = (row1 - row0) * self.width
         local = texel - base
@@ -161,12 +217,10 @@ class _Accumulator:
         self.covered[sl] += np.bincount(local, minlength=count).astype(np.int32)
         lh = local[hit]
         self.hits[sl] += np.bincount(lh, minlength=count).astype(np.int32)
-        for acc, val in ((self.obj, obj), (self.ts, ts)):
-            if acc is not None:  # val is channel-major (3, hits)
-                for k in range(3):
-                    acc[sl, k] += np.bincount(lh, weights=val[k], minlength=count)
-        if self.height is not None and h is not None:
-            self.height[sl] += np.bincount(lh, weights=h, minlength=count)
+        for name, val in values.items():
+            acc = self.sums[name]
+            for k in range(acc.shape[1]):
+                acc[sl, k] += np.bincount(lh, weights=val[k], minlength=count)
 
 
 class _Timer:
@@ -212,7 +266,9 @@ class _BandBaker:
         self.settings, self.acc, self.timer = settings, acc, timer
         # After split_handedness every vertex of a face has the face's handedness.
         self.face_w = np.where(frames[faces, 3].sum(axis=1) < 0, -1.0, 1.0).astype(np.float32)
-        self.counts = {"rays": 0, "second_try": 0, "hits": 0, "samples": 0, "overlap": 0}
+        self.specs = [MAPS[m] for m in settings.maps if MAPS[m].sample is not None]
+        self.needs = set().union(*(spec.needs for spec in self.specs))
+        self.counts = {"rays": 0, "second_try": 0, "hits": 0, "samples": 0, "overlap": 0, "map_rays": {}}
         self._lock = threading.Lock()  # bands finish on several threads; += is not atomic
 
     def run(self, band):
@@ -225,7 +281,7 @@ class _BandBaker:
         p, n, origins, directions = a["p"], a["n"], a["origin"], a["direction"]
         hits = self.scene.intersect(origins.T, directions.T, a["tmax"], keep_backfaces=keep, threads=1)
         face, bary = hits.face, hits.bary
-        want_height = self.acc.height is not None
+        want_height = "height" in self.needs
         h = heights(p, n, origins, directions, hits.t) if want_height else None
         miss = np.flatnonzero(face < 0)
         if len(miss):
@@ -238,11 +294,11 @@ class _BandBaker:
         hit = np.flatnonzero(face >= 0)
         every = len(hit) == len(face)  # the common case: skip the gathers
         pick = (lambda x: x) if every else (lambda x: x[..., hit])
-        normal_high = self.scene.interpolate_normals(face if every else face[hit], bary if every else bary[hit])
-        ts = None
-        if self.acc.ts is not None:
-            ts = to_tangent_space(normal_high, pick(a["N"]), pick(a["T"]), pick(self.face_w[rec.face]))
-        self.acc.add(row0, row1, rec.texel, hit, normal_high, ts, None if h is None else pick(h))
+        frame = (pick(a["N"]), pick(a["T"]), pick(self.face_w[rec.face])) if "frame" in self.needs else None
+        s = Samples(self.scene, self.settings, pick(rec.texel), pick(rec.stratum), pick(face), pick(bary),
+                    None if h is None else pick(h), frame)
+        values = {spec.name: spec.sample(s) for spec in self.specs} if len(hit) else {}
+        self.acc.add(row0, row1, rec.texel, hit, values)
         t3 = time.perf_counter()
         with self._lock:
             self.timer.add("rasterise", t1 - t0)
@@ -254,6 +310,8 @@ class _BandBaker:
             c["hits"] += len(hit)
             c["samples"] += len(rec)
             c["overlap"] += rec.stats.get("overlapping_samples", 0)
+            for name, cast in s.counts.items():
+                c["map_rays"][name] = c["map_rays"].get(name, 0) + cast
             if self.progress is not None:
                 self.progress(len(rec))
 
@@ -274,15 +332,20 @@ def _load_inputs(high, low, cage, timer, warn, progress=None):
 
 def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_distance=None, cage=None,
          padding=16, normal_convention="opengl", bit_depth=8, unwrap="auto", threads=None,
-         ray_normals="averaged", keep_backfaces=False, progress=None, unwrap_timeout=300.0) -> BakeResult:
+         ray_normals="averaged", keep_backfaces=False, progress=None, unwrap_timeout=300.0,
+         **map_options) -> BakeResult:
     """Bake maps from ``high`` onto ``low``; see the module contract."""
+    validate.mesh_source("high", high, extra=(HighScene,))
+    validate.mesh_source("low", low)
+    if cage is not None:
+        validate.mesh_source("cage", cage)
     settings = make_settings(size=size, samples=samples, maps=maps, ray_distance=ray_distance, padding=padding,
                              normal_convention=normal_convention, bit_depth=bit_depth, unwrap=unwrap,
                              threads=threads, ray_normals=ray_normals, keep_backfaces=keep_backfaces,
-                             unwrap_timeout=unwrap_timeout)
+                             unwrap_timeout=unwrap_timeout, **map_options)
     _check_memory(settings, high)
     start = time.perf_counter()
-    timer, warn = _Timer(), []
+    timer, warn = _Timer(), settings.unused_options()
     high_mesh, low_mesh, cage_mesh = _load_inputs(high, low, cage, timer, warn, progress)
     low_mesh, vertex_map, frames = _prepare_low(low_mesh, settings, timer)
     if cage_mesh is not None:
@@ -297,20 +360,21 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
     rasteriser = UVRasteriser(low_mesh.visual.uv, low_mesh.faces, width, height, settings.samples)
     acc = _Accumulator(width, height, settings.maps)
     extra = None
-    if "normal" in settings.maps:
+    if any("frame" in MAPS[m].needs for m in settings.maps):
         # When the ray normals are the vertex normals (smooth meshes), interpolate them once.
         same = np.array_equal(normals, np.asarray(low_mesh.vertex_normals))
         extra = {"T": frames[:, :3]} if same else {"N": low_mesh.vertex_normals, "T": frames[:, :3]}
     baker = _BandBaker(scene, low_mesh, frames, RaySetup(low_mesh, normals, distance, cage_mesh, extra),
                        rasteriser, settings, acc, timer, progress)
-    bands = rasteriser.band_rows(_BAND_SAMPLES)
+    bands = rasteriser.band_rows(_band_samples(settings))
     bar = _progress_bar(progress, rasteriser)
     if bar is not None:
         baker.progress = bar.update
+    pool = ThreadPoolExecutor(max_workers=threads)
     try:
-        with ThreadPoolExecutor(max_workers=threads) as pool:
-            list(pool.map(baker.run, bands))
-    finally:
+        list(pool.map(baker.run, bands))
+    finally:  # on Ctrl-C / SIGTERM, bands not yet started are dropped, not run to the end
+        pool.shutdown(wait=True, cancel_futures=True)
         if bar is not None:
             bar.close()
     from .finish import finish
@@ -318,7 +382,14 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
     result = finish(acc, baker, rasteriser, settings, low_mesh, frames, timer, warn, start,
                     distance=distance, distance_source=source, high_mesh=high_mesh)
     result.report["low"]["stem"] = _stem(low)
+    result.inputs = tuple(p for p in (getattr(high, "path", high), low, cage) if isinstance(p, (str, os.PathLike)))
     return result
+
+
+def _band_samples(settings) -> int:
+    """Samples per band: fewer when maps cast rays of their own, so bands stay short and balance the threads."""
+    own = sum(MAPS[m].rays(settings) for m in settings.maps if MAPS[m].rays is not None) / settings.samples
+    return max(1024, int(_BAND_SAMPLES / (1 + own / 8)))
 
 
 def _stem(source):
@@ -342,8 +413,7 @@ def estimate_bytes(settings, high_triangles: int = 0) -> int:
     """Peak memory of a bake: its maps (measured: ~1.6 GB at 4096^2 with two normal maps) plus
     the high mesh and its Embree scene (measured: ~260 bytes per triangle at 5.2M triangles)."""
     width, height = settings.size
-    vectors = sum(m in settings.maps for m in ("normal", "object_normal"))
-    per_texel = 40 + 30 * vectors + 20 * ("height" in settings.maps)
+    per_texel = 40 + sum(MAPS[m].bytes_per_texel for m in settings.maps)
     return width * height * per_texel + HIGH_BYTES_PER_TRIANGLE * high_triangles + (300 << 20)
 
 

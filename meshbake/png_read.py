@@ -26,16 +26,24 @@ class _Undecodable(ValueError):
 
 def read_png(path) -> tuple[np.ndarray, dict]:
     """Read a PNG (or any image Pillow opens) as float64 in [0, 1] plus info."""
-    data = _read_file(Path(path))
+    return read_png_bytes(_read_file(Path(path)), path)
+
+
+def read_png_bytes(data: bytes, name="image") -> tuple[np.ndarray, dict]:
+    """``read_png`` of bytes already in memory (an image embedded in a GLB); ``name`` is for errors."""
     try:
         if data.startswith(PNG_SIGNATURE):
             return _read_png_bytes(data)
         return _read_with_pillow(data, None)
     except _Undecodable as exc:
-        raise InputError(f"{path}: not a decodable image ({exc})") from None
+        raise InputError(f"{name}: not a decodable image ({exc})") from None
 
 
 def _read_file(path: Path) -> bytes:
+    from .paths import regular_file
+
+    if path.exists() and not path.is_dir():
+        regular_file(path, "image")  # a FIFO or a device could block the read forever
     try:
         return path.read_bytes()
     except FileNotFoundError:
@@ -58,6 +66,7 @@ def _read_png_bytes(data: bytes) -> tuple[np.ndarray, dict]:
     }
     if color_type == 3 and any(kind == b"tRNS" for kind, _ in chunks):
         info["channels"] = 4
+    _check_declared_size(chunks, width, height, depth, color_type)
     if depth != 16 or (interlaced and color_type == 0):
         # Pillow reads these at full precision (16-bit gray as mode I;16).
         array, _ = _read_with_pillow(data, info)
@@ -102,6 +111,31 @@ def _parse_ihdr(chunks) -> tuple[int, int, int, int, bool]:
     if compression != 0 or filter_method != 0 or interlace > 1:
         raise _Undecodable("unknown compression, filter or interlace method in IHDR")
     return width, height, depth, color_type, bool(interlace)
+
+
+# Deflate expands at most ~1032:1, so IDAT of n bytes holds at most ~1032 n bytes of scanlines.
+_DEFLATE_MAX_RATIO = 1032
+
+
+def _check_declared_size(chunks, width, height, depth, color_type) -> None:
+    """Before decoding: the declared size must fit in the data present and in memory."""
+    row = (width * _STORED_CHANNELS[color_type] * depth + 7) // 8 + 1
+    idat = sum(len(body) for kind, body in chunks if kind == b"IDAT")
+    if idat * _DEFLATE_MAX_RATIO + 4096 < height * row:
+        raise _Undecodable(f"declares {width}x{height} pixels, but its {idat} bytes of image data cannot hold "
+                           "them (truncated or corrupt)")
+    check_room(width, height, 4)
+
+
+def check_room(width: int, height: int, channels: int) -> None:
+    """Refuse an image whose decoded float64 array (plus the raw samples) would not fit in memory."""
+    from .memory import available_bytes
+
+    need = width * height * channels * (8 + 2) + (64 << 20)
+    have = available_bytes()
+    if need > 0.9 * have:
+        raise _Undecodable(f"{width}x{height} pixels need about {need / 2**30:.1f} GiB to decode, more than "
+                           f"the {have / 2**30:.1f} GiB available")
 
 
 def _parse_text(chunks) -> dict[str, str]:
@@ -201,13 +235,18 @@ def _read_with_pillow(data: bytes, png_info: dict | None) -> tuple[np.ndarray, d
     """Decode with Pillow; png_info (from IHDR) overrides the guessed info."""
     from PIL import Image  # deferred: the PNG fast path does not need Pillow
 
+    import warnings
+
     try:
-        with Image.open(io.BytesIO(data)) as im:
+        with warnings.catch_warnings(), Image.open(io.BytesIO(data)) as im:
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)  # check_room decides instead
+            if png_info is None:
+                check_room(im.size[0], im.size[1], 4)
             im.load()
             array, depth = _pillow_to_float(im)
             # A palette image is reported with the channels it expands to.
             bands = len(im.getbands()) if im.mode not in ("P", "PA") else array.shape[2]
-    except MemoryError:
+    except (MemoryError, _Undecodable):
         raise
     except Image.UnidentifiedImageError:
         raise _Undecodable("empty file" if not data else "not a format Pillow recognises") from None
