@@ -30,6 +30,7 @@ from .gltf import write_glb
 from .maps import MAPS
 from .maps.spec import range_image
 from .paths import check_outputs, output_stem
+from .pngio import _quantise as quantise
 from .pngio import encode_png
 
 FILE_SUFFIX = {name: spec.suffix for name, spec in MAPS.items()}
@@ -51,9 +52,25 @@ def output_files(out_dir, stem: str, maps) -> dict:
     return files
 
 
+_BAND_TEXELS = 1 << 20  # texels turned into PNG samples per step
+
+
 def map_image(result, name: str, convention: str | None = None) -> tuple:
-    """(array in [0, 1], bit depth, text chunks) of one map as it is written."""
-    return MAPS[name].image(result, result.maps[name], convention)
+    """(PNG samples as uint8 / uint16, bit depth, text chunks) of one map as it is written.
+
+    The map's image function runs on a band of rows at a time and each band is quantised at
+    once: no full-size float temporaries (at 8192^2 three of them were 2.4 GB per vector map).
+    """
+    m, image = result.maps[name], MAPS[name].image
+    rows = max(1, _BAND_TEXELS // max(1, m.shape[1]))
+    out = bits = text = None
+    for y in range(0, m.shape[0], rows):
+        img, bits, text = image(result, m[y:y + rows], convention)
+        samples = quantise(img, bits)
+        if out is None:
+            out = np.empty(m.shape[:2] + samples.shape[2:], dtype=samples.dtype)
+        out[y:y + rows] = samples
+    return out, bits, text
 
 
 def height_image(height: np.ndarray, lo: float, hi: float) -> tuple:
