@@ -5,8 +5,9 @@ Contract
   lines with the ``f`` keyword blanked, each line ending in a newline, holding
   only digits, ``-``, ``/`` and whitespace (the caller checks). Returns
   {"v", "t", "n": (3 T,) int64 raw OBJ indices per triangle corner ("t"/"n"
-  None when no corner has them, ValueError when only some do), "line": (3 T,)
-  index of each corner's line, "triangles": (L,) triangles per line}. Corners
+  None when no corner has them, ValueError when only some do), "line": a
+  function giving the (3 T,) index of each corner's line, "triangles": (L,)
+  triangles per line}. Corners
   are ``v``, ``v/vt``, ``v//vn`` or ``v/vt/vn``; an n-gon is a fan from its
   first corner: (0, i+1, i+2).
 - ``split_corners(cv, ct, cn, n_vertices)``: one output vertex per unique
@@ -46,14 +47,16 @@ def first_bad_byte(text: np.ndarray) -> int:
 
 def _roles(text, starts):
     """Per number: 0 vertex index, 1 vt index, 2 vn index; and its sign."""
-    neg = text[starts - 1] == _MINUS
-    before = starts - 1 - neg
+    minus = np.count_nonzero(text == _MINUS)
+    neg = text[starts - 1] == _MINUS if minus else None
+    before = starts - 1 - neg if minus else starts - 1
     cont = text[before] == _SLASH
     double = cont & (text[before - 1] == _SLASH)
-    role = np.where(cont, np.where(double, 2, 1), 0).astype(np.int8)
+    role = cont.view(np.int8) + double.view(np.int8)  # 0 none, 1 one slash, 2 two ("v//vn")
     second = np.flatnonzero((role[1:] == 1) & (role[:-1] == 1)) + 1
     role[second] = 2  # v/vt/vn: the number after a vt is the vn
-    if (text == _SLASH).sum() != cont.sum() + double.sum() or (text == _MINUS).sum() != neg.sum():
+    slashes = np.count_nonzero(cont) + np.count_nonzero(double)
+    if np.count_nonzero(text == _SLASH) != slashes or (minus and minus != np.count_nonzero(neg)):
         raise FaceError("malformed face corner (stray '/' or '-')")
     prev = np.concatenate([[0], role[:-1]])
     bad = ((role == 1) & (prev != 0)) | ((role == 2) & (prev == 2))
@@ -63,11 +66,12 @@ def _roles(text, starts):
 
 
 def _fan(counts: np.ndarray):
-    """Per triangle corner, the index of its face corner (fan triangulation), and triangles per line."""
+    """Per triangle corner, the index of its face corner (fan triangulation; None when every face
+    is a triangle), and triangles per line."""
     tris = np.maximum(counts - 2, 0)
-    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
     if (counts == 3).all():
-        return np.arange(3 * len(counts)), tris
+        return None, tris  # triangles only: the corners as they are
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
     line = np.repeat(np.arange(len(counts)), tris)
     i = np.arange(len(line)) - np.repeat(np.cumsum(tris) - tris, tris)
     base = first[line]
@@ -80,22 +84,24 @@ def parse_face_lines(text: np.ndarray, line_starts: np.ndarray) -> dict:
         raise FaceError("face index with more than 16 digits")
     role, neg = _roles(text, starts)
     values = Digits(text).value(ends, ends - starts)
-    values[neg] = -values[neg]
+    if neg is not None:
+        np.negative(values, out=values, where=neg)
     is_v = role == 0
     counts = np.diff(np.searchsorted(starts[is_v], np.concatenate([line_starts, [len(text)]])))
     pick, tris = _fan(counts)
-    corner_line = np.repeat(np.arange(len(counts)), counts)[pick]
-    out = {"v": values[is_v][pick], "line": corner_line, "triangles": tris}
-    n_corners = int(is_v.sum())
+    take = (lambda x: x) if pick is None else (lambda x: x[pick])
+    out = {"v": take(values[is_v]), "triangles": tris,
+           "line": lambda: take(np.repeat(np.arange(len(counts)), counts))}  # only negative indices need it
+    n_corners = np.count_nonzero(is_v)
     for key, r in (("t", 1), ("n", 2)):
         mine = role == r
-        have = int(mine.sum())
+        have = np.count_nonzero(mine)
         if have == 0:
             out[key] = None
             continue
         if have != n_corners:
             raise FaceError(f"some face corners have a {'vt' if r == 1 else 'vn'} index and some do not")
-        out[key] = values[mine][pick]
+        out[key] = take(values[mine])
     return out
 
 

@@ -216,7 +216,7 @@ class _Parser:
         neg = idx < 0
         if neg.any():
             seen = self.count[k] + np.searchsorted(kind_lines, lines)  # per face line
-            out[neg] = seen[corner_line[neg]] + idx[neg]
+            out[neg] = seen[corner_line()[neg]] + idx[neg]
         return out
 
     def _events(self, buf, starts, ends, kind, faces, tri_per_face) -> dict:

@@ -88,7 +88,7 @@ def parse_floats(text: np.ndarray):
     frac_len = np.maximum(ends - dot - 1, 0)
     total = int_len + frac_len
     n_digits = np.count_nonzero(text >= 48)
-    n_signs = np.count_nonzero((text == 45) | (text == 43))
+    n_signs = np.count_nonzero(text == 45) + np.count_nonzero(text == 43)
     if (int_len < 0).any() or total.min() < 1 or total.max() > MAX_DIGITS \
             or n_digits != total.sum() or n_signs != signed.sum():
         return None  # not plain [+-]digits[.digits] everywhere
