@@ -29,21 +29,21 @@ from .maps import MAPS
 from .pad import apply_padding, padding_plan
 
 
-_BAND = 1 << 20  # texels normalised per step: temporaries stay small at 8192^2
+_BAND = 1 << 20  # texels combined per step: temporaries stay small at 8192^2
 
 
 def _combined(spec, sums, hits, hit_idx):
     """(texels, channels) values of one map: its samples combined on hit texels, background elsewhere."""
     out = np.empty(sums.shape, dtype=sums.dtype)
     out[:] = spec.background
-    if spec.combine == "normalised":
-        for s in range(0, len(hit_idx), _BAND):
-            idx = hit_idx[s:s + _BAND]
+    for s in range(0, len(hit_idx), _BAND):
+        idx = hit_idx[s:s + _BAND]
+        if spec.combine == "normalised":
             out[idx] = normalised(sums[idx].T).T
-    elif spec.combine == "majority":  # the winning label, already chosen per texel
-        out[hit_idx] = sums[hit_idx]
-    else:  # mean
-        out[hit_idx] = sums[hit_idx] / hits[hit_idx, None]
+        elif spec.combine == "majority":  # the winning label, already chosen per texel
+            out[idx] = sums[idx]
+        else:  # mean
+            out[idx] = sums[idx] / hits[idx, None]
     return out
 
 

@@ -60,10 +60,6 @@ def _read(path: Path, progress=None):
     ext = path.suffix.lower()
     if ext not in SUPPORTED:
         raise InputError(f"{path}: unsupported mesh format '{ext}' (use {', '.join(SUPPORTED)})")
-    if ext in (".gltf", ".glb"):
-        return _gltf_scene(path)
-    if ext == ".stl":
-        _check_binary_stl(path)
     if ext == ".obj":  # large sculpts: trimesh's OBJ reader is ~10x slower (see obj_fast)
         from .obj_fast import load_obj_mesh
 
@@ -72,6 +68,10 @@ def _read(path: Path, progress=None):
         from .ply_check import check_ply_size
 
         check_ply_size(path)
+    if ext in (".gltf", ".glb"):
+        return _gltf_scene(path)
+    if ext == ".stl":
+        _check_binary_stl(path)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

@@ -52,9 +52,6 @@ def output_files(out_dir, stem: str, maps, file_format: str = "png") -> dict:
     return files
 
 
-_BAND_ROWS_TEXELS = 1 << 20  # texels converted per step (see map_image)
-
-
 def map_suffix(name: str, file_format: str = "png") -> str:
     """The map's file suffix: ``.exr`` for maps with float values under ``--format exr``, else its PNG's."""
     if file_format == "exr" and MAPS[name].exr is not None:
@@ -62,15 +59,25 @@ def map_suffix(name: str, file_format: str = "png") -> str:
     return FILE_SUFFIX[name]
 
 
+_BAND_TEXELS = 1 << 20  # texels turned into PNG samples per step
+
+
 def map_image(result, name: str, convention: str | None = None) -> tuple:
-    """(the map quantised as PNG writes it, bit depth, text chunks), a band of rows at a time:
-    no full-size float temporaries (three of them at 8192^2 were 2.4 GB)."""
-    m = result.maps[name]
-    image = MAPS[name].image
-    rows = max(1, _BAND_ROWS_TEXELS // max(1, m.shape[1]))
-    bands = [image(result, m[y:y + rows], convention) for y in range(0, m.shape[0], rows)]
-    bits, text = bands[0][1], bands[0][2]
-    return np.concatenate([quantise(np.asarray(b[0]), bits) for b in bands]), bits, text
+    """(PNG samples as uint8 / uint16, bit depth, text chunks) of one map as it is written.
+
+    The map's image function runs on a band of rows at a time and each band is quantised at
+    once: no full-size float temporaries (at 8192^2 three of them were 2.4 GB per vector map).
+    """
+    m, image = result.maps[name], MAPS[name].image
+    rows = max(1, _BAND_TEXELS // max(1, m.shape[1]))
+    out = bits = text = None
+    for y in range(0, m.shape[0], rows):
+        img, bits, text = image(result, m[y:y + rows], convention)
+        samples = quantise(img, bits)
+        if out is None:
+            out = np.empty(m.shape[:2] + samples.shape[2:], dtype=samples.dtype)
+        out[y:y + rows] = samples
+    return out, bits, text
 
 
 def height_image(height: np.ndarray, lo: float, hi: float) -> tuple:
