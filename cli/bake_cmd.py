@@ -26,6 +26,9 @@ def add_bake_options(p) -> None:
                    help="UV-unwrap LOW with xatlas: auto (when it has no UVs, default), always, never")
     p.add_argument("--ray-normals", choices=("averaged", "mesh"), default="averaged",
                    help="ray directions: normals averaged over vertices sharing a position (default) or as is")
+    p.add_argument("--tangents", choices=("mikktspace", "lengyel"), default="mikktspace",
+                   help="tangent frames the map is encoded in: mikktspace (default; what Blender, Unity and "
+                        "Unreal recompute) or lengyel (meshbake's own, for viewers that read the GLB TANGENT)")
     p.add_argument("--keep-backfaces", action="store_true", help="accept hits on back faces of HIGH")
     p.add_argument("--threads", type=int, default=None, metavar="N", help="threads (default: all cores)")
 
@@ -34,7 +37,7 @@ def bake_kwargs(args) -> dict:
     return dict(size=args.size, samples=args.samples, maps=args.maps, ray_distance=args.ray_distance,
                 cage=args.cage, padding=args.padding, normal_convention=args.normal_convention,
                 bit_depth=args.bit_depth, unwrap=args.unwrap, threads=args.threads,
-                ray_normals=args.ray_normals, keep_backfaces=args.keep_backfaces)
+                ray_normals=args.ray_normals, keep_backfaces=args.keep_backfaces, tangents=args.tangents)
 
 
 def add_parser(sub) -> None:

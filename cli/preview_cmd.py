@@ -48,6 +48,9 @@ def add_parser(sub) -> None:
     p.add_argument("--height-scale", type=float, metavar="S",
                    help="object units per unit of height value (default: the map's max - min, else "
                         "Welsh's 0.04 in texture units)")
+    p.add_argument("--tangents", choices=("mikktspace", "lengyel"), default=None,
+                   help="recompute tangents this way, ignoring a GLB's TANGENT as Blender, Unity and Unreal do "
+                        "(default: the GLB's TANGENT when it has one, else mikktspace)")
     add_common(p)
     p.set_defaults(run=run)
 
@@ -63,7 +66,8 @@ def run(args) -> int:
         raise UsageError("give either --out or --window, not both")
     size = parse_size(args.size)
     kwargs = dict(mode=args.mode, normal_map=args.normal_map, height_map=args.height_map, albedo=args.albedo,
-                  eye=args.eye, target=args.target, up=args.up, light=args.light, height_scale=args.height_scale)
+                  eye=args.eye, target=args.target, up=args.up, light=args.light, height_scale=args.height_scale,
+                  tangents=args.tangents)
     if args.window:
         from meshbake.preview.window import run_window
 

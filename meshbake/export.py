@@ -20,10 +20,10 @@ def write_mesh(path, mesh) -> Path:
     ext = path.suffix.lower()
     if ext == ".glb":
         from .gltf import encode_glb
-        from .tangent_space import tangents
+        from .tangent_space import split_tangent_space
 
-        uv = mesh.visual.uv
-        data = encode_glb(mesh.vertices, mesh.vertex_normals, uv, tangents(mesh), mesh.faces)
+        mesh, _, frames = split_tangent_space(mesh)  # MikkTSpace, split where a vertex needs two frames
+        data = encode_glb(mesh.vertices, mesh.vertex_normals, mesh.visual.uv, frames, mesh.faces)
     elif ext == ".ply":
         data = mesh.export(file_type="ply", encoding="binary")
     elif ext == ".obj":

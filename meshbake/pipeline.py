@@ -5,6 +5,11 @@ Contract
   paths or trimesh meshes. Nothing is written until ``BakeResult.save``.
 - Maps (``maps=``): "normal" (tangent space), "object_normal", "height",
   "misses" (a debug mask of chart texels whose rays all missed).
+- Tangents (``tangents=``): "mikktspace" (default; what Blender, Unity and
+  Unreal recompute, so the map decodes right there) or "lengyel"; the low is
+  split where a vertex needs two frames (``tangent_space.split_tangent_space``).
+  The tangent-space map is encoded in the frame viewers rebuild per pixel:
+  N and T interpolated (not normalised), B = w * cross(N, T).
   ``BakeResult.maps`` holds them as float arrays, row 0 = top of the image:
   normal and object_normal (H, W, 3) unit vectors (normal in the OpenGL
   convention, +y = +B), height (H, W) in object units, misses (H, W) 0/1.
@@ -36,7 +41,8 @@ from .raster import VALID_SAMPLES, UVRasteriser
 from .raycast import HighScene, default_threads
 from .rays import RAY_NORMAL_MODES, RaySetup, auto_ray_distance, heights
 from .rays import ray_normals as low_ray_normals  # bake() has a ray_normals option
-from .tangent_space import split_handedness, tangents
+from .tangent_space import METHODS as TANGENT_METHODS
+from .tangent_space import split_tangent_space
 from .uv_unwrap import UNWRAP_MODES, has_uvs, needs_unwrap, unwrap
 
 MAP_NAMES = ("normal", "object_normal", "height", "misses")
@@ -58,6 +64,7 @@ class BakeSettings:
     ray_normals: str = "averaged"
     keep_backfaces: bool = False
     unwrap_timeout: float = 300.0
+    tangents: str = "mikktspace"
 
     def as_dict(self) -> dict:
         d = dict(self.__dict__)
@@ -114,6 +121,8 @@ def make_settings(**kw) -> BakeSettings:
         raise UsageError(f"unwrap must be auto, always or never, got {s.unwrap!r}")
     if s.ray_normals not in RAY_NORMAL_MODES:
         raise UsageError(f"ray normals must be averaged or mesh, got {s.ray_normals!r}")
+    if s.tangents not in TANGENT_METHODS:
+        raise UsageError(f"tangents must be mikktspace or lengyel, got {s.tangents!r}")
     if s.ray_distance is not None and not (np.isfinite(s.ray_distance) and s.ray_distance > 0):
         raise UsageError(f"ray distance must be a positive number, got {s.ray_distance}")
     if s.threads is not None and s.threads < 1:
@@ -197,9 +206,7 @@ def _prepare_low(low, settings, timer):
         raise InputError(f"{name}: has no UVs and unwrap is 'never' (add UVs, or use --unwrap auto)")
     timer.t.setdefault("unwrap", 0.0)
     with timer.stage("tangents"):
-        low, vertex_map = split_handedness(low)
-        frames = tangents(low)
-    return low, vertex_map, frames
+        return split_tangent_space(low, settings.tangents)
 
 
 class _BandBaker:
@@ -210,7 +217,7 @@ class _BandBaker:
         faces = np.asarray(low.faces)
         self.scene, self.rays, self.rasteriser = scene, rays, rasteriser
         self.settings, self.acc, self.timer = settings, acc, timer
-        # After split_handedness every vertex of a face has the face's handedness.
+        # After the split every vertex of a (non-degenerate) face has the face's handedness.
         self.face_w = np.where(frames[faces, 3].sum(axis=1) < 0, -1.0, 1.0).astype(np.float32)
         self.counts = {"rays": 0, "second_try": 0, "hits": 0, "samples": 0, "overlap": 0}
         self._lock = threading.Lock()  # bands finish on several threads; += is not atomic
@@ -273,12 +280,13 @@ def _load_inputs(high, low, cage, timer, warn):
 
 def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_distance=None, cage=None,
          padding=16, normal_convention="opengl", bit_depth=8, unwrap="auto", threads=None,
-         ray_normals="averaged", keep_backfaces=False, progress=None, unwrap_timeout=300.0) -> BakeResult:
+         ray_normals="averaged", keep_backfaces=False, progress=None, unwrap_timeout=300.0,
+         tangents="mikktspace") -> BakeResult:
     """Bake maps from ``high`` onto ``low``; see the module contract."""
     settings = make_settings(size=size, samples=samples, maps=maps, ray_distance=ray_distance, padding=padding,
                              normal_convention=normal_convention, bit_depth=bit_depth, unwrap=unwrap,
                              threads=threads, ray_normals=ray_normals, keep_backfaces=keep_backfaces,
-                             unwrap_timeout=unwrap_timeout)
+                             unwrap_timeout=unwrap_timeout, tangents=tangents)
     _check_memory(settings)
     start = time.perf_counter()
     timer, warn = _Timer(), []

@@ -1,10 +1,23 @@
-"""Per-vertex tangent frames (Lengyel, "Computing Tangent Space Basis Vectors
-for an Arbitrary Mesh", 2001).
+"""Per-vertex tangent frames of a mesh: MikkTSpace (default) or Lengyel.
 
 Contract
 - In: a mesh with per-vertex positions, normals and UVs (OBJ convention: v runs
   up, so v = 1 is the top row of the image).
-- Out: ``tangents(mesh) -> (V, 4) float64``: xyz is the unit tangent, the
+- ``METHODS``: "mikktspace" (``meshbake.mikktspace``, the tangents Blender,
+  Unity and Unreal recompute) or "lengyel" (below, meshbake's original one).
+- ``split_tangent_space(mesh, method) -> (new_mesh, vertex_map, frames)``: the
+  mesh with vertices duplicated where one vertex needs two frames, and its
+  (V', 4) frames; ``new.vertices == mesh.vertices[vertex_map]``, positions,
+  normals and UVs copied exactly. MikkTSpace gives frames per corner: a
+  vertex is split wherever two of its corners got different tangents or
+  signs. Lengyel: ``split_handedness`` then ``tangents``. The bake uses this.
+- ``tangents(mesh, method="mikktspace") -> (V, 4)``: per vertex, no split; a
+  vertex whose MikkTSpace corners differ takes its first corner's frame (use
+  ``split_tangent_space`` for exact frames). A MikkTSpace tangent of zero
+  length (no usable triangle around a vertex) becomes the fallback below.
+
+Lengyel ("Computing Tangent Space Basis Vectors for an Arbitrary Mesh", 2001)
+- ``tangents(mesh, "lengyel") -> (V, 4) float64``: xyz is the unit tangent, the
   direction of increasing u, made orthogonal to the vertex normal by
   Gram-Schmidt; w = +1 or -1 is the handedness, chosen so that
   ``B = w * cross(N, T)`` points along increasing v (toward the top of the
@@ -26,6 +39,7 @@ import trimesh
 
 from .interp import scatter_sum
 
+METHODS = ("mikktspace", "lengyel")
 _DET_EPS = 1e-20
 
 
@@ -93,9 +107,79 @@ def tangent_frames(positions, normals, uv, faces) -> np.ndarray:
     return np.column_stack([t, w])
 
 
-def tangents(mesh: trimesh.Trimesh) -> np.ndarray:
-    """Per-vertex TANGENT (V, 4) of a mesh with UVs and vertex normals."""
-    return tangent_frames(mesh.vertices, mesh.vertex_normals, _uv_of(mesh), mesh.faces)
+def check_method(method: str) -> str:
+    if method not in METHODS:
+        raise ValueError(f"tangents must be {' or '.join(METHODS)}, got {method!r}")
+    return method
+
+
+def tangents(mesh: trimesh.Trimesh, method: str = "mikktspace") -> np.ndarray:
+    """Per-vertex TANGENT (V, 4) of a mesh with UVs and vertex normals (see the contract)."""
+    if check_method(method) == "lengyel":
+        return tangent_frames(mesh.vertices, mesh.vertex_normals, _uv_of(mesh), mesh.faces)
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    corner = mikktspace_corners(mesh)
+    first = np.full(len(mesh.vertices), -1)
+    first[faces.reshape(-1)[::-1]] = np.arange(faces.size)[::-1]  # the last write wins: the first corner
+    return _vertex_frames(corner, first, np.asarray(mesh.vertex_normals, dtype=np.float64))
+
+
+def mikktspace_corners(mesh: trimesh.Trimesh) -> np.ndarray:
+    """(3F, 4) MikkTSpace frames of the mesh's face corners."""
+    from .mikktspace import corner_tangents
+
+    corners = np.asarray(mesh.faces, dtype=np.int64).reshape(-1)
+    return corner_tangents(np.asarray(mesh.vertices)[corners], np.asarray(mesh.vertex_normals)[corners],
+                           _uv_of(mesh)[corners])
+
+
+def _vertex_frames(corner_frames, source, normals):
+    """Per vertex the frame of corner ``source`` (-1: no corner, or a zero tangent -> the fallback)."""
+    frames = np.column_stack([fallback_tangent(normals), np.ones(len(normals))])
+    has = source >= 0
+    frames[has] = corner_frames[source[has]]
+    bad = ~(np.linalg.norm(frames[:, :3], axis=1) > 0)
+    if bad.any():
+        frames[bad, :3] = fallback_tangent(normals[bad])
+    return frames
+
+
+def split_tangent_space(mesh: trimesh.Trimesh, method: str = "mikktspace"):
+    """(new_mesh, vertex_map, frames): one frame per vertex, splitting vertices that need two."""
+    if check_method(method) == "lengyel":
+        new, vertex_map = split_handedness(mesh)
+        return new, vertex_map, tangents(new, "lengyel")
+    from .mikktspace import first_equal
+
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    n_vertices = len(mesh.vertices)
+    corner_frames = mikktspace_corners(mesh) + 0.0  # + 0 folds -0 into +0 for the bitwise keys
+    vertex = faces.reshape(-1)
+    same = first_equal(np.column_stack([vertex, corner_frames.view(np.int64)]))
+    # Each (vertex, frame) class is one output vertex: the class of a vertex's first corner keeps
+    # the vertex's index, the others are appended in corner order.
+    first = np.full(n_vertices, -1)
+    first[vertex[::-1]] = np.arange(len(vertex))[::-1]
+    leader = np.flatnonzero(same == np.arange(len(vertex)))
+    extra = leader[first[vertex[leader]] != leader]
+    index = np.empty(len(vertex), dtype=np.int64)
+    index[first[first >= 0]] = np.flatnonzero(first >= 0)
+    index[extra] = n_vertices + np.arange(len(extra))
+    vertex_map = np.concatenate([np.arange(n_vertices), vertex[extra]])
+    new = _copy_vertices(mesh, vertex_map, index[same].reshape(faces.shape))
+    source = np.concatenate([first, extra])
+    return new, vertex_map, _vertex_frames(corner_frames, source, np.asarray(new.vertex_normals, dtype=np.float64))
+
+
+def _copy_vertices(mesh, vertex_map, faces):
+    """A mesh on ``mesh.vertices[vertex_map]`` (normals and UVs copied exactly) with ``faces``."""
+    normals = np.asarray(mesh.vertex_normals)[vertex_map]
+    new = trimesh.Trimesh(vertices=np.asarray(mesh.vertices)[vertex_map], faces=faces,
+                          visual=trimesh.visual.TextureVisuals(uv=_uv_of(mesh)[vertex_map]),
+                          process=False, validate=False)
+    new.vertex_normals = normals
+    new.metadata.update(mesh.metadata)
+    return new
 
 
 def split_handedness(mesh: trimesh.Trimesh):
@@ -119,10 +203,4 @@ def split_handedness(mesh: trimesh.Trimesh):
         faces = faces.copy()
         faces[clash] = new_index[faces[clash]]
         vertex_map = np.concatenate([vertex_map, old])
-    normals = np.asarray(mesh.vertex_normals)[vertex_map]
-    new = trimesh.Trimesh(vertices=np.asarray(mesh.vertices)[vertex_map], faces=faces,
-                          visual=trimesh.visual.TextureVisuals(uv=uv[vertex_map]),
-                          process=False, validate=False)
-    new.vertex_normals = normals
-    new.metadata.update(mesh.metadata)
-    return new, vertex_map
+    return _copy_vertices(mesh, vertex_map, faces), vertex_map

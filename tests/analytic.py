@@ -75,6 +75,18 @@ def decode_rgb(rgb, convention="opengl"):
     return unit(v)
 
 
+def swirled_grid(n=4, twist=2.0):
+    """Flat grid whose UVs are rotated about the centre by twist * r^2: every vertex by a
+    different angle (no UV fold at these settings), so the interpolated T is far from unit."""
+    t = np.linspace(0, 1, n)
+    X, Y = np.meshgrid(t, t)
+    xy = np.column_stack([X.ravel() - 0.5, Y.ravel() - 0.5])
+    angle = twist * np.sum(xy ** 2, axis=1)
+    c, s = np.cos(angle), np.sin(angle)
+    uv = 0.5 + 0.68 * np.column_stack([c * xy[:, 0] - s * xy[:, 1], s * xy[:, 0] + c * xy[:, 1]])
+    return flat_grid(n, uv=uv)
+
+
 def smooth_sphere(subdivisions=6, radius=1.0):
     s = trimesh.creation.icosphere(subdivisions=subdivisions, radius=radius)
     return trimesh.Trimesh(s.vertices, s.faces, vertex_normals=unit(s.vertices), process=False)
@@ -88,6 +100,19 @@ def glb_texel_frames(glb, width, height):
     uv = glb["TEXCOORD_0"].astype(np.float64).copy()
     uv[:, 1] = 1.0 - uv[:, 1]  # glTF t runs down; back to v up
     faces = glb["indices"]
+    idx, owner, b = texel_owners(uv, faces, width, height)
+    fv = faces[owner]
+
+    def interp(a):
+        return np.einsum("nk,nkc->nc", b, a.astype(np.float64)[fv])
+
+    w = glb["TANGENT"][fv[:, 0], 3].astype(np.float64)
+    return (idx // width, idx % width, interp(glb["POSITION"]), interp(glb["NORMAL"]),
+            interp(glb["TANGENT"][:, :3]), w)
+
+
+def texel_owners(uv, faces, width, height):
+    """(flat texel index, owning face, barycentrics) of each texel centre inside a UV triangle."""
     U, V = texel_uv(width, height)
     pts = np.column_stack([U.ravel(), V.ravel()])
     owner = np.full(len(pts), -1)
@@ -106,15 +131,7 @@ def glb_texel_frames(glb, width, height):
         owner[cand[inside]] = f
         bary[cand[inside]] = b[inside]
     idx = np.flatnonzero(owner >= 0)
-    fv = faces[owner[idx]]
-    b = bary[idx]
-
-    def interp(a):
-        return np.einsum("nk,nkc->nc", b, a.astype(np.float64)[fv])
-
-    w = glb["TANGENT"][fv[:, 0], 3].astype(np.float64)
-    return (idx // width, idx % width, interp(glb["POSITION"]), interp(glb["NORMAL"]),
-            interp(glb["TANGENT"][:, :3]), w)
+    return idx, owner[idx], bary[idx]
 
 
 def decode_tangent_space(ts, N, T, w):

@@ -11,7 +11,7 @@ from meshbake.pngio import read_png
 
 from analytic import (angle_deg, bumps, decode_baked, decode_rgb, decode_tangent_space, field_normal, flat_grid,
                       glb_texel_frames,
-                      heightfield_mesh, smooth_sphere, texel_uv, unit)
+                      heightfield_mesh, smooth_sphere, swirled_grid, texel_uv, unit)
 
 SIZE = 256
 
@@ -53,20 +53,9 @@ def info_text(path, key):
     return read_png(path)[1]["text"][f"meshbake:height_{key}"]
 
 
-def swirled_grid(n=4, twist=2.0):
-    """Flat grid whose UVs are rotated about the centre by twist * r^2: every vertex by a
-    different angle (no UV fold at these settings), so the interpolated T is far from unit."""
-    t = np.linspace(0, 1, n)
-    X, Y = np.meshgrid(t, t)
-    xy = np.column_stack([X.ravel() - 0.5, Y.ravel() - 0.5])
-    angle = twist * np.sum(xy ** 2, axis=1)
-    c, s = np.cos(angle), np.sin(angle)
-    uv = 0.5 + 0.68 * np.column_stack([c * xy[:, 0] - s * xy[:, 1], s * xy[:, 0] + c * xy[:, 1]])
-    return flat_grid(n, uv=uv)
-
-
 def test_rotated_uvs_decode_through_glb(high_field, tmp_path):
-    result = meshbake.bake(high_field, swirled_grid(), size=SIZE, samples=4, maps=("normal",))
+    # Lengyel: the last check's figure is its own (test_mikktspace has the MikkTSpace round trip).
+    result = meshbake.bake(high_field, swirled_grid(), size=SIZE, samples=4, maps=("normal",), tangents="lengyel")
     files = result.save(tmp_path, stem="rot")
     P, N, T, w, _, _, decoded = decode_baked(files["glb"], files["normal"], SIZE)
     truth = field_normal(bumps, P)

@@ -3,6 +3,7 @@
 from pathlib import Path
 
 import numpy as np
+import pytest
 import trimesh
 
 import meshbake
@@ -40,7 +41,8 @@ def test_mirrored_uvs_have_negative_handedness():
     assert np.allclose(b, [0, 1, 0])
 
 
-def test_sphere_tangents_match_longitude_derivative():
+@pytest.mark.parametrize("method, exact", [("lengyel", 1e-9), ("mikktspace", 1e-6)])  # MikkTSpace: float32
+def test_sphere_tangents_match_longitude_derivative(method, exact):
     # A UV sphere with u = longitude / 2 pi: the tangent is d/d(longitude), exactly known.
     s = trimesh.creation.uv_sphere(radius=1.0, count=[32, 64])
     v = s.vertices
@@ -53,13 +55,13 @@ def test_sphere_tangents_match_longitude_derivative():
     keep = np.ptp(uv[faces, 0], axis=1) < 0.5
     mesh = trimesh.Trimesh(v, faces[keep], vertex_normals=unit(v), process=False,
                            visual=trimesh.visual.TextureVisuals(uv=uv))
-    t = meshbake.tangents(mesh)
+    t = meshbake.tangents(mesh, method)
     interior = (np.abs(v[:, 2]) < 0.9) & (u > 0.05) & (u < 0.95)
     expected = unit(np.column_stack([-v[interior, 1], v[interior, 0], np.zeros(interior.sum())]))
     cosang = np.sum(t[interior, :3] * expected, axis=1)
     assert cosang.min() > np.cos(np.radians(1.0))
     assert np.all(t[interior, 3] == 1)
-    assert np.allclose(np.sum(t[:, :3] * unit(v), axis=1), 0, atol=1e-9)  # orthogonal to N
+    assert np.allclose(np.sum(t[:, :3] * unit(v), axis=1), 0, atol=exact)  # orthogonal to N
 
 
 def test_degenerate_uvs_give_a_frame_not_nan():

@@ -5,7 +5,7 @@ Contract
   keyword arguments of ``meshbake.bake`` (``ray_distance``) or like the
   command-line flags (``ray-distance``): size, samples, maps, ray_distance,
   padding, normal_convention, bit_depth, unwrap, threads, ray_normals,
-  keep_backfaces, unwrap_timeout. ``maps`` is a list or a comma string,
+  keep_backfaces, unwrap_timeout, tangents. ``maps`` is a list or a comma string,
   ``size`` an integer, "WxH" or [W, H].
 - The root file (``ASSETS/meshbake.toml``, or ``config=`` instead of it) may
   also have a ``[discover]`` table: ``high``, ``low`` and ``cage`` patterns,
@@ -46,7 +46,8 @@ _TYPES = {"size": ((int, str, list), "an integer, \"WxH\" or [W, H]"),
           "ray_distance": (_NUMBER, "a number"), "padding": (int, "an integer"),
           "normal_convention": (str, "a string"), "bit_depth": (int, "an integer"),
           "unwrap": (str, "a string"), "threads": (int, "an integer"), "ray_normals": (str, "a string"),
-          "keep_backfaces": (bool, "true or false"), "unwrap_timeout": (_NUMBER, "a number")}
+          "keep_backfaces": (bool, "true or false"), "unwrap_timeout": (_NUMBER, "a number"),
+          "tangents": (str, "a string")}
 assert set(_TYPES) == set(OPTION_NAMES), "BakeSettings changed: update meshbake.batch.config._TYPES"
 
 

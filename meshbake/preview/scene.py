@@ -4,10 +4,12 @@ Contract
 - ``prepare(mesh, normal_map=None, height_map=None, albedo=None, tangents=None,
   height_range=None, height_scale=None) -> Scene``. ``mesh`` is a path or a
   trimesh mesh (loaded with ``meshbake.load_mesh``, exact UVs and normals).
-- Tangents: ``tangents`` (V, 4) when given; else the GLB's TANGENT (read with
+- Tangents: ``tangents`` (V, 4) when given; a method name ("mikktspace" or
+  "lengyel") recomputes them that way, ignoring any TANGENT in the file (as
+  Blender, Unity and Unreal do); else (None) the GLB's TANGENT (read with
   ``meshbake.gltf.read_glb``, which trimesh's loader drops) when the file has
-  one for the same vertices; else ``meshbake.tangents`` after
-  ``split_handedness``, i.e. exactly the frames the bake uses.
+  one for the same vertices; else MikkTSpace. Recomputed frames come from
+  ``split_tangent_space``, i.e. exactly the frames the bake uses.
 - Maps are ``(H, W[, C])`` arrays in [0, 1] with row 0 = top of the image
   (v = 1), or paths read with ``meshbake.pngio``. A GLB's embedded normal
   texture stands in when no normal map is given.
@@ -129,16 +131,21 @@ def prepare(mesh, normal_map=None, height_map=None, albedo=None, tangents=None, 
     frames, embedded = None, None
     if _is_path(source) and os.fspath(source).lower().endswith((".glb", ".gltf")):
         frames, embedded = _glb_extras(source, mesh)
-    if tangents is not None:
+    method = "mikktspace"
+    if isinstance(tangents, str):
+        method, frames = tangents, None
+    elif tangents is not None:
         frames = np.asarray(tangents, dtype=np.float64)
         if frames.shape != (len(mesh.vertices), 4):
             raise UsageError(f"tangents must be ({len(mesh.vertices)}, 4), got {frames.shape}")
     if uv is not None and frames is None and want_frames:  # phong alone needs no frames: skip the cost
-        from ..tangent_space import split_handedness, tangents as lengyel
+        from ..tangent_space import check_method, split_tangent_space
 
-        mesh, _ = split_handedness(mesh)
+        try:
+            mesh, _, frames = split_tangent_space(mesh, check_method(method))
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
         uv = np.asarray(mesh.visual.uv, dtype=np.float64)
-        frames = lengyel(mesh)
     scene = Scene(name=name, positions=np.asarray(mesh.vertices, dtype=np.float64),
                   normals=np.asarray(mesh.vertex_normals, dtype=np.float64),
                   faces=np.asarray(mesh.faces, dtype=np.int64), uv=uv, tangents=frames)

@@ -1,0 +1,211 @@
+"""MikkTSpace tangents against Blender's, its rules on hand-made cases, and bakes decoded as an engine would."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+import meshbake
+from meshbake.gltf import read_glb
+from meshbake.mikktspace import corner_tangents
+from meshbake.pngio import read_png
+from meshbake.tangent_space import split_handedness, split_tangent_space, tangent_frames
+
+from analytic import (decode_rgb, decode_tangent_space, flat_grid, heightfield_mesh, swirled_grid, texel_owners,
+                      unit)
+
+DATA = Path(__file__).parent / "data" / "mikktspace"
+ASSETS = Path(__file__).resolve().parent.parent / "data"
+BLENDER = sorted(p.stem.replace("_mikktspace", "") for p in DATA.glob("*_mikktspace.npz"))
+
+
+def angle(a, b):
+    """Degrees between rows, accurate for tiny angles (atan2, not acos)."""
+    return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1)))
+
+
+def test_all_six_blender_meshes_are_here():
+    assert BLENDER == ["NormalTangentMirrorTest", "NormalTangentTest", "hard_cube", "spot", "swirl_grid",
+                       "uv_sphere"]
+
+
+@pytest.mark.parametrize("name", BLENDER)
+def test_matches_blender(name):
+    d = np.load(DATA / f"{name}_mikktspace.npz")
+    got = corner_tangents(d["position"], d["normal"], d["uv"])
+    uv = d["uv"].astype(np.float64)
+    e1, e2 = uv[1::3] - uv[0::3], uv[2::3] - uv[0::3]
+    healthy = np.repeat(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] != 0, 3)
+    err = angle(got[healthy, :3], d["tangent"][healthy].astype(np.float64))
+    assert err.mean() <= 0.01 and err.max() <= 0.1, (err.mean(), err.max())
+    assert np.array_equal(got[:, 3], d["sign"].astype(np.float64))
+
+
+def test_lengyel_is_not_what_blender_computes():
+    # The comparison above can fail: meshbake's per-vertex Lengyel frames miss it on spot.
+    d = np.load(DATA / "spot_mikktspace.npz")
+    n = len(d["position"])
+    lengyel = tangent_frames(d["position"], d["normal"], d["uv"], np.arange(n).reshape(-1, 3))
+    assert angle(lengyel[:, :3], d["tangent"].astype(np.float64)).mean() > 0.1
+
+
+def corners(positions, uv, faces, normal=(0.0, 0.0, 1.0)):
+    """Per-corner arrays of a triangle list (normals all ``normal``)."""
+    c = np.asarray(faces).reshape(-1)
+    p, t = np.asarray(positions, float)[c], np.asarray(uv, float)[c]
+    return p, np.tile(normal, (len(c), 1)), t
+
+
+# A fan of four triangles around the centre vertex 0 of a unit square.
+FAN_P = [[0.5, 0.5, 0], [0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]
+FAN_F = [[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 1]]
+
+
+def test_fan_tangent_is_the_angle_weighted_mean():
+    # Corner angles 60, 90, 100 and 110 degrees at the centre and a UV map bent differently on
+    # each triangle: the centre's tangent is sum(angle_k * unit(dP/du_k)), normalised.
+    at = np.radians([0, 60, 150, 250])
+    ring = np.column_stack([np.cos(at), np.sin(at), np.zeros(4)])
+    positions = np.vstack([[0, 0, 0], ring])
+    uv_at, uv_r = np.radians([0, 80, 200, 260]), np.array([0.4, 0.15, 0.4, 0.2])
+    uv = np.vstack([[0.5, 0.5], 0.5 + uv_r[:, None] * np.column_stack([np.cos(uv_at), np.sin(uv_at)])])
+    faces = [[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 1]]
+    got = corner_tangents(*corners(positions, uv, faces))
+    dpdu = []
+    for f in faces:  # [dP/du dP/dv] = [e1 e2] [d1 d2]^-1, solved here directly
+        e = (positions[f[1:]] - positions[f[0]]).T
+        d = (uv[f[1:]] - uv[f[0]]).T
+        dpdu.append(unit((e @ np.linalg.inv(d))[:, 0]))
+    weights = np.radians([60, 90, 100, 110])
+    expected = unit(np.sum(weights[:, None] * np.array(dpdu), axis=0))
+    assert np.all(got[0::3, 3] == 1)
+    assert angle(got[0::3, :3], expected).max() < 0.01
+    assert angle(unit(np.mean(dpdu, axis=0)), expected) > 1.0  # the weights matter here
+
+
+def test_orientation_splits_a_vertex_into_groups():
+    # A mirror seam down the middle of a grid (UVs continuous across it): at the seam vertices
+    # the corners left of it form one group (+1, T = +x), those right of it another (-1, T = -x).
+    mesh = flat_grid(5)
+    x, y = mesh.vertices[:, 0], mesh.vertices[:, 1]
+    mesh = flat_grid(5, uv=np.column_stack([np.where(x <= 0.5, x, 1.0 - x), y]))
+    c = mesh.faces.reshape(-1)
+    got = corner_tangents(mesh.vertices[c], mesh.vertex_normals[c], mesh.visual.uv[c])
+    right = np.repeat(mesh.vertices[mesh.faces].mean(axis=1)[:, 0] > 0.5, 3)
+    assert np.all(got[right, 3] == -1) and np.all(got[~right, 3] == 1)
+    assert np.allclose(got[right, :3], [-1, 0, 0]) and np.allclose(got[~right, :3], [1, 0, 0])
+
+
+def test_degenerate_uv_triangle_joins_the_first_group_that_reaches_it():
+    # Triangle 1 has no UV area (it groups with anything); triangle 0 preserves orientation,
+    # 2 and 3 mirror it. At the centre, 1 joins the group of whichever comes first in corner order.
+    uv = np.array([[0, 0], [0, -1], [1, 0], [2, 0], [1, -1]], dtype=float)
+    p, n, t = corners(FAN_P, uv, FAN_F)
+    got = corner_tangents(p, n, t)
+    assert list(got[0::3, 3]) == [1, 1, -1, -1]
+    assert np.array_equal(got[3], got[0])  # triangle 0 came first
+    order = [2, 3, 0, 1]  # now the mirrored triangle 2 comes first; triangle 1 is last
+    got = corner_tangents(*(a.reshape(4, 3, -1)[order].reshape(12, -1) for a in (p, n, t)))
+    assert list(got[0::3, 3]) == [-1, -1, 1, -1]
+    assert np.array_equal(got[9], got[0])
+
+
+def test_unreachable_and_degenerate_triangles_get_the_reference_defaults():
+    # All UVs zero: no triangle is good, nothing forms a group: T = (1, 0, 0), sign -1.
+    p, n, t = corners(FAN_P, np.zeros((5, 2)), FAN_F)
+    got = corner_tangents(p, n, t)
+    assert np.array_equal(got, np.tile([1.0, 0, 0, -1], (12, 1)))
+    # A triangle with two equal positions copies the frame of the vertex's first healthy corner.
+    faces = FAN_F + [[0, 1, 1]]
+    uv = np.array(FAN_P)[:, :2]
+    p, n, t = corners(FAN_P, uv, faces)
+    got = corner_tangents(p, n, t)
+    assert np.array_equal(got[12], got[0]) and np.array_equal(got[13], got[1])
+
+
+def test_split_tangent_space_splits_only_where_corners_differ():
+    # The mirror seam again: the 5 seam vertices need two frames each.
+    mesh = flat_grid(5)
+    x, y = mesh.vertices[:, 0], mesh.vertices[:, 1]
+    mesh = flat_grid(5, uv=np.column_stack([np.where(x <= 0.5, x, 1.0 - x), y]))
+    new, vmap, frames = split_tangent_space(mesh)
+    assert len(new.vertices) == len(mesh.vertices) + 5
+    for a, b in ((new.vertices, mesh.vertices), (new.vertex_normals, mesh.vertex_normals),
+                 (new.visual.uv, mesh.visual.uv)):
+        assert np.array_equal(a, np.asarray(b)[vmap])
+    corner = corner_tangents(new.vertices[new.faces.reshape(-1)], new.vertex_normals[new.faces.reshape(-1)],
+                             new.visual.uv[new.faces.reshape(-1)])
+    assert np.array_equal(frames[new.faces.reshape(-1)], corner)  # each vertex carries its corners' frame
+    plain, _, _ = split_tangent_space(flat_grid(5))
+    assert len(plain.vertices) == 25
+
+
+def test_lengyel_option_is_the_old_method_exactly():
+    mesh = swirled_grid(6)
+    new, vmap, frames = split_tangent_space(mesh, "lengyel")
+    old, old_map = split_handedness(mesh)
+    assert np.array_equal(vmap, old_map) and np.array_equal(new.faces, old.faces)
+    assert np.array_equal(frames, tangent_frames(old.vertices, old.vertex_normals, old.visual.uv, old.faces))
+    with pytest.raises(ValueError, match="mikktspace or lengyel"):
+        meshbake.tangents(mesh, method="mikk")
+    with pytest.raises(meshbake.UsageError, match="mikktspace or lengyel"):
+        meshbake.bake(mesh, mesh, size=16, tangents="blender")
+
+
+# --- bakes decoded with MikkTSpace recomputed from the GLB, as Blender, Unity and Unreal do ---
+
+def engine_decode(glb_path, normal_png, size, margin=1.0):
+    """Decode a baked map at the texel centres at least ``margin`` texels inside a UV triangle, with
+    tangents recomputed from the GLB's positions, normals and UVs (its TANGENT is not read)."""
+    g = read_glb(glb_path)
+    faces = g["indices"]
+    uv = g["TEXCOORD_0"].astype(np.float64)
+    uv[:, 1] = 1.0 - uv[:, 1]
+    c = faces.reshape(-1)
+    frames = corner_tangents(g["POSITION"][c], g["NORMAL"][c], uv[c]).reshape(-1, 3, 4)
+    idx, owner, b = texel_owners(uv, faces, size, size)
+    # Distance to the nearest edge in texels: b_k * (2 area) / |edge opposite k|, in texel units.
+    tri = uv[faces[owner]] * size
+    edge = np.linalg.norm(np.roll(tri, -1, axis=1) - np.roll(tri, 1, axis=1), axis=2)
+    d1, d2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    area2 = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+    inside = (b * area2[:, None] / edge).min(axis=1) >= margin
+    idx, owner, b = idx[inside], owner[inside], b[inside]
+    N = np.einsum("nk,nkc->nc", b, g["NORMAL"][faces[owner]].astype(np.float64))
+    T = np.einsum("nk,nkc->nc", b, frames[owner, :, :3])
+    w = frames[owner, 0, 3]
+    ts, _ = read_png(normal_png)
+    rows, cols = idx // size, idx % size
+    return rows, cols, decode_tangent_space(decode_rgb(ts[rows, cols]), N, T, w)
+
+
+def assert_engine_agrees(files, size, mean=0.01, p99=0.05):
+    rows, cols, decoded = engine_decode(files["glb"], files["normal"], size)
+    obj, _ = read_png(files["object_normal"])
+    err = angle(decoded, decode_rgb(obj[rows, cols]))
+    assert len(err) > 1000
+    return err.mean() <= mean and np.percentile(err, 99) <= p99, (err.mean(), np.percentile(err, 99))
+
+
+KW = dict(samples=1, bit_depth=16, maps=("normal", "object_normal"), padding=2)
+
+
+def test_turning_uv_plane_decodes_in_engines(tmp_path):
+    high = heightfield_mesh(200)
+    baked = meshbake.bake(high, swirled_grid(12), size=192, **KW)
+    assert baked.report["settings"]["tangents"] == "mikktspace"
+    ok, figures = assert_engine_agrees(baked.save(tmp_path / "m", stem="swirl"), 192)
+    assert ok, figures
+    # The check discriminates: the Lengyel bake, decoded with MikkTSpace, misses it.
+    lengyel = meshbake.bake(high, swirled_grid(12), size=192, tangents="lengyel", **KW)
+    assert lengyel.report["settings"]["tangents"] == "lengyel"
+    assert not assert_engine_agrees(lengyel.save(tmp_path / "l", stem="swirl"), 192)[0]
+
+
+def test_spot_decodes_in_engines(tmp_path):
+    baked = meshbake.bake(ASSETS / "spot_high.ply", ASSETS / "spot_low.obj", size=256, **KW)
+    ok, figures = assert_engine_agrees(baked.save(tmp_path), 256)
+    assert ok, figures
