@@ -2,7 +2,7 @@
 
 The public API (see README.md, "Library"):
     bake(high, low, ...) -> BakeResult     (high: a path, a mesh, or prepare_high(path))
-    tangents(mesh) -> (V, 4) array
+    tangents(mesh, method="mikktspace") -> (V, 4) array   (meshbake.mikktspace: per-corner arrays)
     unwrap(mesh, ...) -> trimesh.Trimesh
     load_mesh(path) -> trimesh.Trimesh
     height_to_normal(height, ...) -> (H, W, 3) array; normal_to_height(normals, ...) -> (H, W)

@@ -209,3 +209,52 @@ def test_spot_decodes_in_engines(tmp_path):
     baked = meshbake.bake(ASSETS / "spot_high.ply", ASSETS / "spot_low.obj", size=256, **KW)
     ok, figures = assert_engine_agrees(baked.save(tmp_path), 256)
     assert ok, figures
+
+
+# --- the option on the command line, in meshbake.toml and in the preview ---
+
+def test_cli_bake_and_batch_take_the_option(tmp_path):
+    import json
+
+    from meshbake import batch
+    from meshbake.errors import UsageError
+    from test_cli import assert_one_line_error, run_cli
+
+    heightfield_mesh(30).export(tmp_path / "plate_high.ply")
+    swirled_grid(4).export(tmp_path / "plate_low.obj")
+    pair = (tmp_path / "plate_high.ply", tmp_path / "plate_low.obj")
+    for given, expected in (((), "mikktspace"), (("--tangents", "lengyel"), "lengyel")):
+        out = tmp_path / f"out_{expected}"
+        proc = run_cli("bake", *pair, "-o", out, "--size", "32", "--maps", "normal", *given)
+        assert proc.returncode == 0, proc.stderr
+        assert json.loads((out / "plate_report.json").read_text())["settings"]["tangents"] == expected
+    assert_one_line_error(run_cli("bake", *pair, "-o", tmp_path / "x", "--tangents", "blender"), 2, "blender")
+    assets = tmp_path / "assets"
+    assets.mkdir()
+    for p in pair:
+        (assets / p.name).write_bytes(p.read_bytes())
+    (assets / "meshbake.toml").write_text('tangents = "lengyel"\n')
+    (job,) = batch.plan(assets, tmp_path / "batch_out")
+    assert job.settings["tangents"] == "lengyel"
+    (job,) = batch.plan(assets, tmp_path / "batch_out", options={"tangents": "mikktspace"})
+    assert job.settings["tangents"] == "mikktspace"
+    (assets / "meshbake.toml").write_text('tangents = "unity"\n')
+    with pytest.raises(UsageError, match="'tangents'.*mikktspace or lengyel"):
+        batch.plan(assets, tmp_path / "batch_out")
+
+
+def test_preview_recomputes_tangents_when_asked(tmp_path):
+    from meshbake.gltf import write_glb
+    from meshbake.preview.scene import prepare
+    from meshbake_cli.main import build_parser
+
+    mesh = swirled_grid(6)
+    wrong = np.tile([0.0, 1.0, 0.0, 1.0], (len(mesh.vertices), 1))  # a TANGENT no method makes
+    write_glb(tmp_path / "m.glb", mesh.vertices, mesh.vertex_normals, mesh.visual.uv, wrong, mesh.faces)
+    assert np.allclose(prepare(tmp_path / "m.glb").tangents, wrong)  # default: the file's own
+    for method in ("mikktspace", "lengyel"):
+        _, _, frames = split_tangent_space(mesh, method)
+        assert np.allclose(prepare(tmp_path / "m.glb", tangents=method).tangents, frames, atol=1e-6)
+    assert np.allclose(prepare(mesh).tangents, split_tangent_space(mesh)[2])  # no TANGENT: MikkTSpace
+    args = build_parser().parse_args(["preview", "m.glb", "--out", "x.png", "--tangents", "lengyel"])
+    assert args.tangents == "lengyel"
