@@ -151,7 +151,7 @@ def test_lengyel_option_is_the_old_method_exactly():
     assert np.array_equal(frames, tangent_frames(old.vertices, old.vertex_normals, old.visual.uv, old.faces))
     with pytest.raises(ValueError, match="mikktspace or lengyel"):
         meshbake.tangents(mesh, method="mikk")
-    with pytest.raises(meshbake.UsageError, match="mikktspace or lengyel"):
+    with pytest.raises(meshbake.UsageError, match="tangents must be one of mikktspace, lengyel"):
         meshbake.bake(mesh, mesh, size=16, tangents="blender")
 
 
@@ -239,7 +239,7 @@ def test_cli_bake_and_batch_take_the_option(tmp_path):
     (job,) = batch.plan(assets, tmp_path / "batch_out", options={"tangents": "mikktspace"})
     assert job.settings["tangents"] == "mikktspace"
     (assets / "meshbake.toml").write_text('tangents = "unity"\n')
-    with pytest.raises(UsageError, match="'tangents'.*mikktspace or lengyel"):
+    with pytest.raises(UsageError, match="'tangents'.*mikktspace, lengyel"):
         batch.plan(assets, tmp_path / "batch_out")
 
 
