@@ -67,12 +67,12 @@ def corner_groups(positions, normals, uv):
     """(frames (3F, 4), group (3F,) int64): the frames and the group each corner took its frame from."""
     p, n, t = _float32_corners(positions, normals, uv)
     nc = len(p)
-    weld = first_equal(np.concatenate([p, n, t], axis=1).view(np.uint32))
     frames = np.tile([*DEFAULT_TANGENT, DEFAULT_SIGN], (nc, 1))
     group = np.full(nc, -1, dtype=np.int64)
     degenerate = _degenerate(p)
-    if degenerate.all():
+    if degenerate.all():  # also no triangle at all
         return frames, group
+    weld = first_equal(np.concatenate([p, n, t], axis=1).view(np.uint32))
     tri = _triangle_tangents(p, t)
     live = np.repeat(~degenerate, 3)  # corners of non-degenerate triangles
     good = live & np.repeat(tri["good"], 3)
@@ -201,49 +201,56 @@ def _grow_through_any(label, nxt, prv, good, any_corner, orient):
     """Rule 5's order-dependent part: groups, in the order of their first corner, grow through
     group-with-anything corners (which take the group's orientation when their triangle has no
     group yet) and absorb the fans of the same orientation they reach. Walks only those corners."""
-    any_idx = np.flatnonzero(any_corner)
-    near = {}  # group -> its group-with-anything neighbours
-    for g, nb in zip(np.repeat(any_idx, 2), np.column_stack([nxt[any_idx], prv[any_idx]]).ravel()):
-        if nb >= 0 and good[nb]:
-            near.setdefault(int(label[nb]), []).append(int(g))
+    near = _any_neighbours(label, nxt, prv, good, any_corner)
     if not near:
         return label
     first = np.full(int(label.max()) + 1, len(label), dtype=np.int64)
     np.minimum.at(first, label[good], np.flatnonzero(good))
-    label = label.copy()
-    orient_of = {k: bool(orient[first[k]]) for k in near}
+    group_orient = orient[np.minimum(first, len(label) - 1)].tolist()
+    links = {g: (int(nxt[g]), int(prv[g])) for g in np.flatnonzero(any_corner).tolist()}
     root, owner, tri_orient = {}, {}, {}
-    nxt_l, prv_l, good_l, label_l, any_l = nxt.tolist(), prv.tolist(), good.tolist(), label.tolist(), \
-        any_corner.tolist()
     for k in sorted(near, key=lambda k: first[k]):
         if k in root:
             continue
         root[k] = k
-        o = orient_of[k]
+        o = group_orient[k]
         stack = list(near[k])
         while stack:
             g = stack.pop()
-            if g in owner:
-                continue
-            t = g // 3
-            if tri_orient.setdefault(t, o) != o:
+            if g in owner or tri_orient.setdefault(g // 3, o) != o:
                 continue
             owner[g] = k
-            for nb in (nxt_l[g], prv_l[g]):
-                if nb < 0:
-                    continue
-                if any_l[nb]:
+            for nb in links[g]:
+                if nb in links:
                     stack.append(nb)
-                elif good_l[nb]:
-                    k2 = label_l[nb]
-                    if k2 not in root and bool(orient[first[k2]]) == o:
+                elif nb >= 0 and good[nb]:
+                    k2 = int(label[nb])
+                    if k2 not in root and group_orient[k2] == o:
                         root[k2] = k
                         stack.extend(near.get(k2, ()))
+    return _relabel(label, owner, root)
+
+
+def _any_neighbours(label, nxt, prv, good, any_corner):
+    """{group: [group-with-anything corners linked to one of its corners]}."""
+    g = np.repeat(np.flatnonzero(any_corner), 2)
+    nb = np.column_stack([nxt[any_corner], prv[any_corner]]).ravel()
+    keep = nb >= 0
+    keep[keep] = good[nb[keep]]
+    near = {}
+    for k, corner in zip(label[nb[keep]].tolist(), g[keep].tolist()):
+        near.setdefault(k, []).append(corner)
+    return near
+
+
+def _relabel(label, owner, root):
+    """Labels after the walk: owned corners get their group, absorbed groups their root's label."""
+    label = label.copy()
     if owner:
         label[np.fromiter(owner, dtype=np.int64)] = np.fromiter(owner.values(), dtype=np.int64)
     merged = {k: r for k, r in root.items() if k != r}
     if merged:
-        remap = np.arange(len(first))
+        remap = np.arange(int(label.max()) + 1)
         remap[np.fromiter(merged, dtype=np.int64)] = np.fromiter(merged.values(), dtype=np.int64)
         hit = label >= 0
         label[hit] = remap[label[hit]]

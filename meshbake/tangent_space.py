@@ -119,9 +119,16 @@ def tangents(mesh: trimesh.Trimesh, method: str = "mikktspace") -> np.ndarray:
         return tangent_frames(mesh.vertices, mesh.vertex_normals, _uv_of(mesh), mesh.faces)
     faces = np.asarray(mesh.faces, dtype=np.int64)
     corner = mikktspace_corners(mesh)
-    first = np.full(len(mesh.vertices), -1)
-    first[faces.reshape(-1)[::-1]] = np.arange(faces.size)[::-1]  # the last write wins: the first corner
+    first = _first_corner(faces.reshape(-1), len(mesh.vertices))
     return _vertex_frames(corner, first, np.asarray(mesh.vertex_normals, dtype=np.float64))
+
+
+def _first_corner(vertex, n_vertices):
+    """Per vertex the index of its first corner in ``vertex`` (the faces, flat); -1 if unused."""
+    used, first_index = np.unique(vertex, return_index=True)
+    first = np.full(n_vertices, -1)
+    first[used] = first_index
+    return first
 
 
 def mikktspace_corners(mesh: trimesh.Trimesh) -> np.ndarray:
@@ -158,8 +165,7 @@ def split_tangent_space(mesh: trimesh.Trimesh, method: str = "mikktspace"):
     same = first_equal(np.column_stack([vertex, corner_frames.view(np.int64)]))
     # Each (vertex, frame) class is one output vertex: the class of a vertex's first corner keeps
     # the vertex's index, the others are appended in corner order.
-    first = np.full(n_vertices, -1)
-    first[vertex[::-1]] = np.arange(len(vertex))[::-1]
+    first = _first_corner(vertex, n_vertices)
     leader = np.flatnonzero(same == np.arange(len(vertex)))
     extra = leader[first[vertex[leader]] != leader]
     index = np.empty(len(vertex), dtype=np.int64)

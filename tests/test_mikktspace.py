@@ -10,7 +10,7 @@ import trimesh
 
 import meshbake
 from meshbake.gltf import read_glb
-from meshbake.mikktspace import corner_tangents
+from meshbake.mikktspace import corner_groups, corner_tangents
 from meshbake.pngio import read_png
 from meshbake.tangent_space import split_handedness, split_tangent_space, tangent_frames
 
@@ -113,11 +113,36 @@ def test_degenerate_uv_triangle_joins_the_first_group_that_reaches_it():
     assert np.array_equal(got[9], got[0])
 
 
+def test_degenerate_uv_triangle_bridges_two_fans_of_one_orientation():
+    # An open fan 0 | 1 | 2 where triangle 1 has no UV area: 0 and 2 meet only through it, and
+    # still form one group at the centre (one frame for all three corners there).
+    uv = np.array([[0, 0], [0, -1], [1, 0], [2, 0], [1, 1]], dtype=float)
+    got = corner_tangents(*corners(FAN_P, uv, FAN_F[:3]))
+    assert list(got[0::3, 3]) == [1, 1, 1]
+    assert np.array_equal(got[0], got[3]) and np.array_equal(got[0], got[6])
+    alone = [corner_tangents(*corners(FAN_P, uv, [f]))[0] for f in (FAN_F[0], FAN_F[2])]
+    assert angle(alone[0][:3], alone[1][:3]) > 10  # apart, the two would differ
+
+
+def test_non_manifold_edge_pairs_in_triangle_order():
+    # Three triangles on edge a-b: 0 runs a->b, 1 and 2 run b->a. The first b->a one (in
+    # triangle order) becomes 0's neighbour, so at a, 0 shares a group with it, not with the other.
+    positions = [[0, 0, 0], [1, 0, 0], [0.5, 1, 0], [0.5, -1, 0], [0.5, -0.5, 0.8]]
+    uv = [[0, 0], [1, 0], [0.5, 1], [0.5, -1], [0.3, -0.6]]
+    tris = {0: [0, 1, 2], 1: [1, 0, 3], 2: [1, 0, 4]}
+    for order, partner in (((0, 1, 2), 1), ((0, 2, 1), 2)):
+        _, group = corner_groups(*corners(positions, uv, [tris[k] for k in order]))
+        at_a = dict(zip(order, group[[0, 4, 7]]))  # corner of vertex a in each triangle
+        other = ({1, 2} - {partner}).pop()
+        assert at_a[0] == at_a[partner] != at_a[other]
+
+
 def test_unreachable_and_degenerate_triangles_get_the_reference_defaults():
     # All UVs zero: no triangle is good, nothing forms a group: T = (1, 0, 0), sign -1.
     p, n, t = corners(FAN_P, np.zeros((5, 2)), FAN_F)
     got = corner_tangents(p, n, t)
     assert np.array_equal(got, np.tile([1.0, 0, 0, -1], (12, 1)))
+    assert corner_tangents(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 2))).shape == (0, 4)
     # A triangle with two equal positions copies the frame of the vertex's first healthy corner.
     faces = FAN_F + [[0, 1, 1]]
     uv = np.array(FAN_P)[:, :2]
@@ -258,3 +283,26 @@ def test_preview_recomputes_tangents_when_asked(tmp_path):
     assert np.allclose(prepare(mesh).tangents, split_tangent_space(mesh)[2])  # no TANGENT: MikkTSpace
     args = build_parser().parse_args(["preview", "m.glb", "--out", "x.png", "--tangents", "lengyel"])
     assert args.tangents == "lengyel"
+
+
+def test_cage_follows_the_split_low():
+    # The mirror seam splits 5 low vertices; the cage (same topology as the unsplit low) must be
+    # split with it, or its rays would start from the wrong points.
+    from analytic import bumps, field_normal
+
+    mesh = flat_grid(5)
+    x, y = mesh.vertices[:, 0], mesh.vertices[:, 1]
+    low = flat_grid(5, uv=np.column_stack([np.where(x <= 0.5, x, 1.0 - x) * 0.9 + 0.05, y * 0.9 + 0.05]))
+    cage = flat_grid(5)
+    cage.vertices[:, 2] += 0.2
+    baked = meshbake.bake(heightfield_mesh(120), low, cage=cage, size=64, samples=1,
+                          maps=("object_normal", "height"), padding=0)
+    assert len(baked.low.vertices) == 30 and baked.report["ray_distance_source"] == "cage"
+    from meshbake.raster import rasterise
+
+    rec = rasterise(baked.low.visual.uv, baked.low.faces, 64, 64, 1)
+    p = np.einsum("nk,nkc->nc", rec.bary, baked.low.vertices[baked.low.faces[rec.face]])
+    got = baked.maps["object_normal"].reshape(-1, 3)[rec.texel]
+    assert angle(got, field_normal(bumps, p)).mean() < 1.0
+    h = baked.maps["height"].reshape(-1)[rec.texel]
+    assert np.abs(h - bumps(p[:, 0], p[:, 1])[0]).max() < 2e-3
