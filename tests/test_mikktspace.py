@@ -215,7 +215,7 @@ def assert_engine_agrees(files, size, mean=0.01, p99=0.05):
     return err.mean() <= mean and np.percentile(err, 99) <= p99, (err.mean(), np.percentile(err, 99))
 
 
-KW = dict(samples=1, bit_depth=16, maps=("normal", "object_normal"), padding=2)
+KW = dict(bit_depth=16, maps=("normal", "object_normal"), padding=2)  # default samples (4)
 
 
 def test_turning_uv_plane_decodes_in_engines(tmp_path):
