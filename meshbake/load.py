@@ -63,9 +63,26 @@ def _read(path: Path):
             warnings.simplefilter("ignore")
             # process=False: no merging, no normal recomputation. Not maintain_order:
             # for OBJ it keeps one UV per position and so scrambles UV seams.
-            return trimesh.load(str(path), process=False)
+            loaded = trimesh.load(str(path), process=False)
     except Exception as exc:  # trimesh raises many types on garbage input
-        raise InputError(f"{path}: could not read mesh ({_short(exc)})") from exc
+        kind = f"malformed {ext[1:].upper()} file" if ext in (".ply", ".off", ".stl") else "could not read mesh"
+        raise InputError(f"{path}: {kind} ({_short(exc)})") from exc
+    if ext == ".ply" and len(getattr(loaded, "faces", ())) == 0:
+        declared = _ply_face_count(path)
+        if declared:
+            raise InputError(f"{path}: malformed PLY file (its header declares {declared} faces, none could be read)")
+    return loaded
+
+
+def _ply_face_count(path: Path) -> int:
+    """The face count a PLY header declares (0 when it declares none or has no readable header)."""
+    head = _peek(path, 1 << 16)
+    end = head.find(b"end_header")
+    for line in head[:end if end >= 0 else 0].decode("latin-1").splitlines():
+        parts = line.split()
+        if len(parts) == 3 and parts[:2] == ["element", "face"] and parts[2].isdigit():
+            return int(parts[2])
+    return 0
 
 
 def _gltf_scene(path: Path):
@@ -188,6 +205,11 @@ def _concatenate(geoms) -> trimesh.Trimesh:
 
 
 def _check(mesh: trimesh.Trimesh, name: str) -> None:
+    v, f = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    if v.ndim != 2 or v.shape[1] != 3 or v.dtype.kind not in "fiu":
+        raise InputError(f"{name}: vertices must have 3 numeric coordinates, got shape {v.shape}")
+    if f.ndim != 2 or f.shape[1] != 3 or (len(f) and f.dtype.kind not in "iu"):
+        raise InputError(f"{name}: faces must be triangles of vertex indices, got shape {f.shape}")
     if len(mesh.faces) == 0:
         raise InputError(f"{name}: mesh has no faces")
     if not np.isfinite(mesh.vertices).all():
