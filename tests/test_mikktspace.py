@@ -283,6 +283,8 @@ def test_preview_recomputes_tangents_when_asked(tmp_path):
     assert np.allclose(prepare(mesh).tangents, split_tangent_space(mesh)[2])  # no TANGENT: MikkTSpace
     args = build_parser().parse_args(["preview", "m.glb", "--out", "x.png", "--tangents", "lengyel"])
     assert args.tangents == "lengyel"
+    with pytest.raises(meshbake.UsageError, match="tangents must be one of mikktspace, lengyel"):
+        prepare(mesh, tangents="blender")
 
 
 def test_cage_follows_the_split_low():

@@ -37,6 +37,7 @@ import numpy as np
 
 from ..errors import InputError, UsageError
 from ..heightmap import height_range_from_text
+from ..tangent_space import METHODS
 
 WELSH_SCALE = 0.04  # Welsh's s (texture units); b = -s / 2, i.e. mid = 0.5
 NEEDS_UV = {"normal", "bump", "parallax", "pom", "displacement"}
@@ -131,19 +132,18 @@ def prepare(mesh, normal_map=None, height_map=None, albedo=None, tangents=None, 
     if _is_path(source) and os.fspath(source).lower().endswith((".glb", ".gltf")):
         frames, embedded = _glb_extras(source, mesh)
     method = "mikktspace"
-    if isinstance(tangents, str):
+    if isinstance(tangents, str):  # a method: recompute, whatever the file carries
+        if tangents not in METHODS:
+            raise UsageError(f"tangents must be one of {', '.join(METHODS)}, got {tangents!r}")
         method, frames = tangents, None
     elif tangents is not None:
         frames = np.asarray(tangents, dtype=np.float64)
         if frames.shape != (len(mesh.vertices), 4):
             raise UsageError(f"tangents must be ({len(mesh.vertices)}, 4), got {frames.shape}")
     if uv is not None and frames is None and want_frames:  # phong alone needs no frames: skip the cost
-        from ..tangent_space import check_method, split_tangent_space
+        from ..tangent_space import split_tangent_space
 
-        try:
-            mesh, _, frames = split_tangent_space(mesh, check_method(method))
-        except ValueError as exc:
-            raise UsageError(str(exc)) from None
+        mesh, _, frames = split_tangent_space(mesh, method)
         uv = np.asarray(mesh.visual.uv, dtype=np.float64)
     scene = Scene(name=name, positions=np.asarray(mesh.vertices, dtype=np.float64),
                   normals=np.asarray(mesh.vertex_normals, dtype=np.float64),
