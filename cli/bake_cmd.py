@@ -78,7 +78,7 @@ def run(args) -> int:
         info(args, f"warning: {w}")
     info(args, f"baked {r['samples']} samples, {100 * r['hit_fraction']:.2f}% hit, coverage "
                f"{100 * r['coverage']:.1f}%, ray distance {r['ray_distance']:.4g} ({r['ray_distance_source']}), "
-               f"{r['timings_s']['total']:.2f} s")
+               f"{r['settings']['tangents']} tangents, {r['timings_s']['total']:.2f} s")
     for name, path in files.items():
         info(args, f"  {name}: {path}")
     return 0

@@ -253,6 +253,7 @@ def test_cli_bake_and_batch_take_the_option(tmp_path):
         proc = run_cli("bake", *pair, "-o", out, "--size", "32", "--maps", "normal", *given)
         assert proc.returncode == 0, proc.stderr
         assert json.loads((out / "plate_report.json").read_text())["settings"]["tangents"] == expected
+        assert f"{expected} tangents" in proc.stderr
     assert_one_line_error(run_cli("bake", *pair, "-o", tmp_path / "x", "--tangents", "blender"), 2, "blender")
     assets = tmp_path / "assets"
     assets.mkdir()
