@@ -81,8 +81,10 @@ def corner_groups(positions, normals, uv):
     group, orient = _groups(nxt, prv, good, live, orient)
     tangent = _group_tangents(p, n, tri["tangent"], group, good)
     assigned = group >= 0
-    frames[assigned, :3] = tangent[group[assigned]]
-    frames[assigned, 3] = np.where(orient[group[assigned]], 1.0, -1.0)
+    if assigned.any():
+        g = np.where(assigned, group, 0)
+        frames[:, :3] = np.where(assigned[:, None], tangent[g], frames[:, :3])
+        frames[:, 3] = np.where(assigned, np.where(orient[g], 1.0, -1.0), DEFAULT_SIGN)
     _copy_to_degenerate(frames, group, weld, live)
     return frames, group
 
@@ -152,9 +154,8 @@ def _fan_links(weld, live):
     give the links directly: nxt[c] = succ(partner[c]) and prv[c] = partner[pred(c)].
     """
     nc = len(weld)
-    corner = np.arange(nc)
-    succ = corner - corner % 3 + (corner + 1) % 3
-    pred = corner - corner % 3 + (corner + 2) % 3
+    corner = np.arange(nc).reshape(-1, 3)
+    succ, pred = np.roll(corner, -1, axis=1).ravel(), np.roll(corner, 1, axis=1).ravel()
     half = np.flatnonzero(live)
     a, b = weld[half], weld[succ[half]]
     key = (np.minimum(a, b) * nc + np.maximum(a, b)) * 2 + (a > b)
@@ -288,17 +289,20 @@ def _corner_angle(n, a, b):
 def _group_tangents(p, n, tri_tangent, group, good):
     """Rule 6: per-group unit tangent (zero when nothing contributed, as in the reference)."""
     n_groups = int(group.max()) + 1 if len(group) and group.max() >= 0 else 0
-    c = np.flatnonzero(good)
-    corner = c % 3
-    base = c - corner
-    pt = np.ascontiguousarray(p.T)  # channel-major: each channel one contiguous row
-    pc, nc = pt[:, c], np.ascontiguousarray(n.T)[:, c]
-    weight = _corner_angle(nc, pt[:, base + (corner + 1) % 3] - pc, pt[:, base + (corner + 2) % 3] - pc)
-    t = np.ascontiguousarray(tri_tangent.T, dtype=np.float32)[:, c // 3]
-    t -= nc * dot(nc, t)  # into the corner's normal plane, then unit length times the angle
+    # Channel-major (3, 3F): each channel one contiguous row; the next and previous corner of
+    # every corner by rolling within its triangle (no gathers).
+    pt = np.ascontiguousarray(p.T)
+    nt = np.ascontiguousarray(n.T)
+    tri = pt.reshape(3, -1, 3)
+    weight = _corner_angle(nt, np.roll(tri, -1, axis=2).reshape(3, -1) - pt,
+                           np.roll(tri, 1, axis=2).reshape(3, -1) - pt)
+    weight[~good] = 0.0  # only good triangles contribute
+    t = np.repeat(np.ascontiguousarray(tri_tangent.T, dtype=np.float32), 3, axis=1)
+    t -= nt * dot(nt, t)  # into the corner's normal plane, then unit length times the angle
     length = np.sqrt(dot(t, t))
     t *= np.where(length > 0, weight / np.where(length > 0, length, 1.0), 0.0)
-    total = np.stack([np.bincount(group[c], weights=t[k], minlength=n_groups) for k in range(3)])
+    index = np.where(good, group, 0)
+    total = np.stack([np.bincount(index, weights=t[k], minlength=n_groups) for k in range(3)])
     return normalised(total, fallback=(0.0, 0.0, 0.0)).T
 
 
