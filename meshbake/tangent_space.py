@@ -136,8 +136,9 @@ def mikktspace_corners(mesh: trimesh.Trimesh) -> np.ndarray:
     from .mikktspace import corner_tangents
 
     corners = np.asarray(mesh.faces, dtype=np.int64).reshape(-1)
-    return corner_tangents(np.asarray(mesh.vertices)[corners], np.asarray(mesh.vertex_normals)[corners],
-                           _uv_of(mesh)[corners])
+    # MikkTSpace reads float32 anyway: gather float32 (half the memory traffic, the same result).
+    return corner_tangents(*(np.asarray(a, dtype=np.float32)[corners]
+                             for a in (mesh.vertices, mesh.vertex_normals, _uv_of(mesh))))
 
 
 def _vertex_frames(corner_frames, source, normals):
