@@ -68,7 +68,8 @@ def main():
     print(json.dumps({
         "corners": len(c), "triangles": len(mesh.faces),
         "corner_tangents_s": round(algo[0], 3), "corner_tangents_cpu_s": round(algo[1], 3),
-        "split_tangent_space_s": round(stage[0], 3), "lengyel_s": round(lengyel[0], 3),
+        "split_tangent_space_s": round(stage[0], 3), "split_tangent_space_cpu_s": round(stage[1], 3),
+        "lengyel_s": round(lengyel[0], 3),
         "floor_face_dpdu_s": round(floor[0], 4),
         "ratio_corner_tangents_vs_floor": round(algo[0] / floor[0], 1),
         "ratio_split_tangent_space_vs_floor": round(stage[0] / floor[0], 1),
