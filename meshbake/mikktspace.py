@@ -72,7 +72,7 @@ def corner_groups(positions, normals, uv):
     degenerate = _degenerate(p)
     if degenerate.all():  # also no triangle at all
         return frames, group
-    weld = first_equal(np.concatenate([p, n, t], axis=1).view(np.uint32))
+    weld = first_equal(np.concatenate([p, n, t], axis=1).view(np.uint64))  # 8 floats as 4 words
     tri = _triangle_tangents(p, t)
     live = np.repeat(~degenerate, 3)  # corners of non-degenerate triangles
     good = live & np.repeat(tri["good"], 3)
