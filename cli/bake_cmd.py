@@ -48,11 +48,7 @@ def bake_kwargs(args) -> dict:
                 cage=args.cage, padding=args.padding, normal_convention=args.normal_convention,
                 bit_depth=args.bit_depth, unwrap=args.unwrap, threads=args.threads,
                 ray_normals=args.ray_normals, keep_backfaces=args.keep_backfaces,
-<<<<<<< HEAD
-                unwrap_timeout=args.unwrap_timeout, tangents=args.tangents)
-=======
-                unwrap_timeout=args.unwrap_timeout, **given)
->>>>>>> main
+                unwrap_timeout=args.unwrap_timeout, tangents=args.tangents, **given)
 
 
 def add_parser(sub) -> None:

@@ -78,11 +78,7 @@ def run(args) -> int:
         check_outputs([args.out], [args.mesh, args.normal_map, args.height_map, args.albedo])
     kwargs = dict(mode=args.mode, normal_map=args.normal_map, height_map=args.height_map, albedo=args.albedo,
                   eye=args.eye, target=args.target, up=args.up, light=args.light, height_scale=args.height_scale,
-<<<<<<< HEAD
-                  tangents=args.tangents)
-=======
-                  ao_map=args.ao_map)
->>>>>>> main
+                  ao_map=args.ao_map, tangents=args.tangents)
     if args.window:
         from meshbake.preview.window import run_window
 
