@@ -264,6 +264,11 @@ def test_cli_bake_and_batch_take_the_option(tmp_path):
     assert job.settings["tangents"] == "lengyel"
     (job,) = batch.plan(assets, tmp_path / "batch_out", options={"tangents": "mikktspace"})
     assert job.settings["tangents"] == "mikktspace"
+    from meshbake_cli.batch_cmd import given_bake_options
+    from meshbake_cli.main import build_parser
+
+    args = build_parser().parse_args(["batch", "A", "-o", "O", "--tangents", "lengyel"])
+    assert given_bake_options(args) == {"tangents": "lengyel"}  # only when given: the TOML decides otherwise
     (assets / "meshbake.toml").write_text('tangents = "unity"\n')
     with pytest.raises(UsageError, match="'tangents'.*mikktspace, lengyel"):
         batch.plan(assets, tmp_path / "batch_out")
