@@ -211,6 +211,16 @@ def test_gltf_buffer_uris_that_are_not_plain_files_fail_and_are_not_hashed(tmp_p
         meshbake.load_mesh(path)
 
 
+def test_obj_material_libraries_that_are_devices_do_not_hang(plate, tmp_path):
+    (tmp_path / "zero.mtl").symlink_to("/dev/zero")
+    obj = tmp_path / "mtl_low.obj"
+    obj.write_bytes(b"mtllib /dev/zero\nmtllib zero.mtl\nmtllib ../../../../dev/zero\nusemtl a\n"
+                    + (plate / "plate_low.obj").read_bytes())
+    code = "import sys, meshbake; print(len(meshbake.load_mesh(sys.argv[1]).faces))"
+    proc = subprocess.run([sys.executable, "-c", code, str(obj)], capture_output=True, text=True, timeout=60)
+    assert proc.returncode in (0, 1) and "Traceback" not in proc.stderr, proc.stderr
+
+
 def test_a_gltf_buffer_beside_it_is_read_and_hashed(tmp_path):
     from meshbake.batch.state import file_digest
 
