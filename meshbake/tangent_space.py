@@ -37,6 +37,7 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
+from .errors import UsageError
 from .interp import scatter_sum
 
 METHODS = ("mikktspace", "lengyel")
@@ -46,7 +47,7 @@ _DET_EPS = 1e-20
 def _uv_of(mesh: trimesh.Trimesh) -> np.ndarray:
     uv = getattr(mesh.visual, "uv", None)
     if uv is None or len(uv) != len(mesh.vertices):
-        raise ValueError("tangents need per-vertex UVs")
+        raise UsageError("tangents need per-vertex UVs")
     return np.asarray(uv, dtype=np.float64)
 
 
@@ -109,12 +110,15 @@ def tangent_frames(positions, normals, uv, faces) -> np.ndarray:
 
 def check_method(method: str) -> str:
     if method not in METHODS:
-        raise ValueError(f"tangents must be {' or '.join(METHODS)}, got {method!r}")
+        raise UsageError(f"tangents must be {' or '.join(METHODS)}, got {method!r}")
     return method
 
 
 def tangents(mesh: trimesh.Trimesh, method: str = "mikktspace") -> np.ndarray:
     """Per-vertex TANGENT (V, 4) of a mesh with UVs and vertex normals (see the contract)."""
+    if not isinstance(mesh, trimesh.Trimesh):
+        raise UsageError(f"tangents need a trimesh.Trimesh, got {type(mesh).__name__}")
+    _uv_of(mesh)
     if check_method(method) == "lengyel":
         return tangent_frames(mesh.vertices, mesh.vertex_normals, _uv_of(mesh), mesh.faces)
     faces = np.asarray(mesh.faces, dtype=np.int64)

@@ -562,7 +562,9 @@ def test_bake_rejects_wrong_types_and_values_with_its_own_errors(plate, kwargs, 
 
 
 def test_the_other_functions_reject_wrong_types_with_their_own_errors(plate):
-    calls = [lambda: meshbake.load_mesh(42), lambda: meshbake.load_mesh(np.zeros(3)),
+    calls = [lambda: meshbake.load_mesh(42), lambda: meshbake.tangents(np.zeros(3)),
+             lambda: meshbake.tangents(trimesh.creation.box(), method="mikk"),
+             lambda: meshbake.tangents(trimesh.creation.box()), lambda: meshbake.load_mesh(np.zeros(3)),
              lambda: meshbake.unwrap(np.zeros((3, 3))), lambda: meshbake.prepare_high(None),
              lambda: meshbake.height_to_normal(None), lambda: meshbake.height_to_normal("h.png"),
              lambda: meshbake.height_to_normal(np.zeros((4, 4)), strength=float("inf")),
