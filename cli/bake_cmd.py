@@ -29,6 +29,9 @@ def add_bake_options(p) -> None:
                    help="UV-unwrap LOW with xatlas: auto (when it has no UVs, default), always, never")
     p.add_argument("--ray-normals", choices=("averaged", "mesh"), default="averaged",
                    help="ray directions: normals averaged over vertices sharing a position (default) or as is")
+    p.add_argument("--tangents", choices=("mikktspace", "lengyel"), default="mikktspace",
+                   help="tangent frames the map is encoded in: mikktspace (default; what Blender, Unity and "
+                        "Unreal recompute) or lengyel (meshbake's own, for viewers that read the GLB TANGENT)")
     p.add_argument("--keep-backfaces", action="store_true", help="accept hits on back faces of HIGH")
     p.add_argument("--threads", type=int, default=None, metavar="N", help="threads (default: all cores)")
     p.add_argument("--unwrap-timeout", type=float, default=300.0, metavar="S",
@@ -47,7 +50,7 @@ def bake_kwargs(args) -> dict:
                 cage=args.cage, padding=args.padding, normal_convention=args.normal_convention,
                 bit_depth=args.bit_depth, unwrap=args.unwrap, threads=args.threads,
                 ray_normals=args.ray_normals, keep_backfaces=args.keep_backfaces,
-                unwrap_timeout=args.unwrap_timeout, format=args.format, **given)
+                unwrap_timeout=args.unwrap_timeout, tangents=args.tangents, format=args.format, **given)
 
 
 def add_parser(sub) -> None:
@@ -86,7 +89,7 @@ def run(args) -> int:
         info(args, f"warning: {w}")
     info(args, f"baked {r['samples']} samples, {100 * r['hit_fraction']:.2f}% hit, coverage "
                f"{100 * r['coverage']:.1f}%, ray distance {r['ray_distance']:.4g} ({r['ray_distance_source']}), "
-               f"{r['timings_s']['total']:.2f} s")
+               f"{r['settings']['tangents']} tangents, {r['timings_s']['total']:.2f} s")
     for name, path in files.items():
         info(args, f"  {name}: {path}")
     return 0

@@ -211,6 +211,16 @@ def test_gltf_buffer_uris_that_are_not_plain_files_fail_and_are_not_hashed(tmp_p
         meshbake.load_mesh(path)
 
 
+def test_obj_material_libraries_that_are_devices_do_not_hang(plate, tmp_path):
+    (tmp_path / "zero.mtl").symlink_to("/dev/zero")
+    obj = tmp_path / "mtl_low.obj"
+    obj.write_bytes(b"mtllib /dev/zero\nmtllib zero.mtl\nmtllib ../../../../dev/zero\nusemtl a\n"
+                    + (plate / "plate_low.obj").read_bytes())
+    code = "import sys, meshbake; print(len(meshbake.load_mesh(sys.argv[1]).faces))"
+    proc = subprocess.run([sys.executable, "-c", code, str(obj)], capture_output=True, text=True, timeout=60)
+    assert proc.returncode in (0, 1) and "Traceback" not in proc.stderr, proc.stderr
+
+
 def test_a_gltf_buffer_beside_it_is_read_and_hashed(tmp_path):
     from meshbake.batch.state import file_digest
 
@@ -552,7 +562,9 @@ def test_bake_rejects_wrong_types_and_values_with_its_own_errors(plate, kwargs, 
 
 
 def test_the_other_functions_reject_wrong_types_with_their_own_errors(plate):
-    calls = [lambda: meshbake.load_mesh(42), lambda: meshbake.load_mesh(np.zeros(3)),
+    calls = [lambda: meshbake.load_mesh(42), lambda: meshbake.tangents(np.zeros(3)),
+             lambda: meshbake.tangents(trimesh.creation.box(), method="mikk"),
+             lambda: meshbake.tangents(trimesh.creation.box()), lambda: meshbake.load_mesh(np.zeros(3)),
              lambda: meshbake.unwrap(np.zeros((3, 3))), lambda: meshbake.prepare_high(None),
              lambda: meshbake.height_to_normal(None), lambda: meshbake.height_to_normal("h.png"),
              lambda: meshbake.height_to_normal(np.zeros((4, 4)), strength=float("inf")),
