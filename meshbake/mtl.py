@@ -8,14 +8,14 @@ Contract
   ``map_Kd`` (the last word of the line, after any options, relative to the
   MTL) as the base-colour texture. A name no MTL defines is white. Triangles
   before the first ``usemtl`` get the name "default".
-- A ``mtllib`` file that is missing is a warning (the names are kept); a
+- A ``mtllib`` file that is missing is noted in ``Surface.problems`` (the
+  names are kept; the base-colour map warns of it, a normal bake does not); a
   ``map_Kd`` that does not resolve to a regular file is an ``InputError``
   naming the material and the path. Texture files are read when first used.
 """
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -30,20 +30,19 @@ def obj_surface(obj_path, runs: dict, face_count: int, colors) -> Surface | None
     if "material" not in runs and colors is None:  # most sculpts: nothing to keep
         return None
     labels, names = face_labels(runs, "material", face_count)
-    defined = {}
+    defined, problems = {}, []
     for lib in runs.get("mtllib", ((), []))[1]:
-        defined.update(_read_mtl(Path(obj_path).parent / lib, Path(obj_path).name))
+        defined.update(_read_mtl(Path(obj_path).parent / lib, Path(obj_path).name, problems))
     if (labels < 0).any() or not names:
         names = names + [DEFAULT_NAME]
         labels = np.where(labels < 0, len(names) - 1, labels).astype(np.int32)
     materials = [defined.get(n) or Material(n) for n in names]
-    return Surface(materials, labels, colors)
+    return Surface(materials, labels, colors, problems)
 
 
-def _read_mtl(path: Path, obj_name: str) -> dict:
+def _read_mtl(path: Path, obj_name: str, problems: list) -> dict:
     if not path.is_file():
-        warnings.warn(f"{obj_name}: material library {path.name} not found; materials keep their names only",
-                      stacklevel=2)
+        problems.append(f"{obj_name}: material library {path.name} not found; its materials are white")
         return {}
     out, current = {}, None
     for raw in path.read_text(encoding="utf-8", errors="replace").splitlines():

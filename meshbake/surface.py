@@ -11,8 +11,10 @@ Contract
   top of the image (v = 1), through :func:`meshbake.png_read.read_png_bytes`
   (which checks the decoded size); a texture that cannot be read is an
   ``InputError`` naming the material and the path.
-- ``Surface(materials, face_material, colors)``: ``face_material`` (F,) int32
-  index into ``materials``; ``colors`` (V, 4) float32 linear RGBA, or None.
+- ``Surface(materials, face_material, colors, problems)``: ``face_material`` (F,) int32
+  index into ``materials``; ``colors`` (V, 4) float32 linear RGBA, or None;
+  ``problems``: what could not be read (a missing MTL), for the maps that
+  use colour to warn of.
   ``mesh.metadata["surface"]`` holds it (set by :mod:`meshbake.load`);
   ``surface_of(mesh)`` gives it, or one default white material.
 - ``concatenate(parts)``: the surface of meshes joined in order (a flattened
@@ -96,6 +98,7 @@ class Surface:
     materials: list
     face_material: np.ndarray
     colors: np.ndarray | None = None
+    problems: list = field(default_factory=list)
 
     def names(self) -> list:
         return [m.name for m in self.materials]
@@ -112,7 +115,7 @@ def surface_of(mesh) -> Surface:
 
 def concatenate(parts) -> Surface:
     """``parts``: [(Surface, vertex count)] of meshes joined in this order."""
-    names, materials, faces, colors = {}, [], [], []
+    names, materials, faces, colors, problems = {}, [], [], [], []
     any_colors = any(s.colors is not None for s, _ in parts)
     for s, n_vertices in parts:
         remap = np.empty(len(s.materials), dtype=np.int32)
@@ -122,9 +125,10 @@ def concatenate(parts) -> Surface:
                 materials.append(m)
             remap[i] = names[m.name]
         faces.append(remap[s.face_material])
+        problems += s.problems
         if any_colors:
             colors.append(s.colors if s.colors is not None else np.ones((n_vertices, 4), np.float32))
-    return Surface(materials, np.concatenate(faces), np.concatenate(colors) if any_colors else None)
+    return Surface(materials, np.concatenate(faces), np.concatenate(colors) if any_colors else None, problems)
 
 
 def from_trimesh(mesh) -> Surface | None:

@@ -491,3 +491,13 @@ def test_cli_bakes_the_transfer_maps(tmp_path):
     assert report["maps"]["curvature"]["range"] == 3.0 and report["settings"]["format"] == "png"
     for suffix in ("_base_color.png", "_material_id.png", "_position.png", "_curvature.png"):
         assert (out / f"h{suffix}").exists()
+
+
+def test_missing_material_library_warns_only_for_base_colour(tmp_path):
+    high = flat_grid(3)
+    path = write_obj(tmp_path / "h.obj", high.vertices, high.faces, materials=["a"] * len(high.faces),
+                     mtllib="gone.mtl")
+    normal = meshbake.bake(path, flat_grid(2), size=16, samples=1, maps="normal", padding=0)
+    assert not any("gone.mtl" in w for w in normal.report["warnings"])
+    colour = meshbake.bake(path, flat_grid(2), size=16, samples=1, maps="base-color", padding=0)
+    assert any("gone.mtl" in w for w in colour.report["warnings"])

@@ -29,6 +29,7 @@ from .spec import MapSpec
 
 def prepare(high, settings, warn):
     surface = surface_of(high)
+    warn.extend(surface.problems)
     uv = getattr(high.visual, "uv", None)
     uv = None if uv is None or len(uv) != len(high.vertices) else np.asarray(uv, dtype=np.float64)
     textured = [i for i, m in enumerate(surface.materials) if m.texture_source is not None]
