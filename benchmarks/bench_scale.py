@@ -7,7 +7,9 @@ process; it prints the wall time, the report's per-stage timings_s, the process'
 and the ratio against the floor: reading the file's bytes + building the Embree scene + casting
 the same primary rays straight through embreex on all cores (what no loader or baker can beat).
 ``--blender S`` adds the ratio against a Blender whole-process time measured elsewhere (37.2 s
-for the 5.2M OBJ at 4096^2, 1 sample, on this machine: import 8.5 s + bake 26 s).
+for the 5.2M OBJ at 4096^2, 1 sample, on this machine: import 8.5 s + bake 26 s);
+``--blender-python PY`` runs Blender (``PY`` has ``bpy``; not a project dependency) on the same
+files in the same run, through ``blender_bake.py``, and uses its whole-process time.
 ``--pad`` compares the padding plan with scipy's dense chessboard transform at 8192^2.
 
     nice -n 10 python benchmarks/bench_scale.py --high 5M --format obj --size 4096 --samples 1
@@ -106,9 +108,28 @@ def bench_case(high: Path, args, threads: int):
                 "peak_MB": round(peak), "stages_s": report["timings_s"], "rays": report["rays"],
                 "floor": fl, "ratio_vs_floor": round(wall / fl["total_s"], 2),
                 "load_MB_per_s": round(high.stat().st_size / 1e6 / report["timings_s"]["load"])}
-        if args.blender:
+        if args.blender_python:
+            blender = blender_side(args.blender_python, high, size, args.samples)
+            line["blender"] = blender
+            line["ratio_vs_blender"] = round(wall / blender["whole_process_s"], 2)
+        elif args.blender:
             line["ratio_vs_blender"] = round(wall / args.blender, 2)
         print(json.dumps(line), flush=True)
+
+
+def blender_side(python: str, high: Path, size: int, samples: int) -> dict:
+    """Blender's import + Cycles bake of the same files, as a whole process, with its peak memory."""
+    script = Path(__file__).resolve().parent / "blender_bake.py"
+    t0 = time.perf_counter()
+    out = subprocess.run([sys.executable, "-c", _PEAK, python, str(script), str(high), str(low_file()),
+                          str(size), str(samples)], capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if out.returncode:
+        raise SystemExit(out.stderr[-2000:])
+    lines = out.stdout.strip().splitlines()
+    result = json.loads(next(line for line in lines if line.startswith("{")))
+    result.update(whole_process_s=round(wall, 2), peak_MB=round(int(lines[-1]) / 1024))
+    return result
 
 
 def bench_pad(size: int = 8192):
@@ -145,6 +166,7 @@ def main():
     ap.add_argument("--samples", type=int, default=1)
     ap.add_argument("--maps", default="normal")
     ap.add_argument("--blender", type=float, default=None, help="Blender's whole-process seconds, for a ratio")
+    ap.add_argument("--blender-python", default=None, help="a Python with bpy: run Blender side by side")
     ap.add_argument("--pad", action="store_true", help="only compare the padding plan with scipy's")
     args = ap.parse_args()
     if args.pad:
