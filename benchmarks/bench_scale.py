@@ -94,20 +94,20 @@ def floor(path: Path, vertices, faces, rays, threads: int) -> dict:
 def bench_case(high: Path, args, threads: int):
     from meshbake.load import load_mesh
 
-    mesh = load_mesh(high, "high")  # outside the timings: arrays for the floor's scene
-    vertices = np.asarray(mesh.vertices, dtype=np.float32)
-    faces = np.asarray(mesh.faces, dtype=np.int32)
-    n_faces = len(faces)
-    del mesh
+    if not args.no_floor:
+        mesh = load_mesh(high, "high")  # outside the timings: arrays for the floor's scene
+        vertices = np.asarray(mesh.vertices, dtype=np.float32)
+        faces = np.asarray(mesh.faces, dtype=np.int32)
+        del mesh
     for size in args.size:
         wall, peak, report = whole_process(high, low_file(), size, args.samples, args.maps)
-        rays = primary_rays(size, args.samples, report["ray_distance"])
-        fl = floor(high, vertices, faces, rays, threads)
-        line = {"high": high.name, "triangles": n_faces, "file_MB": round(high.stat().st_size / 1e6),
-                "size": size, "samples": args.samples, "maps": args.maps, "whole_process_s": round(wall, 2),
+        line = {"high": high.name, "triangles": report["high"]["faces"],
+                "file_MB": round(high.stat().st_size / 1e6), "size": size, "samples": args.samples, "maps": args.maps, "whole_process_s": round(wall, 2),
                 "peak_MB": round(peak), "stages_s": report["timings_s"], "rays": report["rays"],
-                "floor": fl, "ratio_vs_floor": round(wall / fl["total_s"], 2),
                 "load_MB_per_s": round(high.stat().st_size / 1e6 / report["timings_s"]["load"])}
+        if not args.no_floor:
+            fl = floor(high, vertices, faces, primary_rays(size, args.samples, report["ray_distance"]), threads)
+            line.update(floor=fl, ratio_vs_floor=round(wall / fl["total_s"], 2))
         if args.blender_python:
             blender = blender_side(args.blender_python, high, size, args.samples)
             line["blender"] = blender
@@ -167,6 +167,7 @@ def main():
     ap.add_argument("--maps", default="normal")
     ap.add_argument("--blender", type=float, default=None, help="Blender's whole-process seconds, for a ratio")
     ap.add_argument("--blender-python", default=None, help="a Python with bpy: run Blender side by side")
+    ap.add_argument("--no-floor", action="store_true", help="whole process only (peak memory runs)")
     ap.add_argument("--pad", action="store_true", help="only compare the padding plan with scipy's")
     args = ap.parse_args()
     if args.pad:
