@@ -6,9 +6,10 @@ Contract
   float64 or None (as written in the file, not normalised), ``runs``.
 - Vertices are split per unique (v, vt, vn) corner triple, as trimesh does,
   so UV seams and hard edges survive; unreferenced ``v`` lines are dropped.
-  Numbers are parsed exactly as trimesh parses them (``np.fromstring`` for
-  coordinates, exact integer arithmetic for indices), so positions, normals
-  and UVs are bit-identical to trimesh's; only the vertex order may differ.
+  Coordinates are bit-identical to trimesh's (plain decimals by
+  ``obj_numbers.parse_floats``, which matches strtod exactly; anything else
+  by ``np.fromstring``, as trimesh); indices use exact integer arithmetic.
+  Only the vertex order may differ from trimesh's.
 - Faces with n >= 4 corners become n - 2 triangles, a fan from the first
   corner (the triangles trimesh makes). Faces with fewer than 3 corners are
   skipped. Indices are 1-based; negative ones count back from the last
@@ -23,7 +24,10 @@ Contract
   on a terminal.
 - Errors: ``InputError`` with a one-line message naming the file: an index
   that is 0 or points past the file's ``v``/``vt``/``vn`` lines, a malformed
-  number or face, a file with no faces.
+  number or face, a file with no faces; a file that ends mid-line says it
+  looks truncated (and fails when vertices are left in no face).
+- Blocks are parsed on a thread pool (numpy releases the GIL in its loops)
+  and added in file order.
 - Memory: the file is read in blocks of ``BLOCK`` bytes; per block the
   temporaries are a few times the block's size. The whole file is never in
   memory at once; the arrays above plus one transient copy at the end are.
