@@ -22,37 +22,45 @@ import time
 
 import numpy as np
 
-from .interp import normalised
 from .errors import MeshbakeError
 from .maps import MAPS
 from .pad import apply_padding, padding_plan
 
 
-_BAND = 1 << 20  # texels combined per step: temporaries stay small at 8192^2
+_BAND = 1 << 20  # texels combined per step: contiguous rows, small temporaries at 8192^2
 
 
-def _combined(spec, sums, hits, hit_idx):
-    """(texels, channels) values of one map: its samples combined on hit texels, background elsewhere."""
+def _combined(spec, sums, hits):
+    """(texels, channels) values of one map: its samples combined on hit texels, background elsewhere.
+
+    Band by band over contiguous texels, row-major, no masks: a texel without hits has zero sums,
+    so its combined value is 0 and the background is added where the divisor says "none".
+    """
     out = np.empty(sums.shape, dtype=sums.dtype)
-    out[:] = spec.background
-    for s in range(0, len(hit_idx), _BAND):
-        idx = hit_idx[s:s + _BAND]
+    background = np.broadcast_to(np.asarray(spec.background, dtype=sums.dtype), sums.shape[1:])
+    for s in range(0, len(sums), _BAND):
+        sl = slice(s, s + _BAND)
+        x = sums[sl]
         if spec.combine == "normalised":
-            out[idx] = normalised(sums[idx].T).T
+            length = np.sqrt(np.einsum("ij,ij->i", x, x))
+            empty = ~(length > 1e-30)  # no hit (or vectors that cancel): the background
+            np.divide(x, np.where(empty, 1.0, length)[:, None], out=out[sl])
         else:  # mean
-            out[idx] = sums[idx] / hits[idx, None]
+            empty = hits[sl] == 0
+            np.divide(x, np.maximum(hits[sl], 1)[:, None], out=out[sl])
+        for c in np.flatnonzero(background):
+            out[sl, c] += background[c] * empty
     return out
 
 
 def _maps(acc, width, height, plan, names):
-    hit_idx = np.flatnonzero(acc.hits > 0)
     out = {}
     for name in names:
         spec = MAPS[name]
         if spec.combine == "mask":  # the misses map: chart texels with no hit, not padded
             out[name] = ((acc.covered > 0) & (acc.hits == 0)).reshape(height, width).astype(np.float32)
             continue
-        values = _combined(spec, acc.sums[name], acc.hits, hit_idx)
+        values = _combined(spec, acc.sums[name], acc.hits)
         shape = (height, width) if spec.channels == 1 else (height, width, spec.channels)
         out[name] = apply_padding(values.reshape(shape), plan, in_place=True)
     return out
