@@ -494,14 +494,28 @@ def test_sigterm_during_a_bake_cleans_up(plate, tmp_path):
     assert _no_part_files(out) and not (out / "plate_normal.png").exists()
 
 
+def _wait_for_mapped(pid: int, needle: str, limit: float = 30.0) -> None:
+    """Wait until the process has loaded a shared library whose path contains ``needle``."""
+    end = time.monotonic() + limit
+    while time.monotonic() < end:
+        try:
+            if needle in Path(f"/proc/{pid}/maps").read_text():
+                return
+        except OSError:
+            return
+        time.sleep(0.005)
+
+
 def test_ctrl_c_during_start_up_exits_130_quietly(plate, tmp_path):
-    # From the first import of meshbake_cli on (the interpreter's own first ~30 ms are Python's).
-    for delay in (0.15, 0.4, 0.8):
+    # numpy loads while meshbake imports, after meshbake_cli is first imported; the interpreter's
+    # own first ~30 ms before that are Python's.
+    for needle in ("_multiarray_umath", "embree"):
         proc = _popen("bake", plate / "plate_high.ply", plate / "plate_low.obj", "-o", tmp_path / "out")
-        time.sleep(delay)
+        _wait_for_mapped(proc.pid, needle)
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=60)
         assert proc.returncode == 130 and "Traceback" not in err, err
+        assert not (tmp_path / "out").exists()
 
 
 def test_sigterm_stops_a_batch_and_its_workers(plate, tmp_path):
