@@ -1,4 +1,4 @@
-"""``meshbake bake HIGH LOW -o OUT``."""
+"""``meshbake bake HIGH LOW -o OUT`` (or ``meshbake bake HIGH -o OUT --decimate N``)."""
 
 from __future__ import annotations
 
@@ -42,8 +42,12 @@ def add_parser(sub) -> None:
                        description="Bake tangent-space / object-space normal maps and height maps from HIGH "
                                    "onto LOW by casting rays with Embree.")
     p.add_argument("high", metavar="HIGH", help="high-poly mesh (OBJ, PLY, STL, OFF, glTF, GLB)")
-    p.add_argument("low", metavar="LOW", help="low-poly mesh; UVs are kept, or made with xatlas")
+    p.add_argument("low", metavar="LOW", nargs="?", default=None,
+                   help="low-poly mesh; UVs are kept, or made with xatlas (omit it with --decimate)")
     p.add_argument("-o", "--out", required=True, metavar="OUT", help="output folder")
+    p.add_argument("--decimate", type=int, default=None, metavar="N",
+                   help="no LOW: decimate HIGH to N triangles, unwrap it with xatlas and bake onto it; "
+                        "the low is written as STEM_low.obj beside the maps")
     add_bake_options(p)
     add_common(p)
     p.set_defaults(run=run)
@@ -51,10 +55,13 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     from meshbake import bake
+    from meshbake.errors import UsageError
     from meshbake.output import stem_of
 
-    result = bake(args.high, args.low, progress=show_progress(args), **bake_kwargs(args))
-    files = result.save(args.out, stem=stem_of(args.low))
+    if (args.low is None) == (args.decimate is None):
+        raise UsageError("bake: give LOW or --decimate N (exactly one)")
+    result = bake(args.high, args.low, progress=show_progress(args), decimate=args.decimate, **bake_kwargs(args))
+    files = result.save(args.out, stem=stem_of(args.low) if args.low else stem_of(args.high, "_high"))
     r = result.report
     for w in r["warnings"]:
         info(args, f"warning: {w}")

@@ -8,9 +8,9 @@ import traceback
 
 from meshbake.errors import MeshbakeError, UsageError
 
-from . import bake_cmd, batch_cmd, displace_cmd, height_cmd, preview_cmd
+from . import bake_cmd, batch_cmd, decimate_cmd, displace_cmd, height_cmd, preview_cmd
 
-COMMANDS = (bake_cmd, displace_cmd, height_cmd, batch_cmd, preview_cmd)  # each adds its sub-commands
+COMMANDS = (bake_cmd, decimate_cmd, displace_cmd, height_cmd, batch_cmd, preview_cmd)  # each adds its sub-commands
 
 
 class _Parser(argparse.ArgumentParser):

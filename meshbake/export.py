@@ -1,7 +1,8 @@
 """Write a mesh as OBJ, PLY (binary) or GLB, atomically.
 
 GLB goes through ``meshbake.gltf`` (with meshbake's tangents, so it validates and
-normal maps work on it); OBJ and PLY through trimesh's exporters.
+normal maps work on it); a mesh without UVs (no tangents) and OBJ and PLY go
+through trimesh's exporters.
 """
 
 from __future__ import annotations
@@ -18,7 +19,9 @@ FORMATS = (".obj", ".ply", ".glb")
 def write_mesh(path, mesh) -> Path:
     path = Path(path)
     ext = path.suffix.lower()
-    if ext == ".glb":
+    if ext == ".glb" and getattr(mesh.visual, "uv", None) is None:  # e.g. a decimated mesh: no tangents
+        data = mesh.export(file_type="glb", include_normals=True)
+    elif ext == ".glb":
         from .gltf import encode_glb
         from .tangent_space import tangents
 
@@ -28,7 +31,10 @@ def write_mesh(path, mesh) -> Path:
         data = mesh.export(file_type="ply", encoding="binary")
     elif ext == ".obj":
         data = mesh.export(file_type="obj", include_normals=True, include_texture=True, write_texture=False)
-        data = data.encode() if isinstance(data, str) else data
+        data = data.decode() if isinstance(data, bytes) else data
+        # No .mtl file is written: drop trimesh's reference to one, which would dangle.
+        data = "".join(line for line in data.splitlines(keepends=True)
+                       if not line.startswith(("mtllib ", "usemtl "))).encode()
     else:
         raise UsageError(f"{path}: unsupported output format {ext!r} (use {', '.join(FORMATS)})")
     return write_bytes(path, data)

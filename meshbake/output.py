@@ -30,10 +30,11 @@ FILE_SUFFIX = {"normal": "_normal.png", "object_normal": "_normal_object.png",
                "height": "_height.png", "misses": "_misses.png"}
 
 
-def stem_of(path) -> str:
-    """LOW's file name without extension and without a trailing ``_low``."""
+def stem_of(path, suffix: str = "_low") -> str:
+    """LOW's file name without extension and without a trailing ``_low`` (or ``suffix``: "_high" for HIGH)."""
     stem = Path(str(path)).stem
-    return stem[:-4] if stem.lower().endswith("_low") and len(stem) > 4 else stem
+    n = len(suffix)
+    return stem[:-n] if stem.lower().endswith(suffix) and len(stem) > n else stem
 
 
 def map_image(result, name: str, convention: str | None = None) -> tuple:

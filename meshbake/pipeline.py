@@ -13,6 +13,10 @@ Contract
   for large maps and numpy and Embree both keep every core busy.
 - ``high`` may also be a prepared :class:`meshbake.raycast.HighScene`
   (``meshbake.prepare_high``): its scene is reused, not rebuilt.
+- ``bake(high, None, decimate=N)``: the low is ``high`` decimated to N
+  triangles (``meshbake.decimate``) and unwrapped with xatlas;
+  ``BakeResult.save`` then also writes it, with its UVs, as
+  ``{stem}_low.obj`` (stem: HIGH's name without a trailing ``_high``).
 - Errors: ``UsageError`` for invalid options, ``InputError`` for bad files,
   ``MeshbakeError`` when the bake cannot succeed (for example no ray hits).
 """
@@ -135,10 +139,19 @@ class BakeResult:
     settings: BakeSettings = field(default_factory=BakeSettings)
 
     def save(self, out_dir, stem: str | None = None) -> dict:
-        """Write the maps, the GLB and the report into ``out_dir``; returns {name: path}."""
+        """Write the maps, the GLB and the report into ``out_dir`` (and a decimated low); returns {name: path}."""
         from .output import save_result
 
-        return save_result(self, out_dir, stem or self.report["low"].get("stem") or "bake")
+        stem = stem or self.report["low"].get("stem") or "bake"
+        files = {}
+        if "decimated" in self.report["low"]:  # the low was made here: the user needs it with the maps
+            from pathlib import Path
+
+            from .export import write_mesh
+
+            files["low"] = write_mesh(Path(out_dir) / f"{stem}_low.obj", self.low)
+            self.report["low"]["file"] = files["low"].name
+        return {**files, **save_result(self, out_dir, stem)}
 
 
 class _Accumulator:
@@ -262,7 +275,7 @@ def _load_inputs(high, low, cage, timer, warn):
     with timer.stage("load"), warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         high_mesh = high.mesh if isinstance(high, HighScene) else load_mesh(high, "high")
-        low_mesh = load_mesh(low, "low")
+        low_mesh = load_mesh(low, "low") if low is not None else None  # None: decimated from high
         cage_mesh = load_mesh(cage, "cage") if cage is not None else None
     warn.extend(str(w.message) for w in caught)
     if cage_mesh is not None and (cage_mesh.faces.shape != low_mesh.faces.shape
@@ -273,8 +286,10 @@ def _load_inputs(high, low, cage, timer, warn):
 
 def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_distance=None, cage=None,
          padding=16, normal_convention="opengl", bit_depth=8, unwrap="auto", threads=None,
-         ray_normals="averaged", keep_backfaces=False, progress=None, unwrap_timeout=300.0) -> BakeResult:
-    """Bake maps from ``high`` onto ``low``; see the module contract."""
+         ray_normals="averaged", keep_backfaces=False, progress=None, unwrap_timeout=300.0,
+         decimate=None) -> BakeResult:
+    """Bake maps from ``high`` onto ``low`` (or onto ``high`` decimated); see the module contract."""
+    _check_low_source(low, decimate, cage, unwrap)
     settings = make_settings(size=size, samples=samples, maps=maps, ray_distance=ray_distance, padding=padding,
                              normal_convention=normal_convention, bit_depth=bit_depth, unwrap=unwrap,
                              threads=threads, ray_normals=ray_normals, keep_backfaces=keep_backfaces,
@@ -283,6 +298,12 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
     start = time.perf_counter()
     timer, warn = _Timer(), []
     high_mesh, low_mesh, cage_mesh = _load_inputs(high, low, cage, timer, warn)
+    if low_mesh is None:
+        from .decimate import decimate as decimate_mesh
+
+        with timer.stage("decimate"):
+            low_mesh = decimate_mesh(high_mesh, faces=decimate)
+        decimated = low_mesh.metadata["decimate"]
     low_mesh, vertex_map, frames = _prepare_low(low_mesh, settings, timer)
     if cage_mesh is not None:
         cage_mesh = _remap_cage(cage_mesh, low_mesh, vertex_map)
@@ -316,14 +337,31 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
 
     result = finish(acc, baker, rasteriser, settings, low_mesh, frames, timer, warn, start,
                     distance=distance, distance_source=source, high_mesh=high_mesh)
-    result.report["low"]["stem"] = _stem(low)
+    result.report["low"]["stem"] = _stem(low) if low is not None else _stem(high, "_high")
+    if low is None:
+        result.report["low"]["decimated"] = decimated
     return result
 
 
-def _stem(source):
+def _stem(source, suffix="_low"):
     from .output import stem_of
 
-    return stem_of(source) if isinstance(source, (str, bytes)) or hasattr(source, "__fspath__") else None
+    return stem_of(source, suffix) if isinstance(source, (str, bytes)) or hasattr(source, "__fspath__") else None
+
+
+def _check_low_source(low, decimate, cage, unwrap):
+    """Exactly one of a low mesh and ``decimate=N``; a decimated low has no cage and is always unwrapped."""
+    if (low is None) == (decimate is None):
+        raise UsageError("give a low mesh or decimate=N (a triangle count for a low made from the high), "
+                         "not both or neither")
+    if decimate is None:
+        return
+    if isinstance(decimate, bool) or not isinstance(decimate, (int, np.integer)) or decimate < 4:
+        raise UsageError(f"decimate: the low's triangle count must be an integer >= 4, got {decimate!r}")
+    if cage is not None:
+        raise UsageError("a cage needs a given low mesh (same topology); it cannot go with decimate")
+    if unwrap == "never":
+        raise UsageError("a decimated low has no UVs: unwrap cannot be 'never' with decimate")
 
 
 def _progress_bar(progress, rasteriser):

@@ -1,0 +1,49 @@
+"""``meshbake decimate MESH -o LOW (--faces N | --ratio R)``."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from meshbake.errors import UsageError
+
+from .common import add_common, info
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("decimate", help="reduce a mesh to fewer triangles (quadric edge collapse)",
+                       description="Decimate MESH by quadric edge collapse. Vertices sharing a position are "
+                                   "welded first, UVs are dropped (unwrap the result again) and normals come out "
+                                   "smooth. A watertight, manifold mesh stays watertight and manifold, with the "
+                                   "same genus.")
+    p.add_argument("mesh", metavar="MESH", help="input mesh (OBJ, PLY, STL, OFF, glTF, GLB)")
+    p.add_argument("-o", "--out", required=True, metavar="LOW", help="output mesh: .obj, .ply or .glb")
+    target = p.add_mutually_exclusive_group(required=True)
+    target.add_argument("--faces", type=int, metavar="N", help="target triangle count (4 to the input's count)")
+    target.add_argument("--ratio", type=float, metavar="R", help="fraction of the triangles to keep, in (0, 1)")
+    p.add_argument("--decimator", choices=("fast", "meshlab"), default="fast",
+                   help="fast: fast-simplification (MIT, default); meshlab: pymeshlab (GPL-3.0, "
+                        "pip install \"meshbake[meshlab]\")")
+    p.add_argument("--keep-boundary", action="store_true", help="do not move the vertices of open borders")
+    p.add_argument("--keep-topology", action="store_true",
+                   help="keep components, genus and border loops of any mesh (always kept for closed ones)")
+    add_common(p)
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from meshbake.decimate import decimate
+    from meshbake.export import FORMATS, write_mesh
+
+    out = Path(args.out)
+    if out.suffix.lower() not in FORMATS:  # before the work, not after it
+        raise UsageError(f"{out}: output format must be one of {', '.join(FORMATS)}")
+    if os.path.exists(args.mesh) and out.exists() and os.path.samefile(args.mesh, out):
+        raise UsageError(f"{out}: the output would overwrite the input mesh; choose another name")
+    low = decimate(args.mesh, faces=args.faces, ratio=args.ratio, decimator=args.decimator,
+                   keep_boundary=args.keep_boundary, keep_topology=args.keep_topology)
+    write_mesh(out, low)
+    d = low.metadata["decimate"]
+    info(args, f"wrote {out}: {d['faces_in']:,} -> {d['faces_out']:,} triangles ({d['decimator']}, "
+               f"{d['topology_out']}) in {d['seconds']:.2f} s")
+    return 0
