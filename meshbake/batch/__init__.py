@@ -9,9 +9,11 @@ Contract
   must be baked and why (``state``). A ``Plan`` is a list of ``Job`` (one per
   complete asset, ``action`` "bake" or "skip" with its ``reason``) with
   ``problems``: the unpaired files and invalid assets, reported, never
-  dropped. Nothing is written. ``UsageError`` for bad settings (naming the
-  file and key), ``InputError`` when ``assets`` is not a folder or holds
-  no asset at all.
+  dropped. Where ``auto_low = N`` is set, an asset with only a high file is
+  a job too: its low is the high decimated to N triangles, saved with the
+  maps as ``{name}_low.obj``. Nothing is written. ``UsageError`` for bad
+  settings (naming the file and key), ``InputError`` when ``assets`` is not
+  a folder or holds no asset at all.
 - ``run(jobs, executor="local", workers=None, scheduler=None, progress=False)
   -> dict``: bakes the jobs whose action is "bake", each in its own process
   (``executors``; ``workers`` defaults to all cores and each bake gets
@@ -33,7 +35,8 @@ from meshbake.errors import InputError, UsageError
 
 from . import report as _report
 from .config import Config, settings_key
-from .discover import Discovery, Found, discover
+from .config import AUTO_LOW
+from .discover import Discovery, Found, discover, lone_high_problem
 from .state import State, remove_stale
 
 __all__ = ["plan", "run", "Job", "Plan", "discover", "Found", "Discovery"]
@@ -49,7 +52,7 @@ class Job:
     name: str
     folder: str
     high: Path
-    low: Path
+    low: Path | None  # None: decimated from the high (settings["decimate"])
     cage: Path | None
     out_dir: Path  # OUT/folder
     stem: str  # output files are out_dir/{stem}_*
@@ -68,7 +71,7 @@ class Job:
     def task(self, threads: int | None = None) -> dict:
         """The JSON-able description a worker process (or Dask worker) bakes from."""
         settings = {k: v for k, v in self.settings.items() if k != "threads"}
-        return {"id": self.id, "high": str(self.high), "low": str(self.low),
+        return {"id": self.id, "high": str(self.high), "low": str(self.low) if self.low else None,
                 "cage": str(self.cage) if self.cage else None, "out_dir": str(self.out_dir), "stem": self.stem,
                 "settings": settings, "threads": self.settings.get("threads") or threads}
 
@@ -90,7 +93,7 @@ def plan(assets, out, *, config=None, options: dict | None = None, patterns: dic
     if not root.is_dir():
         raise InputError(f"{assets}: no such folder" if not root.exists() else f"{assets}: is not a folder")
     cfg = Config(root, config=config, overrides=options, patterns=patterns)
-    found = discover(root, cfg.patterns, exclude=[out])
+    found = discover(root, cfg.patterns, exclude=[out], lone_highs=True)
     if not found.assets and not found.problems:
         p = cfg.patterns
         raise InputError(f"{assets}: no assets found (no {p['high']}.EXT / {p['low']}.EXT mesh pairs)")
@@ -98,6 +101,12 @@ def plan(assets, out, *, config=None, options: dict | None = None, patterns: dic
     jobs, problems = [], list(found.problems)
     for f in found.assets:
         settings, used = cfg.settings_for(f.folder)
+        auto_low = settings.pop(AUTO_LOW, None)
+        if f.low is None and auto_low is None:
+            problems.append(lone_high_problem(root, f, cfg.patterns))
+            continue
+        if f.low is None:
+            settings["decimate"] = auto_low
         if not f.folder and f"{f.name}_report.json".lower() == _report.REPORT_NAME:
             problems.append({"id": f.asset_id, "status": "failed", "files": [f.low.name, f.high.name],
                              "reason": f"its report would overwrite OUT/{_report.REPORT_NAME}: rename it"})

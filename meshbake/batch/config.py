@@ -6,7 +6,10 @@ Contract
   command-line flags (``ray-distance``): size, samples, maps, ray_distance,
   padding, normal_convention, bit_depth, unwrap, threads, ray_normals,
   keep_backfaces, unwrap_timeout. ``maps`` is a list or a comma string,
-  ``size`` an integer, "WxH" or [W, H].
+  ``size`` an integer, "WxH" or [W, H]. ``auto_low = N`` (an integer >= 4)
+  makes an asset that has only a high file bake onto its high decimated to N
+  triangles (``meshbake.bake(high, None, decimate=N)``); it stays in the
+  settings as ``auto_low`` and is not a bake option.
 - The root file (``ASSETS/meshbake.toml``, or ``config=`` instead of it) may
   also have a ``[discover]`` table: ``high``, ``low`` and ``cage`` patterns,
   each a file stem with one ``*`` standing for the asset name (defaults
@@ -36,6 +39,7 @@ else:  # pragma: no cover - exercised on 3.10 only
 
 CONFIG_NAME = "meshbake.toml"
 OPTION_NAMES = tuple(f.name for f in dataclasses.fields(BakeSettings))
+AUTO_LOW = "auto_low"  # not a bake option: how to make a missing low
 DEFAULT_PATTERNS = {"high": "*_high", "low": "*_low", "cage": "*_cage"}
 # Options that change how fast a bake runs, not what it produces: not part of the incremental key.
 NOT_IN_KEY = ("threads", "unwrap_timeout")
@@ -48,6 +52,7 @@ _TYPES = {"size": ((int, str, list), "an integer, \"WxH\" or [W, H]"),
           "unwrap": (str, "a string"), "threads": (int, "an integer"), "ray_normals": (str, "a string"),
           "keep_backfaces": (bool, "true or false"), "unwrap_timeout": (_NUMBER, "a number")}
 assert set(_TYPES) == set(OPTION_NAMES), "BakeSettings changed: update meshbake.batch.config._TYPES"
+_TYPES[AUTO_LOW] = (int, "an integer")
 
 
 def option_key(name: str) -> str:
@@ -64,7 +69,7 @@ def check_options(options: dict, where: str) -> dict:
             raise UsageError(f"{where}: '{name}' cannot be a batch setting: put NAME_cage.EXT next to "
                              "NAME_low.EXT")
         if key not in _TYPES:
-            raise UsageError(f"{where}: unknown key '{name}' (allowed: {', '.join(OPTION_NAMES)})")
+            raise UsageError(f"{where}: unknown key '{name}' (allowed: {', '.join(OPTION_NAMES + (AUTO_LOW,))})")
         types, expected = _TYPES[key]
         # bool is an int in Python: refuse `samples = true` and accept `keep_backfaces` only as bool.
         if not isinstance(value, types) or (isinstance(value, bool) and key != "keep_backfaces"):
@@ -73,8 +78,11 @@ def check_options(options: dict, where: str) -> dict:
             value = float(value)
             if key == "unwrap_timeout" and not value > 0:
                 raise UsageError(f"{where}: '{name}' must be a positive number of seconds, got {value!r}")
+        if key == AUTO_LOW and value < 4:
+            raise UsageError(f"{where}: '{name}' must be a triangle count >= 4, got {value!r}")
         try:
-            make_settings(**{key: value})
+            if key != AUTO_LOW:
+                make_settings(**{key: value})
         except UsageError as exc:
             raise UsageError(f"{where}: '{name}': {exc}") from None
         out[key] = value
@@ -151,11 +159,14 @@ class Config:
                 merged.update(data)
                 used.append(str(here / CONFIG_NAME))
         merged.update(self.overrides)
+        auto_low = merged.pop(AUTO_LOW, None)
         try:
             settings = make_settings(**merged).as_dict()
         except UsageError as exc:  # each key was valid alone; a combination is not
             raise UsageError(f"settings for {folder or '.'} (from {', '.join(used) or 'defaults'}): {exc}") \
                 from None
+        if auto_low is not None:
+            settings[AUTO_LOW] = auto_low
         return settings, used
 
 

@@ -16,6 +16,10 @@ Contract
   ``id``, ``status`` ("unpaired" for a low without a high, a high without a
   low or a lone cage; "failed" for several files in one role), ``reason``
   and ``files`` (relative paths). Nothing is ignored silently.
+- ``lone_highs=True``: a name with only a high file is an asset with
+  ``low=None`` (its low is to be decimated from the high, ``auto_low``);
+  ``lone_high_problem(root, found, patterns)`` is its "unpaired" problem
+  for a folder where ``auto_low`` is not set.
 """
 
 from __future__ import annotations
@@ -37,7 +41,7 @@ class Found:
     name: str
     folder: str
     high: Path
-    low: Path
+    low: Path | None  # None: a lone high, see ``lone_highs``
     cage: Path | None = None
 
     @property
@@ -60,7 +64,7 @@ def compile_pattern(pattern: str) -> re.Pattern:
     return re.compile(f"{re.escape(before)}(.+){re.escape(after)}", re.IGNORECASE)
 
 
-def discover(root, patterns: dict | None = None, exclude=()) -> Discovery:
+def discover(root, patterns: dict | None = None, exclude=(), lone_highs: bool = False) -> Discovery:
     root = Path(root)
     patterns = {**DEFAULT_PATTERNS, **(patterns or {})}
     rx = {role: compile_pattern(p) for role, p in patterns.items()}
@@ -84,12 +88,12 @@ def discover(root, patterns: dict | None = None, exclude=()) -> Discovery:
                     g["names"][role] = m.group(1)
                     break
         for key in sorted(groups):
-            found, problem = _classify(root, folder, groups[key], patterns)
+            found, problem = _classify(root, folder, groups[key], patterns, lone_highs)
             (assets if found else problems).append(found or problem)
     return Discovery(assets, problems)
 
 
-def _classify(root: Path, folder: str, g: dict, patterns: dict):
+def _classify(root: Path, folder: str, g: dict, patterns: dict, lone_highs: bool = False):
     names = g["names"]
     name = names.get("low") or names.get("high") or names["cage"]
     aid = asset_id(folder, name)
@@ -102,11 +106,22 @@ def _classify(root: Path, folder: str, g: dict, patterns: dict):
     high, low, cage = (g[r][0] if g[r] else None for r in ROLES)
     if high and low:
         return Found(name, folder, high, low, cage), None
+    if high and not cage and lone_highs:
+        return Found(name, folder, high, None), None
     want = {role: patterns[role].replace("*", name) for role in ROLES}
     if low:
         reason = f"low without a high: {rel([low])[0]} has no {want['high']} file next to it"
     elif high:
-        reason = f"high without a low: {rel([high])[0]} has no {want['low']} file next to it"
+        return None, lone_high_problem(root, Found(name, folder, high, None, cage), patterns)
     else:
         reason = f"cage without a high and a low: {rel([cage])[0]}"
     return None, {"id": aid, "status": "unpaired", "files": files, "reason": reason}
+
+
+def lone_high_problem(root: Path, found: Found, patterns: dict) -> dict:
+    high = found.high.relative_to(root).as_posix()
+    files = [high] + ([found.cage.relative_to(root).as_posix()] if found.cage else [])
+    want = patterns["low"].replace("*", found.name)
+    return {"id": found.asset_id, "status": "unpaired", "files": files,
+            "reason": f"high without a low: {high} has no {want} file next to it (or set auto_low = N in "
+                      "meshbake.toml to decimate the high)"}
