@@ -7,10 +7,12 @@ The public API (see README.md, "Library"):
     load_mesh(path) -> trimesh.Trimesh
     height_to_normal(height, ...) -> (H, W, 3) array; normal_to_height(normals, ...) -> (H, W)
     displace(mesh, height, ...) -> trimesh.Trimesh
+    decimate(mesh, faces=None, ratio=None, decimator="fast", ...) -> trimesh.Trimesh
     batch.plan(assets, out, ...) / batch.run(jobs, ...)   (loaded on first use)
     preview.render(mesh, ...) -> (H, W, 3) uint8           (loaded on first use)
 """
 
+from .decimate import decimate  # the function; the module is importlib.import_module("meshbake.decimate")
 from .displacement import displace
 from .errors import InputError, MeshbakeError, UsageError
 from .heightmap import height_to_normal, normal_to_height
@@ -32,5 +34,5 @@ def __getattr__(name):
     raise AttributeError(f"module 'meshbake' has no attribute {name!r}")
 
 __all__ = ["bake", "BakeResult", "prepare_high", "HighScene", "tangents", "unwrap", "load_mesh", "height_to_normal", "normal_to_height",
-           "displace",
+           "displace", "decimate",
            "InputError", "MeshbakeError", "UsageError", "__version__"]
