@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -66,33 +67,34 @@ def decimate(mesh, faces: int | None = None, ratio: float | None = None, decimat
         raise UsageError(f"{name}: cannot decimate to {target:,} triangles: the mesh has {len(tris):,}")
     if target < MIN_FACES:
         raise UsageError(f"{name}: a ratio of {ratio} leaves {target} triangles; at least {MIN_FACES} are needed")
-    before = describe(tris, pinches=False)  # pinched vertices are costly to find: counted when needed
-    must_keep = keep_topology or before.closed_manifold
-    out_v = out_f = after = None
-    for attempt, gentler in enumerate(_attempts(decimator)):
-        out_v, out_f = run(vertices, tris, target, keep_boundary, keep_topology or attempt > 0, gentler)
-        out_v, out_f = compact(out_v, clean_faces(out_f))
-        after = describe(out_f)
-        if not must_keep or after.signature == before.signature:
-            break
-        if before.pinched_vertices == 0 and attempt == 0:
-            before = describe(tris)
-            must_keep = keep_topology or before.closed_manifold
-            if not must_keep or after.signature == before.signature:
+    with ThreadPoolExecutor(1) as pool:
+        # The input's topology is found beside the first decimation (both release the GIL); its pinched
+        # vertices, the costliest part, only when the output does not match without them.
+        pending = pool.submit(describe, tris, False)
+        for attempt, gentler in enumerate(_attempts(decimator, keep_topology)):
+            out_v, out_f = run(vertices, tris, target, keep_boundary, keep_topology or attempt > 0, gentler)
+            out_v, out_f = compact(out_v, clean_faces(out_f))
+            after = describe(out_f)
+            if attempt == 0:
+                before = pending.result()
+                if after.signature != before.signature:
+                    before = describe(tris)
+            if not (keep_topology or before.closed_manifold) or after.signature == before.signature:
                 break
-    else:
-        raise MeshbakeError(f"{name}: decimating to {target:,} triangles changed the topology ({before.summary()} "
-                            f"in, {after.summary()} out); ask for more triangles or try --decimator "
-                            f"{'meshlab' if decimator == 'fast' else 'fast'}")
+        else:
+            raise MeshbakeError(f"{name}: decimating to {target:,} triangles changed the topology "
+                                f"({before.summary()} in, {after.summary()} out); ask for more triangles or try "
+                                f"--decimator {'meshlab' if decimator == 'fast' else 'fast'}")
     return _result(out_v, out_f, loaded, dict(
         decimator=decimator, faces_in=len(tris), faces_target=target, faces_out=len(out_f), attempts=attempt + 1,
         topology_in=before.summary(), topology_out=after.summary(), seconds=time.perf_counter() - start))
 
 
 def weld(vertices: np.ndarray, faces: np.ndarray) -> tuple:
-    """(vertices, faces) with one vertex per distinct position and no degenerate or repeated face."""
+    """(vertices, faces) with one vertex per distinct position and no degenerate face."""
     group, first = position_groups(vertices, return_first=True)
-    return compact(np.asarray(vertices, dtype=np.float64)[first], clean_faces(group[faces]))
+    # Repeated faces are left: they only make the input non-manifold, which the check sees.
+    return compact(np.asarray(vertices, dtype=np.float64)[first], clean_faces(group[faces], repeats=False))
 
 
 def compact(vertices: np.ndarray, faces: np.ndarray) -> tuple:
@@ -124,9 +126,9 @@ def _decimator(decimator: str):
     raise UsageError(f"decimator must be one of {', '.join(DECIMATORS)}, got {decimator!r}")
 
 
-def _attempts(decimator: str):
-    # fast retries with a lower aggressiveness; meshlab once more with preserve-topology on.
-    return FAST_AGGRESSIVENESS if decimator == "fast" else (None, None)
+def _attempts(decimator: str, keep_topology: bool):
+    # fast retries with a lower aggressiveness; meshlab once more with preserve-topology on (if it was off).
+    return FAST_AGGRESSIVENESS if decimator == "fast" else (None,) if keep_topology else (None, None)
 
 
 def _fast(vertices, faces, target, keep_boundary, keep_topology, aggressiveness):

@@ -16,8 +16,8 @@ Contract
   (2 C - chi - B) / 2.
 - ``signature`` is what a decimation must not change: components, Euler
   characteristic and boundary loops, with the manifold flags.
-- ``clean_faces(faces) -> faces`` drops faces with a repeated index and
-  repeated faces (the same three vertices, any order).
+- ``clean_faces(faces, repeats=True) -> faces`` drops faces with a repeated
+  index and (``repeats``) repeated faces (the same three vertices, any order).
 - All arrays in, numbers out; no Python loop over faces or vertices.
 """
 
@@ -67,11 +67,13 @@ class Topology:
         return f"{kind}, {self.components} component(s), genus {self.genus}, {self.boundary_loops} border loop(s)"
 
 
-def clean_faces(faces: np.ndarray) -> np.ndarray:
+def clean_faces(faces: np.ndarray, repeats: bool = True) -> np.ndarray:
     """Faces without a repeated index, each set of three vertices once (first kept, order kept)."""
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     ok = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 2] != faces[:, 0])
-    faces = faces[ok]
+    faces = faces[ok] if not ok.all() else faces
+    if not repeats:
+        return faces
     lo, hi = faces.min(axis=1), faces.max(axis=1)
     tri = np.column_stack([lo, faces.sum(axis=1) - lo - hi, hi]).astype(np.uint64)  # sorted rows, fast
     # A hash of the sorted triple finds the usual case (no repeats) with a 1-D sort; rows only if needed.
