@@ -188,9 +188,12 @@ def position_groups(vertices: np.ndarray, return_first: bool = False):
     (and, with ``return_first``, the first vertex of each group)."""
     v = np.ascontiguousarray(vertices, dtype=np.float64) + 0.0  # + 0.0 folds -0.0 into 0.0
     bits = v.view(np.uint64)
-    # A 64-bit hash of the exact bits sorts far faster than rows; collisions are checked.
-    key = bits[:, 0] * np.uint64(0x9E3779B97F4A7C15) ^ bits[:, 1] * np.uint64(0xC2B2AE3D27D4EB4F) \
-        ^ bits[:, 2] * np.uint64(0x165667B19E3779F9)
+    # A 64-bit hash of the exact bits sorts far faster than rows; collisions are checked. Each word is
+    # folded (b ^ b >> 32) before it is multiplied: otherwise a sign bit only flips the product's top bit,
+    # two sign flips cancel in the xor, and mirror-symmetric meshes collide by the million.
+    folded = bits ^ (bits >> np.uint64(32))
+    key = folded[:, 0] * np.uint64(0x9E3779B97F4A7C15) ^ folded[:, 1] * np.uint64(0xC2B2AE3D27D4EB4F) \
+        ^ folded[:, 2] * np.uint64(0x165667B19E3779F9)
     _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
     inverse = inverse.reshape(-1)
     if not np.array_equal(bits[first[inverse]], bits):

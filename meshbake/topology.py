@@ -102,36 +102,36 @@ def describe(faces: np.ndarray, pinches: bool = True) -> Topology:
     # Half-edge h = 3 f + k runs from vertex a[h] (corner h) to vertex b[h] (corner _next(h)).
     a = faces.reshape(-1)
     b = faces[:, [1, 2, 0]].reshape(-1)
-    key = np.minimum(a, b) * nv + np.maximum(a, b)
-    order = np.argsort(key)
-    key = key[order]
-    start = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
-    count = np.diff(np.r_[start, len(key)])
-    # The two half-edges of each edge used by exactly two faces.
-    h1 = order[start[count == 2]]
-    h2 = order[start[count == 2] + 1]
-    same_way = a[h1] == a[h2]
-    pinched = _pinched(nv, nf, a, h1, h2, same_way) if pinches else 0
+    edge = np.sort(np.minimum(a, b) * nv + np.maximum(a, b))  # sorts, not argsorts: half the time
+    start = np.flatnonzero(np.r_[True, edge[1:] != edge[:-1]])
+    count = np.diff(np.r_[start, len(edge)])
+    # Two faces walking an edge the same way repeat a directed half-edge.
+    directed = np.sort(a * nv + b)
+    misoriented = int(np.count_nonzero(directed[1:] == directed[:-1]))
+    pinched = _pinched(nv, nf, a, b) if pinches and misoriented == 0 else 0
     # Two edges per face connect its three vertices: enough for the components.
     label = _components(nv, faces[:, :2].reshape(-1), faces[:, 1:].reshape(-1))
-    boundary = order[start[count == 1]]
+    border = edge[start[count == 1]]
     return Topology(vertices=nv, edges=len(start), faces=nf, components=int(label.max(initial=-1) + 1),
-                    euler=nv - len(start) + nf, boundary_edges=len(boundary),
-                    nonmanifold_edges=int(np.count_nonzero(count > 2)),
-                    misoriented_edges=int(np.count_nonzero(same_way)), pinched_vertices=pinched,
-                    boundary_loops=_loops(nv, a[boundary], b[boundary]))
+                    euler=nv - len(start) + nf, boundary_edges=len(border),
+                    nonmanifold_edges=int(np.count_nonzero(count > 2)), misoriented_edges=misoriented,
+                    pinched_vertices=pinched, boundary_loops=_loops(nv, border // nv, border % nv))
 
 
 def _next(h):
     return h + np.where(h % 3 == 2, -2, 1)
 
 
-def _pinched(nv, nf, a, h1, h2, same_way) -> int:
+def _pinched(nv, nf, a, b) -> int:
     """Vertices whose corners fall in more than one fan (corners linked across shared edges)."""
-    next1, next2 = _next(h1), _next(h2)
-    # Opposite half-edges (the manifold case): vertex a of h1 is vertex b of h2 and the reverse.
-    fans = _components(3 * nf, np.concatenate([h1, next1]),
-                       np.concatenate([np.where(same_way, h2, next2), np.where(same_way, next2, h2)]))
+    key = np.minimum(a, b) * nv + np.maximum(a, b)
+    order = np.argsort(key)
+    key = key[order]
+    start = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+    two = start[np.diff(np.r_[start, len(key)]) == 2]
+    h1, h2 = order[two], order[two + 1]  # the two (opposite) half-edges of each manifold edge
+    # Vertex a of h1 is vertex b of h2 and the reverse: link those corners.
+    fans = _components(3 * nf, np.concatenate([h1, _next(h1)]), np.concatenate([_next(h2), h2]))
     first_fan = np.empty(nv, dtype=np.int64)
     first_fan[a] = fans
     return int(np.count_nonzero(np.bincount(a[fans != first_fan[a]], minlength=nv)))
