@@ -10,7 +10,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from .atomic import write_bytes
-from .errors import UsageError
+import numpy as np
+
+from .errors import MeshbakeError, UsageError
 
 
 FORMATS = (".obj", ".ply", ".glb")
@@ -19,6 +21,8 @@ FORMATS = (".obj", ".ply", ".glb")
 def write_mesh(path, mesh) -> Path:
     path = Path(path)
     ext = path.suffix.lower()
+    if not np.isfinite(np.asarray(mesh.vertices)).all():  # never write inf or NaN
+        raise MeshbakeError(f"{path}: the mesh has non-finite vertex positions (is the scale too large?)")
     if ext == ".glb" and getattr(mesh.visual, "uv", None) is None:  # e.g. a decimated mesh: no tangents
         data = mesh.export(file_type="glb", include_normals=True)
     elif ext == ".glb":

@@ -24,6 +24,7 @@ Contract
 from __future__ import annotations
 
 import contextlib
+import os
 import threading
 import time
 import warnings
@@ -32,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import memory
+from . import memory, validate
 from .encode import check_convention, to_tangent_space
 from .errors import InputError, MeshbakeError, UsageError
 from .load import load_mesh
@@ -70,6 +71,11 @@ class BakeSettings:
         return d
 
 
+MAX_PADDING = 1024
+MAX_THREADS = 256
+MAX_UNWRAP_TIMEOUT = 86400.0
+
+
 def parse_size(size) -> tuple:
     """N, (W, H), "N" or "WxH" -> (W, H), validated."""
     if isinstance(size, str):
@@ -79,11 +85,11 @@ def parse_size(size) -> tuple:
         except ValueError:
             raise UsageError(f"--size: expected N or WxH, got {size!r}") from None
         size = vals[0] if len(vals) == 1 else tuple(vals)
-    if np.isscalar(size):
+    if isinstance(size, (int, np.integer)) and not isinstance(size, bool):
         size = (size, size)
-    if len(size) != 2:
+    if not isinstance(size, (tuple, list)) or len(size) != 2:
         raise UsageError(f"size: expected N or WxH, got {size!r}")
-    w, h = (int(s) for s in size)
+    w, h = (validate.integer("size", s) for s in size)
     if not (0 < w <= MAX_SIZE and 0 < h <= MAX_SIZE):
         raise UsageError(f"size {w}x{h} out of range: each side must be 1 to {MAX_SIZE}")
     return w, h
@@ -92,6 +98,8 @@ def parse_size(size) -> tuple:
 def normalise_maps(maps) -> tuple:
     if isinstance(maps, str):
         maps = [m for m in maps.split(",") if m.strip()]
+    if not isinstance(maps, (list, tuple)) or not all(isinstance(m, str) for m in maps):
+        raise UsageError(f"maps must be a comma list or a list of map names, got {maps!r}")
     out = []
     for m in maps:
         key = m.strip().replace("-", "_")
@@ -108,23 +116,25 @@ def make_settings(**kw) -> BakeSettings:
     s = BakeSettings(**kw)
     s.size = parse_size(s.size)
     s.maps = normalise_maps(s.maps)
+    s.samples = validate.integer("samples", s.samples)
     if s.samples not in VALID_SAMPLES:
         raise UsageError(f"samples must be one of {', '.join(map(str, VALID_SAMPLES))}, got {s.samples}")
+    s.bit_depth = validate.integer("bit depth", s.bit_depth)
     if s.bit_depth not in (8, 16):
         raise UsageError(f"bit depth must be 8 or 16, got {s.bit_depth}")
-    if s.padding < 0:
-        raise UsageError(f"padding must be >= 0, got {s.padding}")
-    if s.unwrap not in UNWRAP_MODES:
-        raise UsageError(f"unwrap must be auto, always or never, got {s.unwrap!r}")
-    if s.ray_normals not in RAY_NORMAL_MODES:
-        raise UsageError(f"ray normals must be averaged or mesh, got {s.ray_normals!r}")
-    if s.ray_distance is not None and not (np.isfinite(s.ray_distance) and s.ray_distance > 0):
-        raise UsageError(f"ray distance must be a positive number, got {s.ray_distance}")
-    if s.threads is not None and s.threads < 1:
-        raise UsageError(f"threads must be >= 1, got {s.threads}")
+    s.padding = validate.integer("padding", s.padding, 0, MAX_PADDING)
+    validate.choice("unwrap", s.unwrap, UNWRAP_MODES)
+    validate.choice("ray normals", s.ray_normals, RAY_NORMAL_MODES)
+    if s.ray_distance is not None:
+        s.ray_distance = validate.number("ray distance", s.ray_distance, hi=validate.LIMIT, positive=True)
+    if s.threads is not None:
+        s.threads = validate.integer("threads", s.threads, 1, MAX_THREADS)
+    if not isinstance(s.keep_backfaces, bool):
+        raise UsageError(f"keep_backfaces must be True or False, got {s.keep_backfaces!r}")
+    s.unwrap_timeout = validate.number("unwrap timeout", s.unwrap_timeout, hi=MAX_UNWRAP_TIMEOUT, positive=True)
     try:
         check_convention(s.normal_convention)
-    except ValueError as exc:
+    except (ValueError, TypeError) as exc:
         raise UsageError(str(exc)) from None
     return s
 
@@ -137,21 +147,28 @@ class BakeResult:
     report: dict
     valid: np.ndarray  # (H, W) texels holding baked (or padded) data
     settings: BakeSettings = field(default_factory=BakeSettings)
+    inputs: tuple = ()  # the input file paths, which save() never overwrites
 
     def save(self, out_dir, stem: str | None = None) -> dict:
         """Write the maps, the GLB and the report into ``out_dir`` (and a decimated low); returns {name: path}."""
         from .output import save_result
 
-        stem = stem or self.report["low"].get("stem") or "bake"
-        files = {}
-        if "decimated" in self.report["low"]:  # the low was made here: the user needs it with the maps
-            from pathlib import Path
+        if stem is None:
+            stem = self.report["low"].get("stem") or "bake"
+        if "decimated" not in self.report["low"]:
+            return save_result(self, out_dir, stem)
+        # The low was made here (decimate=N): the user needs it with the maps.
+        from pathlib import Path
 
-            from .export import write_mesh
+        from .export import write_mesh
+        from .output import output_stem
+        from .paths import check_outputs
 
-            files["low"] = write_mesh(Path(out_dir) / f"{stem}_low.obj", self.low)
-            self.report["low"]["file"] = files["low"].name
-        return {**files, **save_result(self, out_dir, stem)}
+        low_path = Path(out_dir) / f"{output_stem(stem)}_low.obj"
+        check_outputs([low_path], self.inputs)
+        self.report["low"]["file"] = low_path.name
+        files = save_result(self, out_dir, stem)
+        return {"low": write_mesh(low_path, self.low), **files}
 
 
 class _Accumulator:
@@ -289,6 +306,11 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
          ray_normals="averaged", keep_backfaces=False, progress=None, unwrap_timeout=300.0,
          decimate=None) -> BakeResult:
     """Bake maps from ``high`` onto ``low`` (or onto ``high`` decimated); see the module contract."""
+    validate.mesh_source("high", high, extra=(HighScene,))
+    if low is not None:
+        validate.mesh_source("low", low)
+    if cage is not None:
+        validate.mesh_source("cage", cage)
     _check_low_source(low, decimate, cage, unwrap)
     settings = make_settings(size=size, samples=samples, maps=maps, ray_distance=ray_distance, padding=padding,
                              normal_convention=normal_convention, bit_depth=bit_depth, unwrap=unwrap,
@@ -327,10 +349,11 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
     bar = _progress_bar(progress, rasteriser)
     if bar is not None:
         baker.progress = bar.update
+    pool = ThreadPoolExecutor(max_workers=threads)
     try:
-        with ThreadPoolExecutor(max_workers=threads) as pool:
-            list(pool.map(baker.run, bands))
-    finally:
+        list(pool.map(baker.run, bands))
+    finally:  # on Ctrl-C / SIGTERM, bands not yet started are dropped, not run to the end
+        pool.shutdown(wait=True, cancel_futures=True)
         if bar is not None:
             bar.close()
     from .finish import finish
@@ -340,6 +363,7 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
     result.report["low"]["stem"] = _stem(low) if low is not None else _stem(high, "_high")
     if low is None:
         result.report["low"]["decimated"] = decimated
+    result.inputs = tuple(p for p in (getattr(high, "path", high), low, cage) if isinstance(p, (str, os.PathLike)))
     return result
 
 
