@@ -17,3 +17,18 @@ def show_progress(args) -> bool:
 def info(args, message: str) -> None:
     if not args.quiet:
         print(message, file=sys.stderr)
+
+
+def mesh_output(out, inputs):
+    """``-o`` of a command that writes one mesh, checked before the work: its format, and that it is no input."""
+    from pathlib import Path
+
+    from meshbake.errors import UsageError
+    from meshbake.export import FORMATS
+    from meshbake.paths import check_outputs
+
+    out = Path(out)
+    if out.suffix.lower() not in FORMATS:
+        raise UsageError(f"{out}: output format must be one of {', '.join(FORMATS)}")
+    check_outputs([out], inputs)
+    return out

@@ -2,12 +2,7 @@
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
-
-from meshbake.errors import UsageError
-
-from .common import add_common, info
+from .common import add_common, info, mesh_output
 
 
 def add_parser(sub) -> None:
@@ -33,13 +28,9 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     from meshbake.decimate import decimate
-    from meshbake.export import FORMATS, write_mesh
+    from meshbake.export import write_mesh
 
-    out = Path(args.out)
-    if out.suffix.lower() not in FORMATS:  # before the work, not after it
-        raise UsageError(f"{out}: output format must be one of {', '.join(FORMATS)}")
-    if os.path.exists(args.mesh) and out.exists() and os.path.samefile(args.mesh, out):
-        raise UsageError(f"{out}: the output would overwrite the input mesh; choose another name")
+    out = mesh_output(args.out, [args.mesh])
     low = decimate(args.mesh, faces=args.faces, ratio=args.ratio, decimator=args.decimator,
                    keep_boundary=args.keep_boundary, keep_topology=args.keep_topology)
     write_mesh(out, low)

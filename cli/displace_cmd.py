@@ -2,11 +2,7 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
-from meshbake.errors import UsageError
-
-from .common import add_common, info
+from .common import add_common, info, mesh_output
 
 def add_parser(sub) -> None:
     p = sub.add_parser("displace", help="subdivide a mesh and displace it by a height map",
@@ -36,13 +32,7 @@ def run(args) -> int:
     from meshbake.displacement import displace
     from meshbake.export import write_mesh
 
-    from meshbake.export import FORMATS
-    from meshbake.paths import check_outputs
-
-    out = Path(args.out)
-    if out.suffix.lower() not in FORMATS:  # before the work, not after it
-        raise UsageError(f"{out}: output format must be one of {', '.join(FORMATS)}")
-    check_outputs([out], [args.mesh, args.height])
+    out = mesh_output(args.out, [args.mesh, args.height])  # before the work, not after it
     t0 = time.perf_counter()
     notes = []
     mesh = displace(args.mesh, args.height, scale=args.scale, midlevel=args.midlevel,

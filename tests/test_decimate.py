@@ -229,7 +229,7 @@ def test_cli_decimate_bad_options(files, tmp_path, args, code, match, capsys):
 
 def test_cli_decimate_refuses_its_own_input_and_faceless_meshes(files, tmp_path, capsys):
     assert main(["decimate", str(files / "rock_high.ply"), "-o", str(files / "rock_high.ply"), "--faces", "9"]) == 2
-    assert "overwrite the input" in capsys.readouterr().err
+    assert "would overwrite the input" in capsys.readouterr().err
     assert main(["decimate", str(files / "points.obj"), "-o", str(tmp_path / "p.obj"), "--faces", "9"]) == 1
     err = capsys.readouterr().err
     assert "points.obj" in err and ("no faces" in err or "no triangle" in err) and len(err.strip().splitlines()) == 1
