@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -67,24 +66,19 @@ def decimate(mesh, faces: int | None = None, ratio: float | None = None, decimat
         raise UsageError(f"{name}: cannot decimate to {target:,} triangles: the mesh has {len(tris):,}")
     if target < MIN_FACES:
         raise UsageError(f"{name}: a ratio of {ratio} leaves {target} triangles; at least {MIN_FACES} are needed")
-    with ThreadPoolExecutor(1) as pool:
-        # The input's topology is found beside the first decimation (both release the GIL); its pinched
-        # vertices, the costliest part, only when the output does not match without them.
-        pending = pool.submit(describe, tris, False)
-        for attempt, gentler in enumerate(_attempts(decimator, keep_topology)):
-            out_v, out_f = run(vertices, tris, target, keep_boundary, keep_topology or attempt > 0, gentler)
-            out_v, out_f = compact(out_v, clean_faces(out_f))
-            after = describe(out_f)
-            if attempt == 0:
-                before = pending.result()
-                if after.signature != before.signature:
-                    before = describe(tris)
-            if not (keep_topology or before.closed_manifold) or after.signature == before.signature:
-                break
-        else:
-            raise MeshbakeError(f"{name}: decimating to {target:,} triangles changed the topology "
-                                f"({before.summary()} in, {after.summary()} out); ask for more triangles or try "
-                                f"--decimator {'meshlab' if decimator == 'fast' else 'fast'}")
+    before = describe(tris, pinches=False)  # pinched vertices, the costliest part, only if needed below
+    for attempt, gentler in enumerate(_attempts(decimator, keep_topology)):
+        out_v, out_f = run(vertices, tris, target, keep_boundary, keep_topology or attempt > 0, gentler)
+        out_v, out_f = compact(out_v, clean_faces(out_f))
+        after = describe(out_f)
+        if attempt == 0 and after.signature != before.signature:
+            before = describe(tris)
+        if not (keep_topology or before.closed_manifold) or after.signature == before.signature:
+            break
+    else:
+        raise MeshbakeError(f"{name}: decimating to {target:,} triangles changed the topology "
+                            f"({before.summary()} in, {after.summary()} out); ask for more triangles or try "
+                            f"--decimator {'meshlab' if decimator == 'fast' else 'fast'}")
     return _result(out_v, out_f, loaded, dict(
         decimator=decimator, faces_in=len(tris), faces_target=target, faces_out=len(out_f), attempts=attempt + 1,
         topology_in=before.summary(), topology_out=after.summary(), seconds=time.perf_counter() - start))
