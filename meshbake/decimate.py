@@ -95,6 +95,8 @@ def compact(vertices: np.ndarray, faces: np.ndarray) -> tuple:
     """Drop the vertices no face uses, renumbering the faces."""
     used = np.zeros(len(vertices), dtype=bool)
     used[faces] = True
+    if used.all():  # the usual case: no renumbering pass over every corner
+        return np.asarray(vertices), np.asarray(faces)
     return np.asarray(vertices)[used], (np.cumsum(used) - 1)[faces]
 
 

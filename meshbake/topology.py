@@ -97,7 +97,8 @@ def describe(faces: np.ndarray, pinches: bool = True) -> Topology:
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     used = np.zeros(int(faces.max(initial=-1)) + 1, dtype=bool)
     used[faces] = True
-    faces = (np.cumsum(used) - 1)[faces]  # renumber the referenced vertices 0 .. V-1
+    if not used.all():
+        faces = (np.cumsum(used) - 1)[faces]  # renumber the referenced vertices 0 .. V-1
     nv, nf = int(used.sum()), len(faces)
     # Half-edge h = 3 f + k runs from vertex a[h] (corner h) to vertex b[h] (corner _next(h)).
     a = faces.reshape(-1)
