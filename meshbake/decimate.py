@@ -85,10 +85,16 @@ def decimate(mesh, faces: int | None = None, ratio: float | None = None, decimat
 
 
 def weld(vertices: np.ndarray, faces: np.ndarray) -> tuple:
-    """(vertices, faces) with one vertex per distinct position and no degenerate face."""
+    """(vertices, faces) with one vertex per distinct position, in the input's order, and no degenerate face."""
     group, first = position_groups(vertices, return_first=True)
+    # Groups come in hash order; number them by their first vertex instead. The input's order is
+    # its memory locality: in hash order the decimator itself runs ~2x slower on 5M triangles.
+    order = np.argsort(first)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
     # Repeated faces are left: they only make the input non-manifold, which the check sees.
-    return compact(np.asarray(vertices, dtype=np.float64)[first], clean_faces(group[faces], repeats=False))
+    return compact(np.asarray(vertices, dtype=np.float64)[first[order]],
+                   clean_faces(rank[group][faces], repeats=False))
 
 
 def compact(vertices: np.ndarray, faces: np.ndarray) -> tuple:

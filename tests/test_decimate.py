@@ -86,6 +86,12 @@ def test_fidelity_and_topology_on_the_bumpy_sphere(high):
 def test_ratio_and_seams_are_welded(high):
     with_seams = meshbake.unwrap(meshbake.load_mesh(trimesh.creation.icosphere(4)))  # split along UV seams
     assert len(with_seams.vertices) > 2562 and not describe(with_seams.faces).closed_manifold
+    v, f = decimate_module.weld(with_seams.vertices, with_seams.faces)
+    assert len(v) == 2562 and np.array_equal(v[f], with_seams.vertices[with_seams.faces])  # same triangles
+    _, first = np.unique(with_seams.vertices, axis=0, return_index=True)
+    assert np.array_equal(v, with_seams.vertices[np.sort(first)])  # first occurrences, in the input's order
+    v, f = decimate_module.weld(high.vertices, high.faces)
+    assert np.array_equal(v, high.vertices) and np.array_equal(f, high.faces)  # welded already: unchanged
     low = meshbake.decimate(with_seams, ratio=0.25)
     assert len(low.faces) == pytest.approx(0.25 * 5120, abs=20)
     assert describe(low.faces).closed_manifold and getattr(low.visual, "uv", None) is None
