@@ -211,6 +211,16 @@ def test_gltf_buffer_uris_that_are_not_plain_files_fail_and_are_not_hashed(tmp_p
         meshbake.load_mesh(path)
 
 
+def test_obj_material_libraries_that_are_devices_do_not_hang(plate, tmp_path):
+    (tmp_path / "zero.mtl").symlink_to("/dev/zero")
+    obj = tmp_path / "mtl_low.obj"
+    obj.write_bytes(b"mtllib /dev/zero\nmtllib zero.mtl\nmtllib ../../../../dev/zero\nusemtl a\n"
+                    + (plate / "plate_low.obj").read_bytes())
+    code = "import sys, meshbake; print(len(meshbake.load_mesh(sys.argv[1]).faces))"
+    proc = subprocess.run([sys.executable, "-c", code, str(obj)], capture_output=True, text=True, timeout=60)
+    assert proc.returncode in (0, 1) and "Traceback" not in proc.stderr, proc.stderr
+
+
 def test_a_gltf_buffer_beside_it_is_read_and_hashed(tmp_path):
     from meshbake.batch.state import file_digest
 
@@ -239,6 +249,18 @@ def test_xatlas_gets_bounded_padding(monkeypatch):
     out = uv_unwrap.unwrap(mesh, size=(256, 256), padding=1000, timeout=60)
     assert seen["padding"] <= uv_unwrap.MAX_CHART_GAP and seen["timeout"] == 60
     assert len(out.faces) == len(mesh.faces)
+
+
+def test_a_non_manifold_fan_unwraps_on_a_small_map(plate, tmp_path):
+    angles = np.linspace(0, 2 * np.pi, 50, endpoint=False)
+    v = np.vstack([[0, 0, 0], [0, 0, 1], np.c_[np.cos(angles), np.sin(angles), np.full(50, 0.5)]])
+    fan = trimesh.Trimesh(v, [[0, 1, 2 + i] for i in range(50)], process=False)  # 50 faces on one edge
+    fan.export(tmp_path / "fan_low.ply")
+    code = ("import sys, meshbake; m = meshbake.load_mesh(sys.argv[1]); "
+            "print(len(meshbake.unwrap(m, size=(64, 64), padding=16, timeout=250).faces))")
+    proc = subprocess.run([sys.executable, "-c", code, str(tmp_path / "fan_low.ply")], capture_output=True,
+                          text=True, timeout=280)  # it used to spin the whole 300 s time limit
+    assert proc.returncode == 0 and proc.stdout.strip() == "50", proc.stderr
 
 
 def test_padding_and_unwrap_timeout_are_checked_and_named(plate, tmp_path):
