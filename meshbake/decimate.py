@@ -36,6 +36,7 @@ import time
 
 import numpy as np
 
+from . import validate
 from .errors import MeshbakeError, UsageError
 from .load import _check as check_mesh
 from .load import load_mesh, position_groups, smooth_normals
@@ -50,13 +51,17 @@ _FAST_LOCK = threading.Lock()  # fast-simplification keeps the mesh in module-gl
 def decimate(mesh, faces: int | None = None, ratio: float | None = None, decimator: str = "fast",
              keep_boundary: bool = False, keep_topology: bool = False):
     """Quadric edge-collapse decimation; see the module contract."""
-    run = _decimator(decimator)
+    validate.mesh_source("mesh", mesh)
+    run = _decimator(validate.choice("decimator", decimator, DECIMATORS))
     if (faces is None) == (ratio is None):
         raise UsageError("decimate: give either a target face count or a ratio (exactly one)")
-    if ratio is not None and not (np.isfinite(ratio) and 0.0 < ratio < 1.0):
+    if ratio is not None and not 0.0 < validate.number("decimate: ratio", ratio) < 1.0:
         raise UsageError(f"decimate: ratio must be between 0 and 1 (exclusive), got {ratio}")
-    if faces is not None and (isinstance(faces, bool) or int(faces) != faces or faces < MIN_FACES):
-        raise UsageError(f"decimate: face count must be an integer >= {MIN_FACES}, got {faces}")
+    if faces is not None:
+        faces = validate.integer("decimate: face count", faces, lo=MIN_FACES)
+    for flag, value in (("keep_boundary", keep_boundary), ("keep_topology", keep_topology)):
+        if not isinstance(value, (bool, np.bool_)):
+            raise UsageError(f"decimate: {flag} must be True or False, got {value!r}")
     start = time.perf_counter()
     loaded = _read(mesh)
     name = loaded.metadata.get("name", "mesh")
@@ -120,12 +125,10 @@ def _decimator(decimator: str):
         import fast_simplification  # noqa: F401 - fail here, before any work, if it is missing
 
         return _fast
-    if decimator == "meshlab":
-        from . import meshlab
+    from . import meshlab  # "meshlab" (validate.choice allowed nothing else)
 
-        meshlab.require()
-        return meshlab.quadric_edge_collapse
-    raise UsageError(f"decimator must be one of {', '.join(DECIMATORS)}, got {decimator!r}")
+    meshlab.require()
+    return meshlab.quadric_edge_collapse
 
 
 def _attempts(decimator: str, keep_topology: bool):

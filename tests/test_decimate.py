@@ -178,12 +178,18 @@ def test_a_broken_result_is_retried_then_refused(high, monkeypatch):
 
 @pytest.mark.parametrize("kwargs, match", [
     (dict(faces=3), ">= 4"), (dict(faces=10**6), "has 81,920"), (dict(ratio=0.0), "between 0 and 1"),
-    (dict(ratio=1.0), "between 0 and 1"), (dict(ratio=float("nan")), "between 0 and 1"),
+    (dict(ratio=1.0), "between 0 and 1"), (dict(ratio=float("nan")), "finite"), (dict(ratio="0.5"), "a number"),
+    (dict(faces=4.5), "whole number"), (dict(faces=True), "whole number"), (dict(faces=9, keep_topology="y"), "True"),
     (dict(ratio=1e-5), "at least 4"), (dict(), "exactly one"), (dict(faces=10, ratio=0.5), "exactly one"),
     (dict(faces=10, decimator="qem"), "decimator must be")])
 def test_bad_options(high, kwargs, match):
     with pytest.raises(UsageError, match=match):
         meshbake.decimate(high, **kwargs)
+
+
+def test_not_a_mesh():
+    with pytest.raises(UsageError, match="mesh must be a file path or a trimesh mesh"):
+        meshbake.decimate(42, faces=4)
 
 
 def test_no_faces():
