@@ -431,8 +431,7 @@ def _check_low_source(low, decimate, cage, unwrap):
                          "not both or neither")
     if decimate is None:
         return
-    if isinstance(decimate, bool) or not isinstance(decimate, (int, np.integer)) or decimate < 4:
-        raise UsageError(f"decimate: the low's triangle count must be an integer >= 4, got {decimate!r}")
+    validate.integer("decimate (the low's triangle count)", decimate, lo=4)
     if cage is not None:
         raise UsageError("a cage needs a given low mesh (same topology); it cannot go with decimate")
     if unwrap == "never":
