@@ -24,6 +24,10 @@ Contract
   for large maps and numpy and Embree both keep every core busy.
 - ``high`` may also be a prepared :class:`meshbake.raycast.HighScene`
   (``meshbake.prepare_high``): its scene is reused, not rebuilt.
+- ``bake(high, None, decimate=N)``: the low is ``high`` decimated to N
+  triangles (``meshbake.decimate``) and unwrapped with xatlas;
+  ``BakeResult.save`` then also writes it, with its UVs, as
+  ``{stem}_low.obj`` (stem: HIGH's name without a trailing ``_high``).
 - Errors: ``UsageError`` for invalid options, ``InputError`` for bad files,
   ``MeshbakeError`` when the bake cannot succeed (for example no ray hits).
 """
@@ -194,12 +198,25 @@ class BakeResult:
     inputs: tuple = ()  # the input file paths, which save() never overwrites
 
     def save(self, out_dir, stem: str | None = None) -> dict:
-        """Write the maps, the GLB and the report into ``out_dir``; returns {name: path}."""
+        """Write the maps, the GLB and the report into ``out_dir`` (and a decimated low); returns {name: path}."""
         from .output import save_result
 
         if stem is None:
             stem = self.report["low"].get("stem") or "bake"
-        return save_result(self, out_dir, stem)
+        if "decimated" not in self.report["low"]:
+            return save_result(self, out_dir, stem)
+        # The low was made here (decimate=N): the user needs it with the maps.
+        from pathlib import Path
+
+        from .export import write_mesh
+        from .output import output_stem
+        from .paths import check_outputs
+
+        low_path = Path(out_dir) / f"{output_stem(stem)}_low.obj"
+        check_outputs([low_path], self.inputs)
+        self.report["low"]["file"] = low_path.name
+        files = save_result(self, out_dir, stem)
+        return {"low": write_mesh(low_path, self.low), **files}
 
 
 class _Accumulator:
@@ -326,7 +343,7 @@ def _load_inputs(high, low, cage, timer, warn):
     with timer.stage("load"), warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         high_mesh = high.mesh if isinstance(high, HighScene) else load_mesh(high, "high")
-        low_mesh = load_mesh(low, "low")
+        low_mesh = load_mesh(low, "low") if low is not None else None  # None: decimated from high
         cage_mesh = load_mesh(cage, "cage") if cage is not None else None
     warn.extend(str(w.message) for w in caught)
     if cage_mesh is not None and (cage_mesh.faces.shape != low_mesh.faces.shape
@@ -338,12 +355,14 @@ def _load_inputs(high, low, cage, timer, warn):
 def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_distance=None, cage=None,
          padding=16, normal_convention="opengl", bit_depth=8, unwrap="auto", threads=None,
          ray_normals="averaged", keep_backfaces=False, progress=None, unwrap_timeout=300.0,
-         tangents="mikktspace", **map_options) -> BakeResult:
-    """Bake maps from ``high`` onto ``low``; see the module contract."""
+         tangents="mikktspace", decimate=None, **map_options) -> BakeResult:
+    """Bake maps from ``high`` onto ``low`` (or onto ``high`` decimated); see the module contract."""
     validate.mesh_source("high", high, extra=(HighScene,))
-    validate.mesh_source("low", low)
+    if low is not None:
+        validate.mesh_source("low", low)
     if cage is not None:
         validate.mesh_source("cage", cage)
+    _check_low_source(low, decimate, cage, unwrap)
     settings = make_settings(size=size, samples=samples, maps=maps, ray_distance=ray_distance, padding=padding,
                              normal_convention=normal_convention, bit_depth=bit_depth, unwrap=unwrap,
                              threads=threads, ray_normals=ray_normals, keep_backfaces=keep_backfaces,
@@ -352,6 +371,12 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
     start = time.perf_counter()
     timer, warn = _Timer(), settings.unused_options()
     high_mesh, low_mesh, cage_mesh = _load_inputs(high, low, cage, timer, warn)
+    if low_mesh is None:
+        from .decimate import decimate as decimate_mesh
+
+        with timer.stage("decimate"):
+            low_mesh = decimate_mesh(high_mesh, faces=decimate)
+        decimated = low_mesh.metadata["decimate"]
     low_mesh, vertex_map, frames = _prepare_low(low_mesh, settings, timer)
     if cage_mesh is not None:
         cage_mesh = _remap_cage(cage_mesh, low_mesh, vertex_map)
@@ -386,7 +411,9 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
 
     result = finish(acc, baker, rasteriser, settings, low_mesh, frames, timer, warn, start,
                     distance=distance, distance_source=source, high_mesh=high_mesh)
-    result.report["low"]["stem"] = _stem(low)
+    result.report["low"]["stem"] = _stem(low) if low is not None else _stem(high, "_high")
+    if low is None:
+        result.report["low"]["decimated"] = decimated
     result.inputs = tuple(p for p in (getattr(high, "path", high), low, cage) if isinstance(p, (str, os.PathLike)))
     return result
 
@@ -397,10 +424,24 @@ def _band_samples(settings) -> int:
     return max(1024, int(_BAND_SAMPLES / (1 + own / 8)))
 
 
-def _stem(source):
+def _stem(source, suffix="_low"):
     from .output import stem_of
 
-    return stem_of(source) if isinstance(source, (str, bytes)) or hasattr(source, "__fspath__") else None
+    return stem_of(source, suffix) if isinstance(source, (str, bytes)) or hasattr(source, "__fspath__") else None
+
+
+def _check_low_source(low, decimate, cage, unwrap):
+    """Exactly one of a low mesh and ``decimate=N``; a decimated low has no cage and is always unwrapped."""
+    if (low is None) == (decimate is None):
+        raise UsageError("give a low mesh or decimate=N (a triangle count for a low made from the high), "
+                         "not both or neither")
+    if decimate is None:
+        return
+    validate.integer("decimate (the low's triangle count)", decimate, lo=4)
+    if cage is not None:
+        raise UsageError("a cage needs a given low mesh (same topology); it cannot go with decimate")
+    if unwrap == "never":
+        raise UsageError("a decimated low has no UVs: unwrap cannot be 'never' with decimate")
 
 
 def _progress_bar(progress, rasteriser):
