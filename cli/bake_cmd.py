@@ -1,4 +1,4 @@
-"""``meshbake bake HIGH LOW -o OUT``."""
+"""``meshbake bake HIGH LOW -o OUT`` (or ``meshbake bake HIGH -o OUT --decimate N``)."""
 
 from __future__ import annotations
 
@@ -29,6 +29,9 @@ def add_bake_options(p) -> None:
                    help="UV-unwrap LOW with xatlas: auto (when it has no UVs, default), always, never")
     p.add_argument("--ray-normals", choices=("averaged", "mesh"), default="averaged",
                    help="ray directions: normals averaged over vertices sharing a position (default) or as is")
+    p.add_argument("--tangents", choices=("mikktspace", "lengyel"), default="mikktspace",
+                   help="tangent frames the map is encoded in: mikktspace (default; what Blender, Unity and "
+                        "Unreal recompute) or lengyel (meshbake's own, for viewers that read the GLB TANGENT)")
     p.add_argument("--keep-backfaces", action="store_true", help="accept hits on back faces of HIGH")
     p.add_argument("--threads", type=int, default=None, metavar="N", help="threads (default: all cores)")
     p.add_argument("--unwrap-timeout", type=float, default=300.0, metavar="S",
@@ -45,7 +48,7 @@ def bake_kwargs(args) -> dict:
                 cage=args.cage, padding=args.padding, normal_convention=args.normal_convention,
                 bit_depth=args.bit_depth, unwrap=args.unwrap, threads=args.threads,
                 ray_normals=args.ray_normals, keep_backfaces=args.keep_backfaces,
-                unwrap_timeout=args.unwrap_timeout, **given)
+                unwrap_timeout=args.unwrap_timeout, tangents=args.tangents, **given)
 
 
 def add_parser(sub) -> None:
@@ -53,8 +56,12 @@ def add_parser(sub) -> None:
                        description="Bake tangent-space / object-space normal maps and height maps from HIGH "
                                    "onto LOW by casting rays with Embree.")
     p.add_argument("high", metavar="HIGH", help="high-poly mesh (OBJ, PLY, STL, OFF, glTF, GLB)")
-    p.add_argument("low", metavar="LOW", help="low-poly mesh; UVs are kept, or made with xatlas")
+    p.add_argument("low", metavar="LOW", nargs="?", default=None,
+                   help="low-poly mesh; UVs are kept, or made with xatlas (omit it with --decimate)")
     p.add_argument("-o", "--out", required=True, metavar="OUT", help="output folder")
+    p.add_argument("--decimate", type=int, default=None, metavar="N",
+                   help="no LOW: decimate HIGH to N triangles, unwrap it with xatlas and bake onto it; "
+                        "the low is written as STEM_low.obj beside the maps")
     add_bake_options(p)
     add_common(p)
     p.set_defaults(run=run)
@@ -72,18 +79,21 @@ def check_paths(args, stem: str) -> None:
 
 def run(args) -> int:
     from meshbake import bake
+    from meshbake.errors import UsageError
     from meshbake.output import stem_of
 
-    stem = stem_of(args.low)
+    if (args.low is None) == (args.decimate is None):
+        raise UsageError("bake: give LOW or --decimate N (exactly one)")
+    stem = stem_of(args.low) if args.low else stem_of(args.high, "_high")
     check_paths(args, stem)
-    result = bake(args.high, args.low, progress=show_progress(args), **bake_kwargs(args))
+    result = bake(args.high, args.low, progress=show_progress(args), decimate=args.decimate, **bake_kwargs(args))
     files = result.save(args.out, stem=stem)
     r = result.report
     for w in r["warnings"]:
         info(args, f"warning: {w}")
     info(args, f"baked {r['samples']} samples, {100 * r['hit_fraction']:.2f}% hit, coverage "
                f"{100 * r['coverage']:.1f}%, ray distance {r['ray_distance']:.4g} ({r['ray_distance_source']}), "
-               f"{r['timings_s']['total']:.2f} s")
+               f"{r['settings']['tangents']} tangents, {r['timings_s']['total']:.2f} s")
     for name, path in files.items():
         info(args, f"  {name}: {path}")
     return 0

@@ -36,10 +36,11 @@ from .pngio import encode_png
 FILE_SUFFIX = {name: spec.suffix for name, spec in MAPS.items()}
 
 
-def stem_of(path) -> str:
-    """LOW's file name without extension and without a trailing ``_low``."""
+def stem_of(path, suffix: str = "_low") -> str:
+    """LOW's file name without extension and without a trailing ``_low`` (or ``suffix``: "_high" for HIGH)."""
     stem = Path(str(path)).stem
-    return stem[:-4] if stem.lower().endswith("_low") and len(stem) > 4 else stem
+    n = len(suffix)
+    return stem[:-n] if stem.lower().endswith(suffix) and len(stem) > n else stem
 
 
 def output_files(out_dir, stem: str, maps) -> dict:

@@ -211,6 +211,16 @@ def test_gltf_buffer_uris_that_are_not_plain_files_fail_and_are_not_hashed(tmp_p
         meshbake.load_mesh(path)
 
 
+def test_obj_material_libraries_that_are_devices_do_not_hang(plate, tmp_path):
+    (tmp_path / "zero.mtl").symlink_to("/dev/zero")
+    obj = tmp_path / "mtl_low.obj"
+    obj.write_bytes(b"mtllib /dev/zero\nmtllib zero.mtl\nmtllib ../../../../dev/zero\nusemtl a\n"
+                    + (plate / "plate_low.obj").read_bytes())
+    code = "import sys, meshbake; print(len(meshbake.load_mesh(sys.argv[1]).faces))"
+    proc = subprocess.run([sys.executable, "-c", code, str(obj)], capture_output=True, text=True, timeout=60)
+    assert proc.returncode in (0, 1) and "Traceback" not in proc.stderr, proc.stderr
+
+
 def test_a_gltf_buffer_beside_it_is_read_and_hashed(tmp_path):
     from meshbake.batch.state import file_digest
 
@@ -484,14 +494,28 @@ def test_sigterm_during_a_bake_cleans_up(plate, tmp_path):
     assert _no_part_files(out) and not (out / "plate_normal.png").exists()
 
 
+def _wait_for_mapped(pid: int, needle: str, limit: float = 30.0) -> None:
+    """Wait until the process has loaded a shared library whose path contains ``needle``."""
+    end = time.monotonic() + limit
+    while time.monotonic() < end:
+        try:
+            if needle in Path(f"/proc/{pid}/maps").read_text():
+                return
+        except OSError:
+            return
+        time.sleep(0.005)
+
+
 def test_ctrl_c_during_start_up_exits_130_quietly(plate, tmp_path):
-    # From the first import of meshbake_cli on (the interpreter's own first ~30 ms are Python's).
-    for delay in (0.15, 0.4, 0.8):
+    # numpy loads while meshbake imports, after meshbake_cli is first imported; the interpreter's
+    # own first ~30 ms before that are Python's.
+    for needle in ("_multiarray_umath", "embree"):
         proc = _popen("bake", plate / "plate_high.ply", plate / "plate_low.obj", "-o", tmp_path / "out")
-        time.sleep(delay)
+        _wait_for_mapped(proc.pid, needle)
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=60)
         assert proc.returncode == 130 and "Traceback" not in err, err
+        assert not (tmp_path / "out").exists()
 
 
 def test_sigterm_stops_a_batch_and_its_workers(plate, tmp_path):
@@ -552,7 +576,9 @@ def test_bake_rejects_wrong_types_and_values_with_its_own_errors(plate, kwargs, 
 
 
 def test_the_other_functions_reject_wrong_types_with_their_own_errors(plate):
-    calls = [lambda: meshbake.load_mesh(42), lambda: meshbake.load_mesh(np.zeros(3)),
+    calls = [lambda: meshbake.load_mesh(42), lambda: meshbake.tangents(np.zeros(3)),
+             lambda: meshbake.tangents(trimesh.creation.box(), method="mikk"),
+             lambda: meshbake.tangents(trimesh.creation.box()), lambda: meshbake.load_mesh(np.zeros(3)),
              lambda: meshbake.unwrap(np.zeros((3, 3))), lambda: meshbake.prepare_high(None),
              lambda: meshbake.height_to_normal(None), lambda: meshbake.height_to_normal("h.png"),
              lambda: meshbake.height_to_normal(np.zeros((4, 4)), strength=float("inf")),
