@@ -5,7 +5,9 @@ icosphere at 1024^2, 4 samples, 128 AO rays per texel (spread over the samples),
 prepared once (``prepare_high``) so neither side pays for the BVH. The floor casts the same
 number of occlusion rays (``query="OCCLUDED"``) on all cores with embreex alone: a block of the
 bake's own kind of rays (cosine-weighted from hit points on the high, built outside the timing)
-cast over and over. Each is timed ``--repeat`` times, interleaved, and the best kept. Prints wall times, rays/s and the ratios of
+cast over and over. Each round times the normal maps, the AO bake, a floor, the AO + normal
+maps bake and a floor (the machine may be shared: a bake's ratio uses the floors run next to it),
+``--repeat`` rounds. Prints wall times, rays/s and the median ratios of
 
 - the AO bake to the floor (target <= 1.3), and
 - the bake of normal + object_normal + ao to the floor: the primary rays and hits are shared,
@@ -17,6 +19,7 @@ cast over and over. Each is timed ``--repeat`` times, interleaved, and the best 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -77,7 +80,7 @@ def main():
     ap.add_argument("--size", type=int, default=1024)
     ap.add_argument("--rays", type=int, default=128)
     ap.add_argument("--samples", type=int, default=4)
-    ap.add_argument("--repeat", type=int, default=2, help="rounds; the best time of each is printed")
+    ap.add_argument("--repeat", type=int, default=3, help="rounds (the median ratio and best times are printed)")
     args = ap.parse_args()
     threads = default_threads()
     high, low = make_case()
@@ -86,26 +89,33 @@ def main():
           f"{args.size}^2, {args.samples} samples, {args.rays} AO rays per texel")
     common = dict(size=args.size, samples=args.samples, ao_rays=args.rays)
     origins, dirs = floor_rays(scene, args.rays)
-    times = {"normals": [], "ao": [], "floor": [], "both": []}
-    for _ in range(args.repeat):  # interleaved, best of each: the machine is shared
-        times["normals"].append(timed_bake(scene, low, size=args.size, samples=args.samples,
-                                           maps=["normal", "object_normal"])[0])
-        ao_s, ao = timed_bake(scene, low, maps=["ao"], **common)
-        times["ao"].append(ao_s)
-        rays = ao.report["map_rays"]["ao"]
-        times["floor"].append(floor(scene, origins, dirs, rays, threads))
-        both_s, both = timed_bake(scene, low, maps=["normal", "object_normal", "ao"], **common)
-        times["both"].append(both_s)
-        assert both.report["map_rays"]["ao"] == rays
-    normals_s, ao_s, floor_s, both_s = (min(times[k]) for k in ("normals", "ao", "floor", "both"))
+    events = []  # (what, seconds, AO rays) in the order they ran
+    for _ in range(args.repeat):  # interleaved, each bake between two floors: the machine is shared
+        events.append(("normals", timed_bake(scene, low, size=args.size, samples=args.samples,
+                                             maps=["normal", "object_normal"])[0], 0))
+        for key, maps in (("ao", ["ao"]), ("both", ["normal", "object_normal", "ao"])):
+            seconds, result = timed_bake(scene, low, maps=maps, **common)
+            rays = result.report["map_rays"]["ao"]
+            events.append((key, seconds, rays))
+            events.append(("floor", floor(scene, origins, dirs, rays, threads), rays))
+    times = {k: [t for what, t, _ in events if what == k] for k in ("normals", "ao", "both", "floor")}
+    ratios = {"ao": [], "both": []}
+    for i, (what, seconds, _) in enumerate(events):
+        if what in ratios:  # against the floors run just before (if any) and just after
+            near = [events[j][1] for j in (i - 1, i + 1) if 0 <= j < len(events) and events[j][0] == "floor"]
+            ratios[what].append(seconds / np.mean(near))
+    best = {k: min(v) for k, v in times.items()}
+    median = {k: float(np.median(v)) for k, v in ratios.items()}
     print(f"occlusion rays: {rays:,}")
-    print(f"floor (embreex occluded, {threads} threads): {floor_s:.2f} s, {rays / floor_s / 1e6:.2f} M rays/s")
-    print(f"bake ao:                     {ao_s:.2f} s, {rays / ao_s / 1e6:.2f} M rays/s, "
-          f"ratio_vs_floor {ao_s / floor_s:.2f} (target <= 1.3)")
-    print(f"bake normal+object_normal+ao: {both_s:.2f} s, ratio_vs_floor {both_s / floor_s:.2f}; "
-          f"normal maps alone {normals_s:.2f} s")
-    stages = {k: v for k, v in ao.report["timings_s"].items() if v >= 0.01}
-    print(f"ao bake stages (s, summed over threads): {stages}")
+    print(f"floor (embreex occluded, {threads} threads): best {best['floor']:.2f} s, "
+          f"{rays / best['floor'] / 1e6:.2f} M rays/s")
+    print(f"bake ao: best {best['ao']:.2f} s, {rays / best['ao'] / 1e6:.2f} M rays/s; ratio_vs_floor "
+          f"{median['ao']:.2f} (median over rounds of bake / the floors next to it; target <= 1.3), "
+          f"{best['ao'] / best['floor']:.2f} best to best")
+    print(f"bake normal+object_normal+ao: best {best['both']:.2f} s; ratio_vs_floor {median['both']:.2f} median, "
+          f"{best['both'] / best['floor']:.2f} best to best; normal maps alone best {best['normals']:.2f} s")
+    rounds = {**times, **{f"ratio_{k}": v for k, v in ratios.items()}}
+    print(f"per round: {json.dumps({k: [round(x, 2) for x in v] for k, v in rounds.items()})}")
 
 
 if __name__ == "__main__":

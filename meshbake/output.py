@@ -45,7 +45,7 @@ def output_files(out_dir, stem: str, maps) -> dict:
     """{name: path} of every file ``save_result`` writes for these maps (checked before any work)."""
     out = Path(out_dir)
     stem = output_stem(stem)
-    files = {name: out / f"{stem}{FILE_SUFFIX[name]}" for name in maps}
+    files = {name: out / f"{stem}{MAPS[name].suffix}" for name in maps}
     files["glb"] = out / f"{stem}.glb"
     files["report"] = out / f"{stem}_report.json"
     return files

@@ -48,7 +48,7 @@ from .rays import ray_normals as low_ray_normals  # bake() has a ray_normals opt
 from .tangent_space import split_handedness, tangents
 from .uv_unwrap import UNWRAP_MODES, has_uvs, needs_unwrap, unwrap
 
-MAP_NAMES = tuple(MAPS)
+MAP_NAMES = tuple(MAPS)  # kept for callers; the registry itself is meshbake.maps.MAPS
 MAX_SIZE = 16384
 _BAND_SAMPLES = 1 << 17
 
@@ -125,8 +125,8 @@ def normalise_maps(maps) -> tuple:
     out = []
     for m in maps:
         key = m.strip().replace("-", "_")
-        if key not in MAP_NAMES:
-            raise UsageError(f"unknown map {m!r} (choose from {', '.join(n.replace('_', '-') for n in MAP_NAMES)})")
+        if key not in MAPS:
+            raise UsageError(f"unknown map {m!r} (choose from {', '.join(s.cli_name for s in MAPS.values())})")
         if key not in out:
             out.append(key)
     if not out:

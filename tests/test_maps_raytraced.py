@@ -70,7 +70,7 @@ def bent_truth(points, n=160):
     return out / np.linalg.norm(out, axis=1, keepdims=True)
 
 
-@pytest.mark.parametrize("samples", [1, 4])
+@pytest.mark.parametrize("samples", [1, 4, 9])
 def test_ao_beside_a_wall_matches_lamberts_form_factor(floor_and_wall, samples):
     high, low = floor_and_wall
     size = 64
@@ -262,3 +262,21 @@ def test_batch_settings_take_the_ray_maps_and_their_options(tmp_path):
         (tmp_path / "sub" / "meshbake.toml").write_text(text)
         with pytest.raises(UsageError, match=needle):
             Config(tmp_path).settings_for("sub")
+
+
+def test_a_new_map_is_one_spec_in_the_registry(floor_and_wall, tmp_path, monkeypatch):
+    """The pipeline, finish, files and report loop over the registry: a map of hit positions needs nothing else."""
+    from meshbake.maps import MAPS
+    from meshbake.maps.spec import MapSpec, range_report
+
+    spec = MapSpec(name="hit_position", help="hit points", suffix="_hit_position.png", channels=3, combine="mean",
+                   background=0.0, sample=lambda s: s.position, image=lambda r, m, c: (np.clip(m, 0, 1), 16, None),
+                   needs=frozenset({"position"}), report=lambda m, valid: range_report(m[..., 0], valid))
+    monkeypatch.setitem(MAPS, "hit_position", spec)
+    high, low = floor_and_wall
+    r = meshbake.bake(high, low, size=16, samples=4, maps=["hit-position"], ray_distance=0.1, padding=0)
+    u, v = texel_uv(16, 16)
+    np.testing.assert_allclose(r.maps["hit_position"], np.stack([u, v, np.zeros_like(u)], -1), atol=1e-6)
+    assert r.report["maps"]["hit_position"]["max"] == pytest.approx(u.max())
+    files = r.save(tmp_path, "floor")
+    assert files["hit_position"].name == "floor_hit_position.png"

@@ -6,9 +6,8 @@ Contract
   belongs to, or None when every sample has ``rays_per_sample`` rays in
   order). ``normal`` (3, N) is the axis of each sample's hemisphere,
   ``geometric`` (3, N) the surface's geometric normal on the same side.
-- The points are a Fibonacci rank-1 lattice of R / 2 points, x_p = (p + 1/2) /
-  (R / 2), y_p = frac(p / phi), each with its twin half a turn away in
-  azimuth (R = max(rays, samples) points per texel), rotated per texel
+- The points are a Fibonacci rank-1 lattice of R = max(rays, samples) points
+  per texel, x_i = (i + 1/2) / R, y_i = frac(i / phi), rotated per texel
   (Cranley-Patterson shift of x, a turn of the azimuth) by a hash of the
   texel index: fixed, so the result depends on neither the thread count nor
   the run, and neighbouring texels do not share their error pattern.
@@ -51,8 +50,7 @@ def _lattice(count: int, samples: int, m: int):
     i = np.minimum(index, count - 1)
     x = (i + 0.5) / count
     azimuth = 2.0 * np.pi * np.mod(i * _GOLDEN, 1.0)
-    f32 = lambda a: a.astype(np.float32)
-    return f32(x), f32(np.cos(azimuth)), f32(np.sin(azimuth)), valid
+    return (*(a.astype(np.float32) for a in (x, np.cos(azimuth), np.sin(azimuth))), valid)
 
 
 def _hash01(texel: np.ndarray, salt: int):
@@ -77,6 +75,7 @@ def _frame(n):
 
 
 def directions(normal, geometric, texel, stratum, rays: int, samples: int, salt: int = 0):
+    """(dirs (M, 3), owner or None) of the samples' rays; see the module contract. ``salt`` varies the rotation."""
     count = max(rays, samples)
     m = rays_per_sample(rays, samples)
     x0, c0, s0, valid = (table[stratum] for table in _lattice(count, samples, m))  # (N, m) each
@@ -96,7 +95,7 @@ def directions(normal, geometric, texel, stratum, rays: int, samples: int, salt:
         np.multiply(u, t1[k][:, None], out=dk)
         dk += v * t2[k][:, None]
         dk += z * n[k][:, None]
-    # Below the geometric surface: mirror back above it. d.g expands per sample to u t1.g + v t2.g + z n.g.
+    # Below the geometric surface: mirror back above it (d.g = u t1.g + v t2.g + z n.g per sample).
     g = np.asarray(geometric, dtype=np.float32)
     gt1, gt2, gn = (np.einsum("ij,ij->j", a, g)[:, None] for a in (t1, t2, n))
     height = u * gt1
