@@ -11,6 +11,11 @@ Contract
   OpenGL convention, +y = +B), height (H, W) in object units, misses (H, W)
   0/1. Options only some maps use (``**map_options``, e.g. ``ao_rays``) are
   declared by those maps; one given without its map is a warning.
+- Tangents (``tangents=``): "mikktspace" (default; what Blender, Unity and
+  Unreal recompute, so the map decodes right there) or "lengyel"; the low is
+  split where a vertex needs two frames (``tangent_space.split_tangent_space``).
+  The tangent-space map is encoded in the frame viewers rebuild per pixel:
+  N and T interpolated (not normalised), B = w * cross(N, T).
 - Each band builds a :class:`meshbake.maps.samples.Samples` record of its hit
   samples and every requested map turns it into per-sample values, summed
   per texel here and finished in :mod:`meshbake.finish`.
@@ -45,7 +50,8 @@ from .raster import VALID_SAMPLES, UVRasteriser
 from .raycast import HighScene, default_threads
 from .rays import RAY_NORMAL_MODES, RaySetup, auto_ray_distance, heights
 from .rays import ray_normals as low_ray_normals  # bake() has a ray_normals option
-from .tangent_space import split_handedness, tangents
+from .tangent_space import METHODS as TANGENT_METHODS
+from .tangent_space import split_tangent_space
 from .uv_unwrap import UNWRAP_MODES, has_uvs, needs_unwrap, unwrap
 
 MAP_NAMES = tuple(MAPS)  # kept for callers; the registry itself is meshbake.maps.MAPS
@@ -67,6 +73,7 @@ class BakeSettings:
     ray_normals: str = "averaged"
     keep_backfaces: bool = False
     unwrap_timeout: float = 300.0
+    tangents: str = "mikktspace"
     map_options: dict = field(default_factory=dict)  # {option: value} given for the maps' own options
 
     def option(self, name: str):
@@ -161,6 +168,7 @@ def make_settings(**kw) -> BakeSettings:
     s.padding = validate.integer("padding", s.padding, 0, MAX_PADDING)
     validate.choice("unwrap", s.unwrap, UNWRAP_MODES)
     validate.choice("ray normals", s.ray_normals, RAY_NORMAL_MODES)
+    validate.choice("tangents", s.tangents, TANGENT_METHODS)
     if s.ray_distance is not None:
         s.ray_distance = validate.number("ray distance", s.ray_distance, hi=validate.LIMIT, positive=True)
     if s.threads is not None:
@@ -251,9 +259,7 @@ def _prepare_low(low, settings, timer):
         raise InputError(f"{name}: has no UVs and unwrap is 'never' (add UVs, or use --unwrap auto)")
     timer.t.setdefault("unwrap", 0.0)
     with timer.stage("tangents"):
-        low, vertex_map = split_handedness(low)
-        frames = tangents(low)
-    return low, vertex_map, frames
+        return split_tangent_space(low, settings.tangents)
 
 
 class _BandBaker:
@@ -264,7 +270,7 @@ class _BandBaker:
         faces = np.asarray(low.faces)
         self.scene, self.rays, self.rasteriser = scene, rays, rasteriser
         self.settings, self.acc, self.timer = settings, acc, timer
-        # After split_handedness every vertex of a face has the face's handedness.
+        # After the split every vertex of a (non-degenerate) face has the face's handedness.
         self.face_w = np.where(frames[faces, 3].sum(axis=1) < 0, -1.0, 1.0).astype(np.float32)
         self.specs = [MAPS[m] for m in settings.maps if MAPS[m].sample is not None]
         self.needs = set().union(*(spec.needs for spec in self.specs))
@@ -332,7 +338,7 @@ def _load_inputs(high, low, cage, timer, warn):
 def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_distance=None, cage=None,
          padding=16, normal_convention="opengl", bit_depth=8, unwrap="auto", threads=None,
          ray_normals="averaged", keep_backfaces=False, progress=None, unwrap_timeout=300.0,
-         **map_options) -> BakeResult:
+         tangents="mikktspace", **map_options) -> BakeResult:
     """Bake maps from ``high`` onto ``low``; see the module contract."""
     validate.mesh_source("high", high, extra=(HighScene,))
     validate.mesh_source("low", low)
@@ -341,7 +347,7 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
     settings = make_settings(size=size, samples=samples, maps=maps, ray_distance=ray_distance, padding=padding,
                              normal_convention=normal_convention, bit_depth=bit_depth, unwrap=unwrap,
                              threads=threads, ray_normals=ray_normals, keep_backfaces=keep_backfaces,
-                             unwrap_timeout=unwrap_timeout, **map_options)
+                             unwrap_timeout=unwrap_timeout, tangents=tangents, **map_options)
     _check_memory(settings)
     start = time.perf_counter()
     timer, warn = _Timer(), settings.unused_options()
