@@ -280,3 +280,20 @@ def test_a_new_map_is_one_spec_in_the_registry(floor_and_wall, tmp_path, monkeyp
     assert r.report["maps"]["hit_position"]["max"] == pytest.approx(u.max())
     files = r.save(tmp_path, "floor")
     assert files["hit_position"].name == "floor_hit_position.png"
+
+
+def test_bent_normals_of_an_open_surface_are_its_normal_map(tmp_path):
+    """Nothing occludes a convex high: the bent normal map is the normal map, in the same frame and convention."""
+    from analytic import smooth_sphere
+    from meshbake.png_read import read_png
+
+    ico = trimesh.creation.icosphere(subdivisions=2)
+    low = trimesh.Trimesh(ico.vertices * 0.99, ico.faces, process=False)
+    r = meshbake.bake(smooth_sphere(5), low, size=64, samples=4, maps=["normal", "bent_normal", "ao"],
+                      ao_rays=32, normal_convention="directx")
+    assert np.all(r.maps["ao"][r.valid] == 1.0)
+    err = angle_deg(r.maps["bent_normal"][r.valid], r.maps["normal"][r.valid])
+    assert err.max() <= 0.1
+    files = r.save(tmp_path, "ball")
+    bent, normal = read_png(files["bent_normal"])[0], read_png(files["normal"])[0]
+    assert np.abs(bent - normal).max() <= 1.5 / 255  # directx green in both: a shader decodes both alike
