@@ -81,6 +81,6 @@ def image(result, m, convention=None):
     return m, result.settings.bit_depth, None
 
 
-MAP = MapSpec(name="ao", help="ambient occlusion, 1 = open (--ao-rays, --ao-distance)", suffix="_ao.png",
+MAP = MapSpec(name="ao", help="ambient occlusion, 1 = open; --ao-rays, --ao-distance", suffix="_ao.png",
               channels=1, combine="mean", background=1.0, sample=sample, image=image, needs=NEEDS,
               gltf_slot="occlusionTexture", options=(AO_RAYS, AO_DISTANCE), rays=ao_rays)

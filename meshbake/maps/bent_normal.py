@@ -28,7 +28,7 @@ def sample(s):
     return s.to_tangent(bent) * np.where(blocked, 1e-6, length)
 
 
-MAP = MapSpec(name="bent_normal", help="bent normals, tangent space (--ao-rays, --ao-distance)",
+MAP = MapSpec(name="bent_normal", help="bent normals, tangent space; --ao-rays, --ao-distance",
               suffix="_bent_normal.png", channels=3, combine="normalised", background=(0.0, 0.0, 1.0),
               sample=sample, image=normal.image, needs=NEEDS | {"frame"}, options=(AO_RAYS, AO_DISTANCE),
               rays=ao_rays)

@@ -54,8 +54,8 @@ def image(result, m, convention=None):
     return img, 16, text
 
 
-MAP = MapSpec(name="thickness", help="thickness, 16-bit, range in the PNG and report (--thickness-rays, "
-              "--thickness-distance)", suffix="_thickness.png", channels=1, combine="mean", background=0.0,
+MAP = MapSpec(name="thickness", help="thickness, 16-bit, range in the PNG and report; --thickness-rays, "
+              "--thickness-distance", suffix="_thickness.png", channels=1, combine="mean", background=0.0,
               sample=sample, image=image, needs=frozenset({"high_normal", "position", "rays"}),
               report=range_report, options=(THICKNESS_RAYS, THICKNESS_DISTANCE), accumulate=np.float64,
               rays=lambda settings: settings.option("thickness_rays"))
