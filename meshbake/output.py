@@ -56,8 +56,8 @@ def output_files(out_dir, stem: str, maps, file_format: str = "png") -> dict:
 def map_suffix(name: str, file_format: str = "png") -> str:
     """The map's file suffix: ``.exr`` for maps with float values under ``--format exr``, else its PNG's."""
     if file_format == "exr" and MAPS[name].exr is not None:
-        return FILE_SUFFIX[name][:-len(".png")] + ".exr"
-    return FILE_SUFFIX[name]
+        return MAPS[name].suffix[:-len(".png")] + ".exr"
+    return MAPS[name].suffix
 
 
 _BAND_TEXELS = 1 << 20  # texels turned into PNG samples per step
