@@ -8,7 +8,10 @@ Contract
   ``map_Kd`` (the last word of the line, after any options, relative to the
   MTL) as the base-colour texture. A name no MTL defines is white. Triangles
   before the first ``usemtl`` get the name "default".
-- A ``mtllib`` file that is missing is noted in ``Surface.problems`` (the
+- ``obj_resources(obj_path)``: the MTL files an OBJ names and the texture
+  files they name, for the batch hasher (what a base-colour bake reads).
+- A ``mtllib`` line may name several files (separated by spaces). A
+  ``mtllib`` file that is missing is noted in ``Surface.problems`` (the
   names are kept; the base-colour map warns of it, a normal bake does not); a
   ``map_Kd`` that does not resolve to a regular file is an ``InputError``
   naming the material and the path. Texture files are read when first used.
@@ -31,13 +34,46 @@ def obj_surface(obj_path, runs: dict, face_count: int, colors) -> Surface | None
         return None
     labels, names = face_labels(runs, "material", face_count)
     defined, problems = {}, []
-    for lib in runs.get("mtllib", ((), []))[1]:
+    for lib in (name for line in runs.get("mtllib", ((), []))[1] for name in line.split()):
         defined.update(_read_mtl(Path(obj_path).parent / lib, Path(obj_path).name, problems))
     if (labels < 0).any() or not names:
         names = names + [DEFAULT_NAME]
         labels = np.where(labels < 0, len(names) - 1, labels).astype(np.int32)
     materials = [defined.get(n) or Material(n) for n in names]
     return Surface(materials, labels, colors, problems)
+
+
+def obj_resources(obj_path) -> list:
+    import re
+
+    from .paths import is_regular
+
+    path, libs, tail = Path(obj_path), [], b""
+    line = re.compile(rb"(?m)^[ \t]*mtllib[ \t]+([^\r\n]*)")
+
+    def names(text):
+        return [n for m in line.finditer(text) for n in m.group(1).decode("utf-8", "replace").split()]
+
+    try:
+        with open(path, "rb") as fh:
+            while chunk := fh.read(1 << 20):  # whole lines per step: a line never straddles two
+                data = tail + chunk
+                cut = data.rfind(b"\n") + 1
+                libs += names(data[:cut])
+                tail = data[cut:]
+        libs += names(tail)
+    except OSError:
+        return []
+    out = []
+    for lib in dict.fromkeys(libs):
+        mtl = path.parent / lib
+        out.append(mtl)
+        if is_regular(mtl):
+            for raw in mtl.read_text(encoding="utf-8", errors="replace").splitlines():
+                words = raw.split()
+                if len(words) >= 2 and words[0] == "map_Kd":
+                    out.append(mtl.parent / words[-1].replace("\\", "/"))
+    return out
 
 
 def _read_mtl(path: Path, obj_name: str, problems: list) -> dict:

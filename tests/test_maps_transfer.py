@@ -501,3 +501,18 @@ def test_missing_material_library_warns_only_for_base_colour(tmp_path):
     assert not any("gone.mtl" in w for w in normal.report["warnings"])
     colour = meshbake.bake(path, flat_grid(2), size=16, samples=1, maps="base-color", padding=0)
     assert any("gone.mtl" in w for w in colour.report["warnings"])
+
+
+def test_batch_hash_follows_the_mtl_and_its_texture(textured_obj, tmp_path):
+    import shutil
+
+    from meshbake.batch.state import file_digest
+    from meshbake.mtl import obj_resources
+
+    folder = tmp_path / "copy"
+    shutil.copytree(textured_obj.parent, folder)
+    obj = folder / textured_obj.name
+    assert obj_resources(obj) == [folder / "high.mtl", folder / "checker.png"]
+    before = file_digest(obj)
+    (folder / "checker.png").write_bytes(texture_png(16))
+    assert file_digest(obj) != before

@@ -3,7 +3,8 @@
 Contract
 - The state lives in ``OUT/.meshbake-batch-state.json``: per asset id, the
   SHA-256 of each input file (high, low, cage; a .gltf also hashes the
-  buffers and images it references), the settings that decide the outputs
+  buffers and images it references, an .obj its MTL files and their
+  textures: ``meshbake.mtl.obj_resources``), the settings that decide the outputs
   (``config.settings_key``), the meshbake version, the status of the last
   bake ("baked" or "failed") and the files it wrote (relative to OUT).
 - ``decide(...)`` -> ("bake" | "skip", reason). An asset is skipped only when
@@ -44,7 +45,10 @@ def file_digest(path: Path) -> str:
     from meshbake.gltf_read import resources
 
     h = hashlib.sha256()
-    extra = resources(path) if path.suffix.lower() == ".gltf" else []
+    from meshbake.mtl import obj_resources
+
+    ext = path.suffix.lower()
+    extra = resources(path) if ext == ".gltf" else obj_resources(path) if ext == ".obj" else []
     for p in [path] + extra:
         h.update(p.name.encode() + b"\0")
         if not is_regular(p):  # a FIFO or device would block; the bake reports the file
