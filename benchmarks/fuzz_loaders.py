@@ -103,10 +103,14 @@ def run_target(target: str, seconds: int, timeout: int, files: list[str]) -> int
     import atheris
 
     with atheris.instrument_imports(include=["meshbake"]):
-        import meshbake.gltf_read  # noqa: F401
-        import meshbake.heightmap  # noqa: F401
-        import meshbake.load  # noqa: F401
-        import meshbake.png_read  # noqa: F401  (instrumented, imported by heightmap)
+        import importlib
+        import pkgutil
+
+        import meshbake
+
+        for mod in pkgutil.walk_packages(meshbake.__path__, "meshbake."):  # lazy imports too
+            if not mod.name.startswith(("meshbake.preview", "meshbake.batch")):
+                importlib.import_module(mod.name)
     folder = tempfile.mkdtemp(prefix=f"meshbake-fuzz-{target}-")
     corpus = os.path.join(folder, "corpus")
     os.makedirs(corpus)
