@@ -71,6 +71,8 @@ def parse_floats(text: np.ndarray):
     if text.max() > 57:  # letters: exponents, nan, inf
         return None
     starts, ends = token_bounds(text > 32)  # the text starts with a blank and ends with a newline
+    if len(starts) == 0:  # "v" lines without numbers: the caller counts them per line
+        return np.zeros(0)
     first = text[starts]
     neg = first == 45
     signed = neg | (first == 43)

@@ -590,3 +590,16 @@ def test_the_other_functions_reject_wrong_types_with_their_own_errors(plate):
     for call in calls:
         with pytest.raises(UsageError):
             call()
+
+
+# ------------------------------------------------------------------ what the fuzzer found (benchmarks/fuzz_loaders.py)
+
+@pytest.mark.parametrize("name, data", [
+    ("two_coords.obj", b"v 0 0 0\nv 1 0 0\nv 0 10 \nvt 0 0\nvt 1 0\nvt 0 1\nvn 0 0 1\nf 1//11 2/2/1 3/3/1\n"),
+    ("empty_v.obj", b"v \nv.00000 -0.01 0.01  0 1\xec\x99\xdf\xcf\xd0\xce\xd0\xce"),
+    ("empty_v2.obj", b"v \nv 1 2 3\nf 1 2 1\n")])
+def test_fuzzer_findings_are_input_errors(tmp_path, name, data):
+    path = tmp_path / name
+    path.write_bytes(data)
+    with pytest.raises(InputError, match=name):
+        meshbake.load_mesh(path)
