@@ -55,48 +55,37 @@ def _seed_pngs() -> list[bytes]:
             encode_png(rng.random((3, 6, 4)), 16, text={"meshbake:height_min": "0", "meshbake:height_max": "1"})]
 
 
-def _mesh_input(data: bytes, folder: str):
+def _try(reader, path: str, data: bytes) -> None:
+    """Write ``data`` to ``path`` and read it; meshbake's own errors are the expected outcome."""
     from meshbake.errors import MeshbakeError
-    from meshbake.load import load_mesh
 
-    if not data:
-        return
-    ext = MESH_EXTS[data[0] % len(MESH_EXTS)]
-    path = os.path.join(folder, "fuzz" + ext)
     with open(path, "wb") as f:
-        f.write(data[1:])
+        f.write(data)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            load_mesh(path)
+            reader(path)
     except MeshbakeError:
         pass
+
+
+def _mesh_input(data: bytes, folder: str):
+    from meshbake.load import load_mesh
+
+    if data:
+        _try(load_mesh, os.path.join(folder, "fuzz" + MESH_EXTS[data[0] % len(MESH_EXTS)]), data[1:])
 
 
 def _png_input(data: bytes, folder: str):
-    from meshbake.errors import MeshbakeError
     from meshbake.heightmap import read_height_map
 
-    path = os.path.join(folder, "fuzz.png")
-    with open(path, "wb") as f:
-        f.write(data)
-    try:
-        read_height_map(path)
-    except MeshbakeError:
-        pass
+    _try(read_height_map, os.path.join(folder, "fuzz.png"), data)
 
 
 def _gltf_input(data: bytes, folder: str):
-    from meshbake.errors import MeshbakeError
     from meshbake.gltf_read import read_gltf
 
-    path = os.path.join(folder, "fuzz.glb")
-    with open(path, "wb") as f:
-        f.write(data)
-    try:
-        read_gltf(path)
-    except MeshbakeError:
-        pass
+    _try(read_gltf, os.path.join(folder, "fuzz.glb"), data)
 
 
 def run_target(target: str, seconds: int, timeout: int, files: list[str]) -> int:
