@@ -14,7 +14,8 @@ Contract
   ``mtllib`` file that is missing is noted in ``Surface.problems`` (the
   names are kept; the base-colour map warns of it, a normal bake does not); a
   ``map_Kd`` that does not resolve to a regular file is an ``InputError``
-  naming the material and the path. Texture files are read when first used.
+  naming the material and the path when a bake reads it (texture files are
+  read when first used, so a normal-map bake does not need them).
 """
 
 from __future__ import annotations
@@ -111,11 +112,11 @@ def _numbers(words, path):
 
 
 def _texture(mtl: Path, material: str, name: str) -> Texture:
-    from .paths import regular_file
-
     file = mtl.parent / name.replace("\\", "/")
-    try:
-        regular_file(file, "texture file")
-    except InputError as exc:
-        raise InputError(f"{mtl.name}: material {material!r}: texture {exc}") from None
-    return Texture(str(file), file.read_bytes)
+
+    def read():
+        from .paths import regular_file
+
+        return regular_file(file, "texture file").read_bytes()
+
+    return Texture(str(file), read)

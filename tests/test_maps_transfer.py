@@ -384,6 +384,7 @@ def test_missing_texture_names_material_and_path(tmp_path):
         meshbake.bake(path, flat_grid(2), size=16, maps="base-color")
     msg = str(exc.value)
     assert "wood" in msg and "textures/wood.png" in msg and "\n" not in msg
+    meshbake.bake(path, flat_grid(2), size=16, maps="normal")  # a normal bake does not read it
 
 
 def test_texture_that_is_not_an_image(tmp_path):
