@@ -33,6 +33,12 @@ def add_bake_options(p) -> None:
     p.add_argument("--threads", type=int, default=None, metavar="N", help="threads (default: all cores)")
     p.add_argument("--unwrap-timeout", type=float, default=300.0, metavar="S",
                    help="seconds xatlas may take to unwrap LOW before the bake fails (default 300)")
+    p.add_argument("--match", choices=("auto", "by-name", "off", "fallback-all"), default="auto",
+                   help="bake groups: a low part's rays hit only the high parts of its name, suffixes "
+                        "_low/_high/_lp/_hp removed (by-name; fallback-all bakes unmatched parts against "
+                        "the whole high); auto (default) = by-name when the names of both sides match")
+    p.add_argument("--ao-occluders", choices=("all", "group"), default="all",
+                   help="what ao and thickness rays meet: the whole high (default) or the sample's bake group")
     for o in OPTIONS.values():  # the maps' own options; checked by the library
         p.add_argument(o.flag, type=o.kind, default=None, metavar=o.metavar, help=o.help)
 
@@ -45,7 +51,7 @@ def bake_kwargs(args) -> dict:
                 cage=args.cage, padding=args.padding, normal_convention=args.normal_convention,
                 bit_depth=args.bit_depth, unwrap=args.unwrap, threads=args.threads,
                 ray_normals=args.ray_normals, keep_backfaces=args.keep_backfaces,
-                unwrap_timeout=args.unwrap_timeout, **given)
+                unwrap_timeout=args.unwrap_timeout, match=args.match, ao_occluders=args.ao_occluders, **given)
 
 
 def add_parser(sub) -> None:
@@ -54,6 +60,8 @@ def add_parser(sub) -> None:
                                    "onto LOW by casting rays with Embree.")
     p.add_argument("high", metavar="HIGH", help="high-poly mesh (OBJ, PLY, STL, OFF, glTF, GLB)")
     p.add_argument("low", metavar="LOW", help="low-poly mesh; UVs are kept, or made with xatlas")
+    p.add_argument("--high", dest="more_high", action="append", default=[], metavar="FILE",
+                   help="another high-poly file whose parts join HIGH's (repeatable; see --match)")
     p.add_argument("-o", "--out", required=True, metavar="OUT", help="output folder")
     add_bake_options(p)
     add_common(p)
@@ -67,7 +75,8 @@ def check_paths(args, stem: str) -> None:
     from meshbake.pipeline import normalise_maps
 
     check_output_folder(args.out)
-    check_outputs(output_files(args.out, stem, normalise_maps(args.maps)).values(), [args.high, args.low, args.cage])
+    check_outputs(output_files(args.out, stem, normalise_maps(args.maps)).values(),
+                  [args.high, *args.more_high, args.low, args.cage])
 
 
 def run(args) -> int:
@@ -76,7 +85,8 @@ def run(args) -> int:
 
     stem = stem_of(args.low)
     check_paths(args, stem)
-    result = bake(args.high, args.low, progress=show_progress(args), **bake_kwargs(args))
+    high = [args.high, *args.more_high] if args.more_high else args.high
+    result = bake(high, args.low, progress=show_progress(args), **bake_kwargs(args))
     files = result.save(args.out, stem=stem)
     r = result.report
     for w in r["warnings"]:

@@ -19,14 +19,17 @@
     exactly +-1.0 (sign of the input; 0 -> +1).  Buffer views are 4-byte aligned, the JSON
     chunk is padded with spaces, the BIN chunk with zeros, bufferView targets are set
     for vertex/index data (34962/34963) and not for the image.  asset.generator is
-    "meshbake".  Bad array shapes, out-of-range faces or non-PNG bytes raise ValueError.
+    "meshbake".  ``parts`` [(name, face indices)] writes one mesh and one node per part,
+    named, their primitives sharing the vertex accessors (the low's bake groups stay
+    separate objects in a DCC); None writes one mesh and node named ``name``.  Bad array shapes, out-of-range faces or non-PNG bytes raise ValueError.
 
 ``write_glb(path, ...same args...) -> Path``
     ``encode_glb`` written atomically with ``meshbake.atomic.write_bytes``.
 
 ``read_glb(path) -> dict``
     A small reader for the first primitive of the first mesh of a GLB (a plain JSON
-    .gltf is accepted too).  Returns numpy arrays "POSITION", "NORMAL", "TEXCOORD_0",
+    .gltf is accepted too), joined by the primitives of later meshes that share its
+    attribute accessors (the parts ``encode_glb`` writes).  Returns numpy arrays "POSITION", "NORMAL", "TEXCOORD_0",
     "TANGENT" (those present; float32, TEXCOORD_0 exactly as stored, i.e. t downward),
     "indices" (F,3) int64 (sequential when the primitive has none), "normal_texture_png"
     (the raw bytes of the material's normalTexture image, or None), "occlusion_texture_png"
@@ -84,13 +87,14 @@ def _unit(v: np.ndarray, fallback) -> np.ndarray:
 
 
 def encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png=None, name="meshbake",
-               textures=None) -> bytes:
+               textures=None, parts=None) -> bytes:
     if not np.isfinite(np.asarray(positions)).all():  # never write inf or NaN
         from .errors import MeshbakeError
 
         raise MeshbakeError("the mesh has non-finite vertex positions (is the scale too large?)")
     """Return a GLB (bytes) for one mesh; see the module docstring for the contract."""
     textures = dict(textures or {})
+    node_parts = parts or [(name, None)]
     if normal_texture_png is not None:
         textures["normalTexture"] = normal_texture_png
     if set(textures) - set(_SLOTS):
@@ -153,17 +157,22 @@ def encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png=None
         accessors.append(acc)
         return len(accessors) - 1
 
-    prim = {
-        "attributes": {
-            "POSITION": add_accessor(pos32, _FLOAT, "VEC3", _ARRAY_BUFFER, minmax=True),
-            "NORMAL": add_accessor(nrm, _FLOAT, "VEC3", _ARRAY_BUFFER),
-            "TEXCOORD_0": add_accessor(tex, _FLOAT, "VEC2", _ARRAY_BUFFER),
-            "TANGENT": add_accessor(tan4, _FLOAT, "VEC4", _ARRAY_BUFFER),
-        },
-        "indices": add_accessor(idx, _U16 if idx.dtype.itemsize == 2 else _U32, "SCALAR", _ELEMENT_ARRAY_BUFFER),
-        "material": 0,
-        "mode": 4,
+    attributes = {
+        "POSITION": add_accessor(pos32, _FLOAT, "VEC3", _ARRAY_BUFFER, minmax=True),
+        "NORMAL": add_accessor(nrm, _FLOAT, "VEC3", _ARRAY_BUFFER),
+        "TEXCOORD_0": add_accessor(tex, _FLOAT, "VEC2", _ARRAY_BUFFER),
+        "TANGENT": add_accessor(tan4, _FLOAT, "VEC4", _ARRAY_BUFFER),
     }
+    # One mesh and node per named part, all sharing the vertex accessors (see the docstring).
+    idx = idx.reshape(-1, 3)
+    meshes, nodes = [], []
+    for part_name, part_faces in node_parts:
+        part_idx = idx if part_faces is None else idx[np.asarray(part_faces)]
+        prim = {"attributes": dict(attributes), "material": 0, "mode": 4,
+                "indices": add_accessor(part_idx.reshape(-1), _U16 if idx.dtype.itemsize == 2 else _U32,
+                                        "SCALAR", _ELEMENT_ARRAY_BUFFER)}
+        meshes.append({"name": part_name, "primitives": [prim]})
+        nodes.append({"mesh": len(meshes) - 1, "name": part_name})
     material = {
         "name": name,
         "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.8, 0.8, 1.0],
@@ -172,9 +181,9 @@ def encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png=None
     doc = {
         "asset": {"version": "2.0", "generator": "meshbake"},
         "scene": 0,
-        "scenes": [{"nodes": [0]}],
-        "nodes": [{"mesh": 0, "name": name}],
-        "meshes": [{"name": name, "primitives": [prim]}],
+        "scenes": [{"nodes": list(range(len(nodes)))}],
+        "nodes": nodes,
+        "meshes": meshes,
         "materials": [material],
         "accessors": accessors,
         "bufferViews": views,
@@ -201,9 +210,9 @@ def encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png=None
 
 
 def write_glb(path: str | os.PathLike, positions, normals, uvs, tangents, faces,
-              normal_texture_png=None, name="meshbake", textures=None) -> Path:
+              normal_texture_png=None, name="meshbake", textures=None, parts=None) -> Path:
     """Encode with ``encode_glb`` and write atomically; returns the path."""
-    data = encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png, name, textures)
+    data = encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png, name, textures, parts)
     return write_bytes(path, data)
 
 
@@ -317,6 +326,15 @@ def _parse(data: bytes, path: Path) -> dict:
     if idx.size % 3 or (idx.size and (idx.min() < 0 or idx.max() >= nv)):
         raise ValueError("indices are not whole triangles within the vertex count")
     out["indices"] = idx.reshape(-1, 3)
+    # meshbake's parts: more meshes whose primitive shares the first one's attributes join it.
+    more = [m["primitives"][0] for m in doc["meshes"][1:] if len(m.get("primitives", ())) == 1]
+    more = [p for p in more if p.get("attributes") == attrs and "indices" in p and p.get("mode", 4) == 4]
+    if more:
+        extra = [_accessor(doc, buffer, p["indices"]).reshape(-1).astype(np.int64) for p in more]
+        idx = np.concatenate([idx] + extra)
+        if idx.size % 3 or idx.min() < 0 or idx.max() >= nv:
+            raise ValueError("indices are not whole triangles within the vertex count")
+        out["indices"] = idx.reshape(-1, 3)
 
     material = doc["materials"][prim["material"]] if "material" in prim else {}
     for slot, key in (("normalTexture", "normal_texture_png"), ("occlusionTexture", "occlusion_texture_png")):

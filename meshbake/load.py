@@ -5,7 +5,8 @@ Contract
   ``trimesh.Scene``, passed through the same checks).
 - Out: a ``trimesh.Trimesh`` built with ``process=False``: vertices are never
   merged, so UV seams and split normals survive as authored. A scene is
-  flattened (node transforms applied) into one mesh with a warning.
+  flattened (node transforms applied) into one mesh; its nodes' names and each
+  face's node go in ``mesh.metadata["parts"]`` (bake groups, :mod:`meshbake.groups`).
 - Normals: the file's vertex normals when it has them; otherwise smooth,
   area-weighted vertex normals computed over vertices that share a position
   (so a triangle soup or UV seams still shade smooth). ``normals_authored``
@@ -31,8 +32,11 @@ from .paths import regular_file
 SUPPORTED = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
 
 
-def load_mesh(source, role: str = "mesh") -> trimesh.Trimesh:
-    """Load ``source`` (path or trimesh object) as one mesh; ``role`` names it in errors."""
+def load_mesh(source, role: str = "mesh", progress=None) -> trimesh.Trimesh:
+    """Load ``source`` (path or trimesh object) as one mesh; ``role`` names it in errors.
+
+    ``progress``: a bar for a large OBJ on a terminal (None), always (True) or never (False).
+    """
     validate.mesh_source(role, source)
     if isinstance(source, (trimesh.Trimesh, trimesh.Scene)):
         name = f"{role} mesh"
@@ -40,14 +44,14 @@ def load_mesh(source, role: str = "mesh") -> trimesh.Trimesh:
     else:
         path = Path(os.fspath(source))
         name = path.name
-        mesh = _flatten(_read(path), name)
+        mesh = _flatten(_read(path, progress), name)
     _check(mesh, name)
     _ensure_normals(mesh)
     mesh.metadata["name"] = name
     return mesh
 
 
-def _read(path: Path):
+def _read(path: Path, progress=None):
     regular_file(path, "mesh file")  # a FIFO or device could block the read forever
     if path.stat().st_size == 0:
         raise InputError(f"{path}: file is empty")
@@ -58,6 +62,14 @@ def _read(path: Path):
         return _gltf_scene(path)
     if ext == ".stl":
         _check_binary_stl(path)
+    if ext == ".obj":  # large sculpts: trimesh's OBJ reader is ~10x slower (see obj_fast)
+        from .obj_fast import load_obj_mesh
+
+        return load_obj_mesh(path, progress)
+    if ext == ".ply":  # before trimesh allocates what the header declares
+        from .ply_check import check_ply_size
+
+        check_ply_size(path)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -93,9 +105,17 @@ def _gltf_scene(path: Path):
     if not parts:
         raise InputError(f"{path.name}: mesh has no faces")
     meshes = [_make(p.vertices, p.faces, p.uv, p.normals) for p in parts]
-    if len(meshes) > 1:
-        warnings.warn(f"{path.name}: scene with {len(meshes)} meshes merged into one", stacklevel=3)
-    return _concatenate(meshes)
+    return _with_parts(_concatenate(meshes), meshes, [p.name for p in parts])
+
+
+def _with_parts(mesh, meshes, names):
+    """``mesh`` (the concatenation of ``meshes``) with its parts in ``metadata["parts"]``:
+    part names (same name, same part) and each face's part index (see meshbake.groups)."""
+    unique = list(dict.fromkeys(names))
+    index = np.array([unique.index(n) for n in names], dtype=np.int32)
+    labels = np.repeat(index, [len(m.faces) for m in meshes])
+    mesh.metadata["parts"] = {"names": unique, "labels": labels}
+    return mesh
 
 
 def _check_binary_stl(path: Path) -> None:
@@ -128,11 +148,11 @@ def _flatten(obj, name: str) -> trimesh.Trimesh:
         geoms = _scene_meshes(obj)
         if not geoms:
             raise InputError(f"{name}: mesh has no faces")
-        if len(geoms) > 1:
-            warnings.warn(f"{name}: scene with {len(geoms)} meshes merged into one", stacklevel=3)
-        return _concatenate(geoms)
+        return _with_parts(_concatenate(geoms), geoms, [g.metadata["part_name"] for g in geoms])
     if isinstance(obj, trimesh.Trimesh):
-        return _copy(obj)
+        mesh = _copy(obj)
+        mesh.metadata.update({k: obj.metadata[k] for k in ("obj_runs", "parts") if k in obj.metadata})
+        return mesh
     if isinstance(obj, trimesh.PointCloud) or obj is None or not hasattr(obj, "faces"):
         raise InputError(f"{name}: mesh has no faces")
     raise InputError(f"{name}: contains no triangle mesh (got {type(obj).__name__})")
@@ -158,6 +178,7 @@ def _scene_meshes(scene: trimesh.Scene) -> list:
         if np.linalg.det(m[:3, :3]) < 0:
             faces = faces[:, ::-1]  # a mirroring node flips the winding
         out.append(_make(vertices, faces, _uv(geom), normals))
+        out[-1].metadata["part_name"] = str(node)
     return out
 
 

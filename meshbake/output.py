@@ -31,6 +31,7 @@ from .maps import MAPS
 from .maps.spec import range_image
 from .paths import check_outputs, output_stem
 from .pngio import encode_png
+from .pngio import _quantise as quantise
 
 FILE_SUFFIX = {name: spec.suffix for name, spec in MAPS.items()}
 
@@ -51,9 +52,19 @@ def output_files(out_dir, stem: str, maps) -> dict:
     return files
 
 
+_BAND_ROWS_TEXELS = 1 << 20  # texels converted per step (see map_image)
+
+
 def map_image(result, name: str, convention: str | None = None) -> tuple:
-    """(array in [0, 1], bit depth, text chunks) of one map as it is written."""
-    return MAPS[name].image(result, result.maps[name], convention)
+    """(the map quantised as PNG writes it, bit depth, text chunks), a band of rows at a time:
+    no full-size float temporaries (three of them at 8192^2 were 2.4 GB)."""
+    m, image = result.maps[name], MAPS[name].image
+    rows = max(1, _BAND_ROWS_TEXELS // max(1, m.shape[1]))
+    _, bits, text = image(result, m[:1], convention)
+    out = np.empty(m.shape, dtype=np.uint8 if bits == 8 else np.uint16)
+    for y in range(0, m.shape[0], rows):
+        out[y:y + rows] = quantise(image(result, m[y:y + rows], convention)[0], bits)
+    return out, bits, text
 
 
 def height_image(height: np.ndarray, lo: float, hi: float) -> tuple:
@@ -92,7 +103,7 @@ def save_result(result, out_dir, stem: str = "bake") -> dict:
         result.report["maps"].setdefault(name, {})["file"] = path.name
     low = result.low
     glb = write_glb(planned["glb"], low.vertices, low.vertex_normals, low.visual.uv,
-                    result.tangents, low.faces, textures=textures, name=stem)
+                    result.tangents, low.faces, textures=textures, name=stem, parts=_glb_parts(low))
     files["glb"] = glb
     result.report["glb"] = glb.name
     result.report["timings_s"]["write"] = round(time.perf_counter() - t0, 4)
@@ -112,3 +123,13 @@ def _jsonable(obj):
     if isinstance(obj, Path):
         return str(obj)
     raise TypeError(type(obj).__name__)
+
+
+def _glb_parts(low):
+    """[(part name, its faces)] of a low with several named parts, else None (one node)."""
+    from .groups import face_parts
+
+    labels, names = face_parts(low)
+    if len(names) < 2:
+        return None
+    return [(n or "unnamed", np.flatnonzero(labels == i)) for i, n in enumerate(names) if (labels == i).any()]

@@ -38,6 +38,7 @@ import numpy as np
 from . import memory, validate
 from .encode import check_convention
 from .errors import InputError, MeshbakeError, UsageError
+from .groups import MATCH_MODES, OCCLUDER_MODES, ungrouped
 from .load import load_mesh
 from .maps import MAPS, OPTIONS, option_maps
 from .maps.samples import Samples
@@ -67,6 +68,8 @@ class BakeSettings:
     ray_normals: str = "averaged"
     keep_backfaces: bool = False
     unwrap_timeout: float = 300.0
+    match: str = "auto"  # bake groups: auto, by-name, off, fallback-all (meshbake.groups)
+    ao_occluders: str = "all"  # what ao/thickness rays meet: the whole high or the sample's group
     map_options: dict = field(default_factory=dict)  # {option: value} given for the maps' own options
 
     def option(self, name: str):
@@ -161,6 +164,8 @@ def make_settings(**kw) -> BakeSettings:
     s.padding = validate.integer("padding", s.padding, 0, MAX_PADDING)
     validate.choice("unwrap", s.unwrap, UNWRAP_MODES)
     validate.choice("ray normals", s.ray_normals, RAY_NORMAL_MODES)
+    validate.choice("match", s.match, MATCH_MODES)
+    validate.choice("ao occluders", s.ao_occluders, OCCLUDER_MODES)
     if s.ray_distance is not None:
         s.ray_distance = validate.number("ray distance", s.ray_distance, hi=validate.LIMIT, positive=True)
     if s.threads is not None:
@@ -259,16 +264,20 @@ def _prepare_low(low, settings, timer):
 class _BandBaker:
     """Everything one band needs; ``run`` is called concurrently on disjoint bands."""
 
-    def __init__(self, scene, low, frames, rays, rasteriser, settings, acc, timer, progress):
+    def __init__(self, scene, low, frames, rays, rasteriser, settings, acc, timer, progress, groups=None):
         self.progress = progress if callable(progress) else None
         faces = np.asarray(low.faces)
         self.scene, self.rays, self.rasteriser = scene, rays, rasteriser
+        self.groups, self.scenes = groups or ungrouped(len(faces)), getattr(groups, "scenes", None) or [scene]
+        # AO and thickness rays meet the whole high unless --ao-occluders group.
+        self.occluders = self.scenes if settings.ao_occluders == "group" else [scene] * len(self.scenes)
         self.settings, self.acc, self.timer = settings, acc, timer
         # After split_handedness every vertex of a face has the face's handedness.
         self.face_w = np.where(frames[faces, 3].sum(axis=1) < 0, -1.0, 1.0).astype(np.float32)
         self.specs = [MAPS[m] for m in settings.maps if MAPS[m].sample is not None]
         self.needs = set().union(*(spec.needs for spec in self.specs))
-        self.counts = {"rays": 0, "second_try": 0, "hits": 0, "samples": 0, "overlap": 0, "map_rays": {}}
+        self.counts = {"rays": 0, "second_try": 0, "hits": 0, "samples": 0, "overlap": 0, "map_rays": {},
+                       "groups": {}}
         self._lock = threading.Lock()  # bands finish on several threads; += is not atomic
 
     def run(self, band):
@@ -276,16 +285,45 @@ class _BandBaker:
         t0 = time.perf_counter()
         rec = self.rasteriser.band(row0, row1)
         t1 = time.perf_counter()
-        keep = self.settings.keep_backfaces
-        a = self.rays.rays(rec.face, rec.bary)
+        texels, hits, values, cast_s = [], [], [], 0.0
+        for g, idx in self.groups.split(rec.face):  # one part of the band per bake group
+            if g < 0:
+                continue  # a low part left as background: not covered
+            pick = (lambda x: x) if idx is None else (lambda x, i=idx: x[..., i])
+            texel, hit, vals, dt = self._run_group(g, rec, pick)
+            hits.append(hit + sum(len(t) for t in texels))
+            texels.append(texel)
+            values.append(vals)
+            cast_s += dt
+        texel = texels[0] if len(texels) == 1 else np.concatenate(texels or [rec.texel[:0]])
+        hit = hits[0] if len(hits) == 1 else np.concatenate(hits or [np.zeros(0, np.int64)])
+        merged = values[0] if len(values) == 1 else {
+            k: np.concatenate([v[k] for v in values if k in v], axis=-1) for k in set().union(*values)}
+        self.acc.add(row0, row1, texel, hit, merged)
+        t3 = time.perf_counter()
+        with self._lock:
+            self.timer.add("rasterise", t1 - t0)
+            self.timer.add("cast", cast_s)
+            self.timer.add("encode", t3 - t1 - cast_s)
+            self.counts["samples"] += len(rec)
+            self.counts["overlap"] += rec.stats.get("overlapping_samples", 0)
+            if self.progress is not None:
+                self.progress(len(rec))
+
+    def _run_group(self, g, rec, pick):
+        """(texels, indices of hit samples, {map: values}, seconds casting) of one group's samples."""
+        t1 = time.perf_counter()
+        scene, keep = self.scenes[g], self.settings.keep_backfaces
+        low_face = pick(rec.face)
+        a = self.rays.rays(low_face, pick(rec.bary.T).T)
         p, n, origins, directions = a["p"], a["n"], a["origin"], a["direction"]
-        hits = self.scene.intersect(origins.T, directions.T, a["tmax"], keep_backfaces=keep, threads=1)
+        hits = scene.intersect(origins.T, directions.T, a["tmax"], keep_backfaces=keep, threads=1)
         face, bary = hits.face, hits.bary
         want_height = "height" in self.needs
         h = heights(p, n, origins, directions, hits.t) if want_height else None
         miss = np.flatnonzero(face < 0)
         if len(miss):
-            f2, b2, h2 = self.rays.second_try(self.scene, p[:, miss], n[:, miss], keep, threads=1)
+            f2, b2, h2 = self.rays.second_try(scene, p[:, miss], n[:, miss], keep, threads=1)
             face, bary = face.copy(), np.array(bary)
             face[miss], bary[miss] = f2, b2
             if want_height:
@@ -293,33 +331,39 @@ class _BandBaker:
         t2 = time.perf_counter()
         hit = np.flatnonzero(face >= 0)
         every = len(hit) == len(face)  # the common case: skip the gathers
-        pick = (lambda x: x) if every else (lambda x: x[..., hit])
-        frame = (pick(a["N"]), pick(a["T"]), pick(self.face_w[rec.face])) if "frame" in self.needs else None
-        s = Samples(self.scene, self.settings, pick(rec.texel), pick(rec.stratum), pick(face), pick(bary),
-                    None if h is None else pick(h), frame)
+        take = (lambda x: x) if every else (lambda x: x[..., hit])
+        frame = (take(a["N"]), take(a["T"]), take(self.face_w[low_face])) if "frame" in self.needs else None
+        texel = pick(rec.texel)
+        s = Samples(self.scene, self.settings, take(texel), take(pick(rec.stratum)), take(face), take(bary),
+                    None if h is None else take(h), frame, occluders=self.occluders[g])
         values = {spec.name: spec.sample(s) for spec in self.specs} if len(hit) else {}
-        self.acc.add(row0, row1, rec.texel, hit, values)
-        t3 = time.perf_counter()
         with self._lock:
-            self.timer.add("rasterise", t1 - t0)
-            self.timer.add("cast", t2 - t1)
-            self.timer.add("encode", t3 - t2)
             c = self.counts
-            c["rays"] += len(rec) + 2 * len(miss)
+            c["rays"] += len(texel) + 2 * len(miss)
             c["second_try"] += len(miss)
             c["hits"] += len(hit)
-            c["samples"] += len(rec)
-            c["overlap"] += rec.stats.get("overlapping_samples", 0)
+            group = c["groups"].setdefault(g, {"rays": 0, "samples": 0, "hits": 0})
+            group["rays"] += len(texel) + 2 * len(miss)
+            group["samples"] += len(texel)
+            group["hits"] += len(hit)
             for name, cast in s.counts.items():
                 c["map_rays"][name] = c["map_rays"].get(name, 0) + cast
-            if self.progress is not None:
-                self.progress(len(rec))
+        return texel, hit, values, t2 - t1
 
 
-def _load_inputs(high, low, cage, timer, warn):
+def _load_high(high, bar):
+    if isinstance(high, (list, tuple)):  # several files: their parts are the high's parts
+        from .groups import load_many
+
+        return load_many(high, "high", bar)
+    return load_mesh(high, "high", bar)
+
+
+def _load_inputs(high, low, cage, timer, warn, progress=None):
     with timer.stage("load"), warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        high_mesh = high.mesh if isinstance(high, HighScene) else load_mesh(high, "high")
+        bar = None if progress is None else progress is True  # a loading bar only with the cast's bar
+        high_mesh = high.mesh if isinstance(high, HighScene) else _load_high(high, bar)
         low_mesh = load_mesh(low, "low")
         cage_mesh = load_mesh(cage, "cage") if cage is not None else None
     warn.extend(str(w.message) for w in caught)
@@ -332,29 +376,38 @@ def _load_inputs(high, low, cage, timer, warn):
 def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_distance=None, cage=None,
          padding=16, normal_convention="opengl", bit_depth=8, unwrap="auto", threads=None,
          ray_normals="averaged", keep_backfaces=False, progress=None, unwrap_timeout=300.0,
-         **map_options) -> BakeResult:
+         match="auto", ao_occluders="all", **map_options) -> BakeResult:
     """Bake maps from ``high`` onto ``low``; see the module contract."""
-    validate.mesh_source("high", high, extra=(HighScene,))
+    for h in high if isinstance(high, (list, tuple)) and high else [high]:
+        validate.mesh_source("high", h, extra=(HighScene,))
     validate.mesh_source("low", low)
     if cage is not None:
         validate.mesh_source("cage", cage)
     settings = make_settings(size=size, samples=samples, maps=maps, ray_distance=ray_distance, padding=padding,
                              normal_convention=normal_convention, bit_depth=bit_depth, unwrap=unwrap,
                              threads=threads, ray_normals=ray_normals, keep_backfaces=keep_backfaces,
-                             unwrap_timeout=unwrap_timeout, **map_options)
-    _check_memory(settings)
+                             unwrap_timeout=unwrap_timeout, match=match, ao_occluders=ao_occluders,
+                             **map_options)
+    _check_memory(settings, high)
     start = time.perf_counter()
     timer, warn = _Timer(), settings.unused_options()
-    high_mesh, low_mesh, cage_mesh = _load_inputs(high, low, cage, timer, warn)
+    high_mesh, low_mesh, cage_mesh = _load_inputs(high, low, cage, timer, warn, progress)
     low_mesh, vertex_map, frames = _prepare_low(low_mesh, settings, timer)
     if cage_mesh is not None:
         cage_mesh = _remap_cage(cage_mesh, low_mesh, vertex_map)
     threads = settings.threads or default_threads()
     with timer.stage("scene"):
         scene = high if isinstance(high, HighScene) else HighScene.from_mesh(high_mesh)
+        groups = _plan_groups(settings, scene, low_mesh, high_mesh, warn)
+        if _needs_whole_scene(settings, groups):
+            scene.commit()  # BVH now; otherwise built only if something casts into it
     normals = low_ray_normals(low_mesh, settings.ray_normals)
     with timer.stage("ray_distance"):
-        distance, source = _ray_distance(settings, scene, low_mesh, normals, cage_mesh, threads)
+        face_distance = _group_distances(settings, groups, cage_mesh, low_mesh, normals, threads)
+        if face_distance is None:
+            distance, source = _ray_distance(settings, scene, low_mesh, normals, cage_mesh, threads)
+        else:
+            distance, source = float(max(groups.distances)), "auto"
     width, height = settings.size
     rasteriser = UVRasteriser(low_mesh.visual.uv, low_mesh.faces, width, height, settings.samples)
     acc = _Accumulator(width, height, settings.maps)
@@ -363,8 +416,8 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
         # When the ray normals are the vertex normals (smooth meshes), interpolate them once.
         same = np.array_equal(normals, np.asarray(low_mesh.vertex_normals))
         extra = {"T": frames[:, :3]} if same else {"N": low_mesh.vertex_normals, "T": frames[:, :3]}
-    baker = _BandBaker(scene, low_mesh, frames, RaySetup(low_mesh, normals, distance, cage_mesh, extra),
-                       rasteriser, settings, acc, timer, progress)
+    rays = RaySetup(low_mesh, normals, distance if face_distance is None else face_distance, cage_mesh, extra)
+    baker = _BandBaker(scene, low_mesh, frames, rays, rasteriser, settings, acc, timer, progress, groups)
     bands = rasteriser.band_rows(_band_samples(settings))
     bar = _progress_bar(progress, rasteriser)
     if bar is not None:
@@ -381,7 +434,12 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
     result = finish(acc, baker, rasteriser, settings, low_mesh, frames, timer, warn, start,
                     distance=distance, distance_source=source, high_mesh=high_mesh)
     result.report["low"]["stem"] = _stem(low)
-    result.inputs = tuple(p for p in (getattr(high, "path", high), low, cage) if isinstance(p, (str, os.PathLike)))
+    if groups.grouped:
+        from .groups import report_groups
+
+        result.report["groups"] = report_groups(groups, baker.counts["groups"], distance)
+    highs = list(high) if isinstance(high, (list, tuple)) else [getattr(high, "path", high)]
+    result.inputs = tuple(p for p in (*highs, low, cage) if isinstance(p, (str, os.PathLike)))
     return result
 
 
@@ -408,15 +466,40 @@ def _progress_bar(progress, rasteriser):
                 dynamic_ncols=True)
 
 
-def estimate_bytes(settings) -> int:
-    """Peak memory of a bake, from its map size (measured: ~1.6 GB at 4096^2 with two normal maps)."""
+def estimate_bytes(settings, high_triangles: int = 0) -> int:
+    """Peak memory of a bake: its maps (measured: ~1.6 GB at 4096^2 with two normal maps) plus
+    the high mesh and its Embree scene (measured: ~260 bytes per triangle at 5.2M triangles)."""
     width, height = settings.size
     per_texel = 40 + sum(MAPS[m].bytes_per_texel for m in settings.maps)
-    return width * height * per_texel + (300 << 20)
+    return width * height * per_texel + HIGH_BYTES_PER_TRIANGLE * high_triangles + (300 << 20)
 
 
-def _check_memory(settings):
-    need, have = estimate_bytes(settings), memory.available_bytes()
+HIGH_BYTES_PER_TRIANGLE = 260
+# File bytes per triangle, per format, to count a high's triangles from its size before reading
+# it: a binary PLY face row plus half a float32 vertex (19), STL's 50-byte records; for OBJ, 60
+# is between a sculpt with positions only (~41: "f a b c" plus half a "v" line, 7-digit indices)
+# and one with normals (~82) or UVs too (~110).
+_FILE_BYTES_PER_TRIANGLE = {".obj": 60, ".ply": 19, ".stl": 50, ".off": 40}
+
+
+def high_triangles(high) -> int:
+    """Triangles of ``high`` for the estimate: counted when loaded, bounded by its file's size when not."""
+    import os
+    from pathlib import Path
+
+    if isinstance(high, HighScene):
+        return 0  # already in memory
+    if hasattr(high, "faces"):
+        return len(high.faces)
+    try:
+        path = Path(os.fspath(high))
+        return path.stat().st_size // _FILE_BYTES_PER_TRIANGLE.get(path.suffix.lower(), 40)
+    except (OSError, TypeError):
+        return 0  # a missing file is reported by the loader
+
+
+def _check_memory(settings, high=None):
+    need, have = estimate_bytes(settings, high_triangles(high)), memory.available_bytes()
     if need > 0.9 * have:
         w, h = settings.size
         raise UsageError(f"a {w}x{h} bake of {', '.join(settings.maps)} needs about {need / 2**30:.1f} GiB, "
@@ -430,6 +513,32 @@ def _remap_cage(cage_mesh, low_mesh, vertex_map):
     if "unwrap_vmapping" in low_mesh.metadata:
         vertices = vertices[low_mesh.metadata["unwrap_vmapping"]]
     return trimesh.Trimesh(vertices=vertices[vertex_map], faces=low_mesh.faces, process=False)
+
+
+def _plan_groups(settings, scene, low_mesh, high_mesh, warn):
+    """The bake groups, each with its scene (meshbake.groups)."""
+    from .groups import group_scenes, plan_groups
+
+    groups, notes = plan_groups(low_mesh, high_mesh, settings.match)
+    warn.extend(notes)
+    groups.scenes = group_scenes(scene, groups)
+    return groups
+
+
+def _needs_whole_scene(settings, groups) -> bool:
+    own_rays = any(MAPS[m].rays is not None for m in settings.maps)
+    whole = any(f is None for f in groups.high_faces)
+    return whole or not groups.grouped or (own_rays and settings.ao_occluders == "all")
+
+
+def _group_distances(settings, groups, cage_mesh, low_mesh, normals, threads):
+    """Per-low-face auto ray distance, each group's own (None when one distance serves all)."""
+    if not groups.grouped or cage_mesh is not None or settings.ray_distance is not None:
+        return None
+    from .groups import group_distances
+
+    per_face, groups.distances = group_distances(groups, groups.scenes, low_mesh, normals, threads)
+    return per_face
 
 
 def _ray_distance(settings, scene, low_mesh, normals, cage_mesh, threads):

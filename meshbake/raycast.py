@@ -25,13 +25,14 @@ from __future__ import annotations
 
 import contextlib
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
 from .interp import CornerTable, normalised
-from .load import bounding_diagonal, load_mesh
+from .load import load_mesh
 
 _CHUNK = 1 << 15
 _MAX_BACKFACE_SKIPS = 8
@@ -59,18 +60,31 @@ class HighScene:
     """The Embree scene of a high-poly mesh, with its face normals for back-face tests."""
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray, vertex_normals: np.ndarray | None = None):
-        from embreex import rtcore_scene
-        from embreex.mesh_construction import TriangleMesh
-
         self.vertices = np.ascontiguousarray(vertices, dtype=np.float64)
         self.faces = np.ascontiguousarray(faces, dtype=np.int64)
         self.normal_table = None if vertex_normals is None else CornerTable(self.faces, n=vertex_normals)
-        self.scene = rtcore_scene.EmbreeScene(robust=True)
-        TriangleMesh(self.scene, self.vertices.astype(np.float32), self.faces.astype(np.int32))
-        diag = bounding_diagonal(self.vertices)
+        self._embree, self._lock = None, threading.Lock()
+        self.bounds = np.stack([self.vertices.min(axis=0), self.vertices.max(axis=0)])
+        diag = float(np.linalg.norm(self.bounds[1] - self.bounds[0]))
         self.diagonal = diag if diag > 0 else 1.0
         # Step past a rejected back face by a few float32 ulps of the scene's size.
         self._step = 1e-6 * self.diagonal
+
+    @property
+    def scene(self):
+        """The Embree scene, built on first use (a bake whose groups each cast into their own
+        scene never builds the whole high's)."""
+        with self._lock:
+            if self._embree is None:
+                from embreex import rtcore_scene
+                from embreex.mesh_construction import TriangleMesh
+
+                scene = rtcore_scene.EmbreeScene(robust=True)
+                TriangleMesh(scene, self.vertices.astype(np.float32), self.faces.astype(np.int32))
+                # The first cast builds the BVH: here, once, not racing on several threads.
+                scene.run(self.vertices[:1].astype(np.float32), np.array([[0, 0, 1]], np.float32))
+                self._embree = scene
+            return self._embree
 
     @classmethod
     def from_mesh(cls, mesh) -> "HighScene":
@@ -80,7 +94,7 @@ class HighScene:
 
     def commit(self) -> "HighScene":
         """Build the BVH now (Embree otherwise builds it on the first cast)."""
-        self.scene.run(self.vertices[:1].astype(np.float32), np.array([[0, 0, 1]], np.float32))
+        self.scene  # noqa: B018 (the property builds it)
         return self
 
     def _run(self, origins, directions, tmax):

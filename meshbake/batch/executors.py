@@ -89,7 +89,7 @@ def _bake_task(task: dict, t0: float) -> dict:
             "rays": int(r["rays"]), "samples": int(r.get("samples", 0)), "hit_fraction": float(r["hit_fraction"]),
             "coverage": float(r["coverage"]), "warnings": list(r["warnings"]),
             "outputs": sorted(p.name for p in files.values()), "wall_s": round(time.perf_counter() - t0, 4),
-            "pid": os.getpid(), "host": socket.gethostname()}
+            "pid": os.getpid(), "host": socket.gethostname(), **({"groups": r["groups"]} if "groups" in r else {})}
 
 
 def crash_reason(exitcode: int) -> str:

@@ -45,7 +45,7 @@ def hemisphere_rays(s) -> tuple:
         d, owner = directions(s.high_normal[:, sl], ng, s.texel[sl], s.stratum[sl], rays, k)
         origin = (s.position[:, sl] + lift * ng).T.astype(np.float32)
         origin = np.repeat(origin, m, axis=0) if owner is None else origin[owner]
-        free = ~s.scene.occluded(origin, d, reach, threads=1)
+        free = ~s.occluders.occluded(origin, d, reach, threads=1)
         count = sl.stop - sl.start
         fraction[sl] = per_sample_sum(free.astype(np.float32), owner, count) / ray_counts(owner, count, m)
         if want_bent:
