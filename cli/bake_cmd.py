@@ -39,6 +39,9 @@ def add_bake_options(p) -> None:
                         "the whole high); auto (default) = by-name when the names of both sides match")
     p.add_argument("--ao-occluders", choices=("all", "group"), default="all",
                    help="what ao and thickness rays meet: the whole high (default) or the sample's bake group")
+    p.add_argument("--udim", choices=("auto", "off"), default="auto",
+                   help="UDIM tiles: one map set per tile the UVs touch, {stem}_normal.1001.png ... (auto, "
+                        "default: when UVs leave [0, 1]); off bakes [0, 1] only")
     for o in OPTIONS.values():  # the maps' own options; checked by the library
         p.add_argument(o.flag, type=o.kind, default=None, metavar=o.metavar, help=o.help)
 
@@ -51,7 +54,8 @@ def bake_kwargs(args) -> dict:
                 cage=args.cage, padding=args.padding, normal_convention=args.normal_convention,
                 bit_depth=args.bit_depth, unwrap=args.unwrap, threads=args.threads,
                 ray_normals=args.ray_normals, keep_backfaces=args.keep_backfaces,
-                unwrap_timeout=args.unwrap_timeout, match=args.match, ao_occluders=args.ao_occluders, **given)
+                unwrap_timeout=args.unwrap_timeout, match=args.match, ao_occluders=args.ao_occluders,
+                udim=args.udim, **given)
 
 
 def add_parser(sub) -> None:

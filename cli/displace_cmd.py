@@ -16,7 +16,8 @@ def add_parser(sub) -> None:
                                    "the surface, so a height baked from the unsubdivided mesh does not close "
                                    "the loop with it.")
     p.add_argument("mesh", metavar="MESH", help="mesh with UVs")
-    p.add_argument("--height", required=True, metavar="HEIGHT", help="height map (PNG, 8 or 16 bit)")
+    p.add_argument("--height", required=True, metavar="HEIGHT",
+                   help="height map (PNG, 8 or 16 bit); UDIM tiles as NAME.<UDIM>.png or NAME.1001.png")
     p.add_argument("-o", "--out", required=True, metavar="OUT", help="output mesh: .obj, .ply or .glb")
     p.add_argument("--scale", type=float, default=None,
                    help="distance = (value - midlevel) * scale (default 1; a baked map's own range when it has one)")

@@ -21,6 +21,10 @@ Contract
 - No cracks: vertices that share a position move by their mean displacement
   along the same direction, so a watertight input stays watertight. The output
   normals are recomputed (smooth, pooled by position).
+- UDIM: a ``height`` path naming tiles (``x_height.<UDIM>.png``,
+  ``x_height.1001.png``, or ``x_height.png`` with only its tiles beside it)
+  samples each vertex from its own tile's map (:mod:`meshbake.udim`), each
+  tile with its own height range.
 - Errors: ``InputError`` for an undecodable height map or a mesh without UVs;
   ``UsageError`` for a non-finite scale or a subdivision that would not fit
   in memory (refused with the estimate before any work).
@@ -98,6 +102,30 @@ def _distance(values, scale, midlevel, height_range):
     return (values - (0.5 if midlevel is None else midlevel)) * (1.0 if scale is None else scale)
 
 
+def _read_maps(height, height_range):
+    """({tile or None: (image, height range)}, notes): UDIM tiles by their names (meshbake.udim)."""
+    from .udim import resolve
+
+    tiles = resolve(height) if isinstance(height, (str, bytes)) or hasattr(height, "__fspath__") else {}
+    maps, notes = {}, []
+    for tile, path in (tiles or {None: height}).items():
+        img, rng, msgs = read_height_map(path, height_range)
+        maps[tile] = (img, rng)
+        notes += [m for m in msgs if m not in notes]
+    return maps, notes
+
+
+def _sample(maps, uv, scale, midlevel):
+    """Displacement distances at ``uv``, each point from its own tile's map when tiled."""
+    if None in maps:
+        img, rng = maps[None]
+        return _distance(sample_bilinear(img, uv), scale, midlevel, rng)
+    from .udim import sample_tiles
+
+    return sample_tiles({t: t for t in maps}, uv,
+                        lambda t, at: _distance(sample_bilinear(maps[t][0], at), scale, midlevel, maps[t][1]))
+
+
 def displace(mesh, height, scale=None, midlevel=None, subdivisions=None, max_edge_length=None,
              scheme="midpoint", height_range=None, notes=None) -> trimesh.Trimesh:
     validate.choice("scheme", scheme, SCHEMES)
@@ -108,7 +136,7 @@ def displace(mesh, height, scale=None, midlevel=None, subdivisions=None, max_edg
         name = mesh.metadata.get("name", "mesh")
         raise InputError(f"{name}: has no UVs to sample the height map at (bake it with `meshbake bake`, "
                          "which unwraps it, or unwrap it first)")
-    img, height_range, msgs = read_height_map(height, height_range)
+    maps, msgs = _read_maps(height, height_range)
     if notes is not None:
         notes.extend(msgs)
     levels = _levels(mesh, subdivisions, max_edge_length)
@@ -118,7 +146,7 @@ def displace(mesh, height, scale=None, midlevel=None, subdivisions=None, max_edg
     v, f, carried = subdivide(mesh.vertices, mesh.faces, carried, levels, scheme)
     t, d = carried[:, :2], carried[:, 2:]
     group, first = position_groups(v, return_first=True)
-    amount = _distance(sample_bilinear(img, t), scale, midlevel, height_range)
+    amount = _sample(maps, t, scale, midlevel)
     # One displacement per position: seams and split normals move together.
     amount = np.bincount(group, weights=amount)[group] / np.bincount(group)[group]
     d = normalised(d, axis=-1)[first][group]

@@ -92,15 +92,29 @@ def _encoded_maps(result) -> dict:
 
 def save_result(result, out_dir, stem: str = "bake") -> dict:
     planned = output_files(out_dir, stem, result.maps)
+    tiles = sorted(result.tiles)
+    if tiles:  # UDIM: {stem}_normal.1001.png, ... (meshbake.udim)
+        from .udim import tile_path
+
+        for name in result.maps:
+            base = planned.pop(name)
+            planned.update({f"{name}.{t}": tile_path(base, t) for t in tiles})
     check_outputs(planned.values(), result.inputs)
     ensure_folder(out_dir)
     t0 = time.perf_counter()
-    files = {}
-    encoded, textures = _encoded_maps(result)
-    for name in result.maps:
-        path = write_bytes(planned[name], encoded[name])
-        files[name] = path
-        result.report["maps"].setdefault(name, {})["file"] = path.name
+    files, textures = {}, None
+    for tile in tiles or [None]:
+        r = result if tile is None else result.tiles[tile]
+        encoded, slots = _encoded_maps(r)
+        textures = slots if textures is None else textures  # the GLB shows the first tile
+        for name in r.maps:
+            key = name if tile is None else f"{name}.{tile}"
+            files[key] = path = write_bytes(planned[key], encoded[name])
+            entry = result.report["maps"] if tile is None else result.report["udim"]["per_tile"][str(tile)]["maps"]
+            entry.setdefault(name, {})["file"] = path.name
+    if tiles:
+        for name in result.maps:
+            result.report["maps"].setdefault(name, {})["file"] = files[f"{name}.{tiles[0]}"].name
     low = result.low
     glb = write_glb(planned["glb"], low.vertices, low.vertex_normals, low.visual.uv,
                     result.tangents, low.faces, textures=textures, name=stem, parts=_glb_parts(low))

@@ -39,6 +39,7 @@ from . import memory, validate
 from .encode import check_convention
 from .errors import InputError, MeshbakeError, UsageError
 from .groups import MATCH_MODES, OCCLUDER_MODES, ungrouped
+from .udim import UDIM_MODES
 from .load import load_mesh
 from .maps import MAPS, OPTIONS, option_maps
 from .maps.samples import Samples
@@ -70,6 +71,7 @@ class BakeSettings:
     unwrap_timeout: float = 300.0
     match: str = "auto"  # bake groups: auto, by-name, off, fallback-all (meshbake.groups)
     ao_occluders: str = "all"  # what ao/thickness rays meet: the whole high or the sample's group
+    udim: str = "auto"  # UDIM tiles: auto (when UVs leave [0, 1]) or off (meshbake.udim)
     map_options: dict = field(default_factory=dict)  # {option: value} given for the maps' own options
 
     def option(self, name: str):
@@ -166,6 +168,7 @@ def make_settings(**kw) -> BakeSettings:
     validate.choice("ray normals", s.ray_normals, RAY_NORMAL_MODES)
     validate.choice("match", s.match, MATCH_MODES)
     validate.choice("ao occluders", s.ao_occluders, OCCLUDER_MODES)
+    validate.choice("udim", s.udim, UDIM_MODES)
     if s.ray_distance is not None:
         s.ray_distance = validate.number("ray distance", s.ray_distance, hi=validate.LIMIT, positive=True)
     if s.threads is not None:
@@ -189,6 +192,7 @@ class BakeResult:
     valid: np.ndarray  # (H, W) texels holding baked (or padded) data
     settings: BakeSettings = field(default_factory=BakeSettings)
     inputs: tuple = ()  # the input file paths, which save() never overwrites
+    tiles: dict = field(default_factory=dict)  # UDIM: {tile: BakeResult}, this result the first's
 
     def save(self, out_dir, stem: str | None = None) -> dict:
         """Write the maps, the GLB and the report into ``out_dir``; returns {name: path}."""
@@ -376,7 +380,7 @@ def _load_inputs(high, low, cage, timer, warn, progress=None):
 def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_distance=None, cage=None,
          padding=16, normal_convention="opengl", bit_depth=8, unwrap="auto", threads=None,
          ray_normals="averaged", keep_backfaces=False, progress=None, unwrap_timeout=300.0,
-         match="auto", ao_occluders="all", **map_options) -> BakeResult:
+         match="auto", ao_occluders="all", udim="auto", **map_options) -> BakeResult:
     """Bake maps from ``high`` onto ``low``; see the module contract."""
     for h in high if isinstance(high, (list, tuple)) and high else [high]:
         validate.mesh_source("high", h, extra=(HighScene,))
@@ -387,12 +391,13 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
                              normal_convention=normal_convention, bit_depth=bit_depth, unwrap=unwrap,
                              threads=threads, ray_normals=ray_normals, keep_backfaces=keep_backfaces,
                              unwrap_timeout=unwrap_timeout, match=match, ao_occluders=ao_occluders,
-                             **map_options)
+                             udim=udim, **map_options)
     _check_memory(settings, high)
     start = time.perf_counter()
     timer, warn = _Timer(), settings.unused_options()
     high_mesh, low_mesh, cage_mesh = _load_inputs(high, low, cage, timer, warn, progress)
     low_mesh, vertex_map, frames = _prepare_low(low_mesh, settings, timer)
+    tiles = _plan_tiles(settings, low_mesh, warn)  # before the scene: a refusal costs no casting
     if cage_mesh is not None:
         cage_mesh = _remap_cage(cage_mesh, low_mesh, vertex_map)
     threads = settings.threads or default_threads()
@@ -408,15 +413,50 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
             distance, source = _ray_distance(settings, scene, low_mesh, normals, cage_mesh, threads)
         else:
             distance, source = float(max(groups.distances)), "auto"
-    width, height = settings.size
-    rasteriser = UVRasteriser(low_mesh.visual.uv, low_mesh.faces, width, height, settings.samples)
-    acc = _Accumulator(width, height, settings.maps)
     extra = None
     if any("frame" in MAPS[m].needs for m in settings.maps):
         # When the ray normals are the vertex normals (smooth meshes), interpolate them once.
         same = np.array_equal(normals, np.asarray(low_mesh.vertex_normals))
         extra = {"T": frames[:, :3]} if same else {"N": low_mesh.vertex_normals, "T": frames[:, :3]}
     rays = RaySetup(low_mesh, normals, distance if face_distance is None else face_distance, cage_mesh, extra)
+    result = _bake_tiles(tiles, scene, low_mesh, frames, rays, settings, timer, progress, groups, threads,
+                         dict(warn=warn, start=start, distance=distance, distance_source=source, high_mesh=high_mesh))
+    result.report["low"]["stem"] = _stem(low)
+    highs = list(high) if isinstance(high, (list, tuple)) else [getattr(high, "path", high)]
+    result.inputs = tuple(p for p in (*highs, low, cage) if isinstance(p, (str, os.PathLike)))
+    return result
+
+
+def _bake_tiles(tiles, scene, low_mesh, frames, rays, settings, timer, progress, groups, threads, info):
+    """The finished BakeResult: one map set, or one per UDIM tile (its UVs moved into the unit square)."""
+    from .finish import finish
+    from .udim import combine, offset
+
+    uv = np.asarray(low_mesh.visual.uv, dtype=np.float64)
+    results, group_counts = {}, {}
+    for tile in tiles or [None]:
+        tile_uv = uv if tile is None else uv - np.asarray(offset(tile), dtype=np.float64)
+        rasteriser, baker = _cast_map(tile_uv, scene, low_mesh, frames, rays, settings, timer, progress, groups,
+                                      threads)
+        results[tile] = finish(baker.acc, baker, rasteriser, settings, low_mesh, frames, timer, list(info["warn"]),
+                               info["start"], distance=info["distance"], distance_source=info["distance_source"],
+                               high_mesh=info["high_mesh"])
+        for g, c in baker.counts["groups"].items():
+            total = group_counts.setdefault(g, dict.fromkeys(c, 0))
+            total.update({k: total[k] + v for k, v in c.items()})
+    result = combine(results) if tiles else results[None]
+    if groups.grouped:
+        from .groups import report_groups
+
+        result.report["groups"] = report_groups(groups, group_counts, info["distance"])
+    return result
+
+
+def _cast_map(uv, scene, low_mesh, frames, rays, settings, timer, progress, groups, threads):
+    """Rasterise ``uv`` and cast every band of the map over the thread pool: (rasteriser, baker)."""
+    width, height = settings.size
+    rasteriser = UVRasteriser(uv, low_mesh.faces, width, height, settings.samples)
+    acc = _Accumulator(width, height, settings.maps)
     baker = _BandBaker(scene, low_mesh, frames, rays, rasteriser, settings, acc, timer, progress, groups)
     bands = rasteriser.band_rows(_band_samples(settings))
     bar = _progress_bar(progress, rasteriser)
@@ -429,18 +469,21 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
         pool.shutdown(wait=True, cancel_futures=True)
         if bar is not None:
             bar.close()
-    from .finish import finish
+    return rasteriser, baker
 
-    result = finish(acc, baker, rasteriser, settings, low_mesh, frames, timer, warn, start,
-                    distance=distance, distance_source=source, high_mesh=high_mesh)
-    result.report["low"]["stem"] = _stem(low)
-    if groups.grouped:
-        from .groups import report_groups
 
-        result.report["groups"] = report_groups(groups, baker.counts["groups"], distance)
-    highs = list(high) if isinstance(high, (list, tuple)) else [getattr(high, "path", high)]
-    result.inputs = tuple(p for p in (*highs, low, cage) if isinstance(p, (str, os.PathLike)))
-    return result
+def _plan_tiles(settings, low_mesh, warn) -> list:
+    """The UDIM tiles the low's UVs touch ([] for one map in [0, 1]); refuses what cannot fit in memory."""
+    from . import udim
+
+    tiles, notes = udim.plan_tiles(low_mesh.visual.uv, low_mesh.faces, settings.udim,
+                                   low_mesh.metadata.get("name", "low mesh"))
+    warn.extend(notes)
+    if len(tiles) > 1:
+        w, h = settings.size
+        finished = w * h * sum(4 * MAPS[m].channels + 2 for m in settings.maps)  # float maps + encoding
+        udim.check_memory(finished, tiles, settings.size, memory.available_bytes() - estimate_bytes(settings))
+    return tiles
 
 
 def _band_samples(settings) -> int:

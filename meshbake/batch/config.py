@@ -50,7 +50,7 @@ _TYPES = {"size": ((int, str, list), "an integer, \"WxH\" or [W, H]"),
           "normal_convention": (str, "a string"), "bit_depth": (int, "an integer"),
           "unwrap": (str, "a string"), "threads": (int, "an integer"), "ray_normals": (str, "a string"),
           "keep_backfaces": (bool, "true or false"), "unwrap_timeout": (_NUMBER, "a number"),
-          "match": (str, "a string"), "ao_occluders": (str, "a string"),
+          "match": (str, "a string"), "ao_occluders": (str, "a string"), "udim": (str, "a string"),
           **{name: ((int, "an integer") if o.kind is int else (_NUMBER, "a number")) for name, o in MAP_OPTIONS.items()}}
 assert set(_TYPES) == set(OPTION_NAMES), "BakeSettings changed: update meshbake.batch.config._TYPES"
 

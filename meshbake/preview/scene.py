@@ -22,6 +22,10 @@ Contract
   computed when there is a height map (nothing else uses it).
 - ``frames=False`` skips the tangents when only phong will be drawn (they cost
   more than the frame itself on a large mesh).
+- UDIM: a map path naming tiles (``x_normal.<UDIM>.png``, ``x_normal.1001.png``,
+  or ``x_normal.png`` with only its tiles beside it, :mod:`meshbake.udim`) is
+  drawn as one mosaic of its tiles, the UVs scaled into it; height tiles are
+  brought to one range. Every map of a scene then needs that tile layout.
 - ``require(mode)`` raises ``InputError`` with one line when the mode needs UVs
   or a map the scene lacks. ``tessellated()`` is the displacement mode's
   subdivided copy (midpoint, so it stays on the facets the height was baked from).
@@ -51,6 +55,7 @@ class Map:
     bits: int  # 8 or 16: how to upload without losing precision (0 = float)
     name: str
     text: dict = field(default_factory=dict)  # the PNG's text chunks
+    tiles: tuple | None = None  # UDIM: (columns, rows) of tiles in this mosaic (meshbake.udim)
 
 
 @dataclass
@@ -162,17 +167,37 @@ def prepare(mesh, normal_map=None, height_map=None, albedo=None, tangents=None, 
     if albedo is not None:
         scene.albedo = "checker" if isinstance(albedo, str) and albedo == "checker" else \
             load_map(albedo, "albedo", channels=3)
+    _fit_tiles(scene)
     return scene
+
+
+def _fit_tiles(scene: Scene) -> None:
+    """UDIM maps are drawn as one mosaic: the UVs are scaled into it (and uv_scale with them)."""
+    maps = [m for m in (scene.normal_map, scene.height_map, scene.ao_map, scene.albedo) if isinstance(m, Map)]
+    grids = {m.tiles for m in maps}
+    if grids <= {None} or scene.uv is None:
+        return
+    if len(grids) > 1:
+        raise InputError(f"{scene.name}: the maps do not share one UDIM tile layout "
+                         f"({', '.join(m.name for m in maps)})")
+    (grid,) = grids
+    scene.uv = scene.uv / np.asarray(grid, dtype=np.float64)
+    scene.uv_scale = tuple(s * g for s, g in zip(scene.uv_scale, grid))
+    scene.repeat = False
 
 
 def _is_path(x) -> bool:
     return isinstance(x, (str, bytes)) or hasattr(x, "__fspath__")
 
 
-def load_map(source, role: str, channels: int) -> Map:
-    """A map as floats in [0, 1], row 0 = top, with 1 or 3 channels."""
+def load_map(source, role: str, channels: int, udim: bool = True) -> Map:
+    """A map as floats in [0, 1], row 0 = top, with 1 or 3 channels; UDIM tiles as one mosaic."""
     from ..pngio import read_png, to_luminance
+    from ..udim import resolve
 
+    tiles = resolve(source) if udim and _is_path(source) else {}
+    if tiles:
+        return _load_tiles(tiles, role, channels)
     if isinstance(source, np.ndarray):
         data, bits, name, text = np.asarray(source, dtype=np.float64), 0, role, {}
     else:
@@ -191,6 +216,25 @@ def load_map(source, role: str, channels: int) -> Map:
     if not np.isfinite(data).all():
         raise InputError(f"{name}: {role} has NaN or infinite values")
     return Map(np.clip(data, 0.0, 1.0), bits if bits in (8, 16) else 0, name, text)
+
+
+def _load_tiles(tiles: dict, role: str, channels: int) -> Map:
+    """The tiles' mosaic; heights with a range each are brought to the range of them all."""
+    from ..udim import mosaic
+
+    maps = {t: load_map(p, role, channels, udim=False) for t, p in tiles.items()}
+    ranges = {t: height_range_from_text(m.text, m.name) for t, m in maps.items()} if channels == 1 else {}
+    text = {}
+    if ranges and None not in ranges.values():
+        lo, hi = min(r[0] for r in ranges.values()), max(r[1] for r in ranges.values())
+        for t, m in maps.items():
+            a, b = ranges[t]
+            m.data = (a + m.data * (b - a) - lo) / (hi - lo) if hi > lo else m.data * 0
+        text = {"meshbake:height_min": repr(lo), "meshbake:height_max": repr(hi)}
+    data, grid = mosaic({t: m.data for t, m in maps.items()})
+    first = next(iter(maps.values()))
+    name = first.name.replace(f".{next(iter(maps))}.", ".<UDIM>.")
+    return Map(data, max(m.bits for m in maps.values()), name, text, tiles=grid)
 
 
 def _set_height(scene: Scene, source, height_range, height_scale) -> None:
