@@ -28,7 +28,7 @@ from .maps import MAPS
 from .pad import apply_padding, padding_plan
 
 
-_BAND = 1 << 20  # texels normalised per step: temporaries stay small at 8192^2
+_BAND = 1 << 20  # texels combined per step: temporaries stay small at 8192^2
 
 
 def _combined(spec, sums, hits, hit_idx):

@@ -30,8 +30,8 @@ from .gltf import write_glb
 from .maps import MAPS
 from .maps.spec import range_image
 from .paths import check_outputs, output_stem
-from .pngio import encode_png
 from .pngio import _quantise as quantise
+from .pngio import encode_png
 
 FILE_SUFFIX = {name: spec.suffix for name, spec in MAPS.items()}
 
@@ -52,18 +52,24 @@ def output_files(out_dir, stem: str, maps) -> dict:
     return files
 
 
-_BAND_ROWS_TEXELS = 1 << 20  # texels converted per step (see map_image)
+_BAND_TEXELS = 1 << 20  # texels turned into PNG samples per step
 
 
 def map_image(result, name: str, convention: str | None = None) -> tuple:
-    """(the map quantised as PNG writes it, bit depth, text chunks), a band of rows at a time:
-    no full-size float temporaries (three of them at 8192^2 were 2.4 GB)."""
+    """(PNG samples as uint8 / uint16, bit depth, text chunks) of one map as it is written.
+
+    The map's image function runs on a band of rows at a time and each band is quantised at
+    once: no full-size float temporaries (at 8192^2 three of them were 2.4 GB per vector map).
+    """
     m, image = result.maps[name], MAPS[name].image
-    rows = max(1, _BAND_ROWS_TEXELS // max(1, m.shape[1]))
-    _, bits, text = image(result, m[:1], convention)
-    out = np.empty(m.shape, dtype=np.uint8 if bits == 8 else np.uint16)
+    rows = max(1, _BAND_TEXELS // max(1, m.shape[1]))
+    out = bits = text = None
     for y in range(0, m.shape[0], rows):
-        out[y:y + rows] = quantise(image(result, m[y:y + rows], convention)[0], bits)
+        img, bits, text = image(result, m[y:y + rows], convention)
+        samples = quantise(img, bits)
+        if out is None:
+            out = np.empty(m.shape[:2] + samples.shape[2:], dtype=samples.dtype)
+        out[y:y + rows] = samples
     return out, bits, text
 
 
