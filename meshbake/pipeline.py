@@ -11,6 +11,11 @@ Contract
   OpenGL convention, +y = +B), height (H, W) in object units, misses (H, W)
   0/1. Options only some maps use (``**map_options``, e.g. ``ao_rays``) are
   declared by those maps; one given without its map is a warning.
+- Tangents (``tangents=``): "mikktspace" (default; what Blender, Unity and
+  Unreal recompute, so the map decodes right there) or "lengyel"; the low is
+  split where a vertex needs two frames (``tangent_space.split_tangent_space``).
+  The tangent-space map is encoded in the frame viewers rebuild per pixel:
+  N and T interpolated (not normalised), B = w * cross(N, T).
 - Each band builds a :class:`meshbake.maps.samples.Samples` record of its hit
   samples and every requested map turns it into per-sample values, summed
   per texel here and finished in :mod:`meshbake.finish`.
@@ -19,6 +24,10 @@ Contract
   for large maps and numpy and Embree both keep every core busy.
 - ``high`` may also be a prepared :class:`meshbake.raycast.HighScene`
   (``meshbake.prepare_high``): its scene is reused, not rebuilt.
+- ``bake(high, None, decimate=N)``: the low is ``high`` decimated to N
+  triangles (``meshbake.decimate``) and unwrapped with xatlas;
+  ``BakeResult.save`` then also writes it, with its UVs, as
+  ``{stem}_low.obj`` (stem: HIGH's name without a trailing ``_high``).
 - Errors: ``UsageError`` for invalid options, ``InputError`` for bad files,
   ``MeshbakeError`` when the bake cannot succeed (for example no ray hits).
 """
@@ -47,7 +56,8 @@ from .raster import VALID_SAMPLES, UVRasteriser
 from .raycast import HighScene, default_threads
 from .rays import RAY_NORMAL_MODES, RaySetup, auto_ray_distance, heights
 from .rays import ray_normals as low_ray_normals  # bake() has a ray_normals option
-from .tangent_space import split_handedness, tangents
+from .tangent_space import METHODS as TANGENT_METHODS
+from .tangent_space import split_tangent_space
 from .uv_unwrap import UNWRAP_MODES, has_uvs, needs_unwrap, unwrap
 
 MAP_NAMES = tuple(MAPS)
@@ -72,6 +82,7 @@ class BakeSettings:
     match: str = "auto"  # bake groups: auto, by-name, off, fallback-all (meshbake.groups)
     ao_occluders: str = "all"  # what ao/thickness rays meet: the whole high or the sample's group
     udim: str = "auto"  # UDIM tiles: auto (when UVs leave [0, 1]) or off (meshbake.udim)
+    tangents: str = "mikktspace"
     map_options: dict = field(default_factory=dict)  # {option: value} given for the maps' own options
 
     def option(self, name: str):
@@ -169,6 +180,7 @@ def make_settings(**kw) -> BakeSettings:
     validate.choice("match", s.match, MATCH_MODES)
     validate.choice("ao occluders", s.ao_occluders, OCCLUDER_MODES)
     validate.choice("udim", s.udim, UDIM_MODES)
+    validate.choice("tangents", s.tangents, TANGENT_METHODS)
     if s.ray_distance is not None:
         s.ray_distance = validate.number("ray distance", s.ray_distance, hi=validate.LIMIT, positive=True)
     if s.threads is not None:
@@ -195,12 +207,25 @@ class BakeResult:
     tiles: dict = field(default_factory=dict)  # UDIM: {tile: BakeResult}, this result the first's
 
     def save(self, out_dir, stem: str | None = None) -> dict:
-        """Write the maps, the GLB and the report into ``out_dir``; returns {name: path}."""
+        """Write the maps, the GLB and the report into ``out_dir`` (and a decimated low); returns {name: path}."""
         from .output import save_result
 
         if stem is None:
             stem = self.report["low"].get("stem") or "bake"
-        return save_result(self, out_dir, stem)
+        if "decimated" not in self.report["low"]:
+            return save_result(self, out_dir, stem)
+        # The low was made here (decimate=N): the user needs it with the maps.
+        from pathlib import Path
+
+        from .export import write_mesh
+        from .output import output_stem
+        from .paths import check_outputs
+
+        low_path = Path(out_dir) / f"{output_stem(stem)}_low.obj"
+        check_outputs([low_path], self.inputs)
+        self.report["low"]["file"] = low_path.name
+        files = save_result(self, out_dir, stem)
+        return {"low": write_mesh(low_path, self.low), **files}
 
 
 class _Accumulator:
@@ -260,9 +285,7 @@ def _prepare_low(low, settings, timer):
         raise InputError(f"{name}: has no UVs and unwrap is 'never' (add UVs, or use --unwrap auto)")
     timer.t.setdefault("unwrap", 0.0)
     with timer.stage("tangents"):
-        low, vertex_map = split_handedness(low)
-        frames = tangents(low)
-    return low, vertex_map, frames
+        return split_tangent_space(low, settings.tangents)
 
 
 class _BandBaker:
@@ -276,7 +299,7 @@ class _BandBaker:
         # AO and thickness rays meet the whole high unless --ao-occluders group.
         self.occluders = self.scenes if settings.ao_occluders == "group" else [scene] * len(self.scenes)
         self.settings, self.acc, self.timer = settings, acc, timer
-        # After split_handedness every vertex of a face has the face's handedness.
+        # After the split every vertex of a (non-degenerate) face has the face's handedness.
         self.face_w = np.where(frames[faces, 3].sum(axis=1) < 0, -1.0, 1.0).astype(np.float32)
         self.specs = [MAPS[m] for m in settings.maps if MAPS[m].sample is not None]
         self.needs = set().union(*(spec.needs for spec in self.specs))
@@ -368,7 +391,7 @@ def _load_inputs(high, low, cage, timer, warn, progress=None):
         warnings.simplefilter("always")
         bar = None if progress is None else progress is True  # a loading bar only with the cast's bar
         high_mesh = high.mesh if isinstance(high, HighScene) else _load_high(high, bar)
-        low_mesh = load_mesh(low, "low")
+        low_mesh = load_mesh(low, "low") if low is not None else None  # None: decimated from high
         cage_mesh = load_mesh(cage, "cage") if cage is not None else None
     warn.extend(str(w.message) for w in caught)
     if cage_mesh is not None and (cage_mesh.faces.shape != low_mesh.faces.shape
@@ -380,22 +403,31 @@ def _load_inputs(high, low, cage, timer, warn, progress=None):
 def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_distance=None, cage=None,
          padding=16, normal_convention="opengl", bit_depth=8, unwrap="auto", threads=None,
          ray_normals="averaged", keep_backfaces=False, progress=None, unwrap_timeout=300.0,
-         match="auto", ao_occluders="all", udim="auto", **map_options) -> BakeResult:
-    """Bake maps from ``high`` onto ``low``; see the module contract."""
+         tangents="mikktspace", decimate=None, match="auto", ao_occluders="all", udim="auto",
+         **map_options) -> BakeResult:
+    """Bake maps from ``high`` onto ``low`` (or onto ``high`` decimated); see the module contract."""
     for h in high if isinstance(high, (list, tuple)) and high else [high]:
         validate.mesh_source("high", h, extra=(HighScene,))
-    validate.mesh_source("low", low)
+    if low is not None:
+        validate.mesh_source("low", low)
     if cage is not None:
         validate.mesh_source("cage", cage)
+    _check_low_source(low, decimate, cage, unwrap)
     settings = make_settings(size=size, samples=samples, maps=maps, ray_distance=ray_distance, padding=padding,
                              normal_convention=normal_convention, bit_depth=bit_depth, unwrap=unwrap,
                              threads=threads, ray_normals=ray_normals, keep_backfaces=keep_backfaces,
-                             unwrap_timeout=unwrap_timeout, match=match, ao_occluders=ao_occluders,
-                             udim=udim, **map_options)
+                             unwrap_timeout=unwrap_timeout, tangents=tangents, match=match,
+                             ao_occluders=ao_occluders, udim=udim, **map_options)
     _check_memory(settings, high)
     start = time.perf_counter()
     timer, warn = _Timer(), settings.unused_options()
     high_mesh, low_mesh, cage_mesh = _load_inputs(high, low, cage, timer, warn, progress)
+    if low_mesh is None:
+        from .decimate import decimate as decimate_mesh
+
+        with timer.stage("decimate"):
+            low_mesh = decimate_mesh(high_mesh, faces=decimate)
+        decimated = low_mesh.metadata["decimate"]
     low_mesh, vertex_map, frames = _prepare_low(low_mesh, settings, timer)
     tiles = _plan_tiles(settings, low_mesh, warn)  # before the scene: a refusal costs no casting
     if cage_mesh is not None:
@@ -421,8 +453,10 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
     rays = RaySetup(low_mesh, normals, distance if face_distance is None else face_distance, cage_mesh, extra)
     result = _bake_tiles(tiles, scene, low_mesh, frames, rays, settings, timer, progress, groups, threads,
                          dict(warn=warn, start=start, distance=distance, distance_source=source, high_mesh=high_mesh))
-    result.report["low"]["stem"] = _stem(low)
     highs = list(high) if isinstance(high, (list, tuple)) else [getattr(high, "path", high)]
+    result.report["low"]["stem"] = _stem(low) if low is not None else _stem(highs[0], "_high")
+    if low is None:
+        result.report["low"]["decimated"] = decimated
     result.inputs = tuple(p for p in (*highs, low, cage) if isinstance(p, (str, os.PathLike)))
     return result
 
@@ -492,10 +526,24 @@ def _band_samples(settings) -> int:
     return max(1024, int(_BAND_SAMPLES / (1 + own / 8)))
 
 
-def _stem(source):
+def _stem(source, suffix="_low"):
     from .output import stem_of
 
-    return stem_of(source) if isinstance(source, (str, bytes)) or hasattr(source, "__fspath__") else None
+    return stem_of(source, suffix) if isinstance(source, (str, bytes)) or hasattr(source, "__fspath__") else None
+
+
+def _check_low_source(low, decimate, cage, unwrap):
+    """Exactly one of a low mesh and ``decimate=N``; a decimated low has no cage and is always unwrapped."""
+    if (low is None) == (decimate is None):
+        raise UsageError("give a low mesh or decimate=N (a triangle count for a low made from the high), "
+                         "not both or neither")
+    if decimate is None:
+        return
+    validate.integer("decimate (the low's triangle count)", decimate, lo=4)
+    if cage is not None:
+        raise UsageError("a cage needs a given low mesh (same topology); it cannot go with decimate")
+    if unwrap == "never":
+        raise UsageError("a decimated low has no UVs: unwrap cannot be 'never' with decimate")
 
 
 def _progress_bar(progress, rasteriser):
