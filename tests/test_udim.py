@@ -120,3 +120,19 @@ def test_preview_draws_the_tiles_as_one_mosaic(baked):
         tr, tc = ((1 - local[:, 1]) * SIZE).astype(int), (local[:, 0] * SIZE).astype(int)
         mr, mc = ((1 - scene.uv[sel, 1]) * 2 * SIZE).astype(int), (scene.uv[sel, 0] * 2 * SIZE).astype(int)
         assert sel.sum() > 5 and np.allclose(m.data[mr, mc], img[tr, tc])
+
+
+def test_cli_udim_names_and_off(tmp_path):
+    from test_cli import run_cli
+
+    low = tiled_sphere()
+    low.export(tmp_path / "ball_low.obj")
+    smooth_sphere(3).export(tmp_path / "ball_high.ply")
+    args = ("bake", tmp_path / "ball_high.ply", tmp_path / "ball_low.obj", "--size", 32, "--maps", "normal")
+    proc = run_cli(*args, "-o", tmp_path / "tiles")
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in (tmp_path / "tiles").glob("ball_normal*.png")) == \
+        [f"ball_normal.{t}.png" for t in (1001, 1002, 1011, 1012)]
+    proc = run_cli(*args, "-o", tmp_path / "plain", "--udim", "off")
+    assert proc.returncode == 0, proc.stderr
+    assert [p.name for p in (tmp_path / "plain").glob("ball_normal*.png")] == ["ball_normal.png"]
