@@ -36,6 +36,15 @@ def add_bake_options(p) -> None:
     p.add_argument("--threads", type=int, default=None, metavar="N", help="threads (default: all cores)")
     p.add_argument("--unwrap-timeout", type=float, default=300.0, metavar="S",
                    help="seconds xatlas may take to unwrap LOW before the bake fails (default 300)")
+    p.add_argument("--match", choices=("auto", "by-name", "off", "fallback-all"), default="auto",
+                   help="bake groups: a low part's rays hit only the high parts of its name, suffixes "
+                        "_low/_high/_lp/_hp removed (by-name; fallback-all bakes unmatched parts against "
+                        "the whole high); auto (default) = by-name when the names of both sides match")
+    p.add_argument("--ao-occluders", choices=("all", "group"), default="all",
+                   help="what ao and thickness rays meet: the whole high (default) or the sample's bake group")
+    p.add_argument("--udim", choices=("auto", "off"), default="auto",
+                   help="UDIM tiles: one map set per tile the UVs touch, {stem}_normal.1001.png ... (auto, "
+                        "default: when UVs leave [0, 1]); off bakes [0, 1] only")
     p.add_argument("--format", choices=("png", "exr"), default="png",
                    help="png (default) or exr: float maps as 32-bit OpenEXR with raw values (needs meshbake[exr])")
     for o in OPTIONS.values():  # the maps' own options; checked by the library
@@ -50,7 +59,8 @@ def bake_kwargs(args) -> dict:
                 cage=args.cage, padding=args.padding, normal_convention=args.normal_convention,
                 bit_depth=args.bit_depth, unwrap=args.unwrap, threads=args.threads,
                 ray_normals=args.ray_normals, keep_backfaces=args.keep_backfaces,
-                unwrap_timeout=args.unwrap_timeout, tangents=args.tangents, format=args.format, **given)
+                unwrap_timeout=args.unwrap_timeout, tangents=args.tangents, match=args.match,
+                ao_occluders=args.ao_occluders, udim=args.udim, format=args.format, **given)
 
 
 def add_parser(sub) -> None:
@@ -60,6 +70,8 @@ def add_parser(sub) -> None:
     p.add_argument("high", metavar="HIGH", help="high-poly mesh (OBJ, PLY, STL, OFF, glTF, GLB)")
     p.add_argument("low", metavar="LOW", nargs="?", default=None,
                    help="low-poly mesh; UVs are kept, or made with xatlas (omit it with --decimate)")
+    p.add_argument("--high", dest="more_high", action="append", default=[], metavar="FILE",
+                   help="another high-poly file whose parts join HIGH's (repeatable; see --match)")
     p.add_argument("-o", "--out", required=True, metavar="OUT", help="output folder")
     p.add_argument("--decimate", type=int, default=None, metavar="N",
                    help="no LOW: decimate HIGH to N triangles, unwrap it with xatlas and bake onto it; "
@@ -76,8 +88,8 @@ def check_paths(args, stem: str) -> None:
     from meshbake.pipeline import normalise_maps
 
     check_output_folder(args.out)
-    files = output_files(args.out, stem, normalise_maps(args.maps), args.format)
-    check_outputs(files.values(), [args.high, args.low, args.cage])
+    check_outputs(output_files(args.out, stem, normalise_maps(args.maps), args.format).values(),
+                  [args.high, *args.more_high, args.low, args.cage])
 
 
 def run(args) -> int:
@@ -89,7 +101,8 @@ def run(args) -> int:
         raise UsageError("bake: give LOW or --decimate N (exactly one)")
     stem = stem_of(args.low) if args.low else stem_of(args.high, "_high")
     check_paths(args, stem)
-    result = bake(args.high, args.low, progress=show_progress(args), decimate=args.decimate, **bake_kwargs(args))
+    high = [args.high, *args.more_high] if args.more_high else args.high
+    result = bake(high, args.low, progress=show_progress(args), decimate=args.decimate, **bake_kwargs(args))
     files = result.save(args.out, stem=stem)
     r = result.report
     for w in r["warnings"]:

@@ -5,7 +5,8 @@ Contract
   ``trimesh.Scene``, passed through the same checks).
 - Out: a ``trimesh.Trimesh`` built with ``process=False``: vertices are never
   merged, so UV seams and split normals survive as authored. A scene is
-  flattened (node transforms applied) into one mesh with a warning.
+  flattened (node transforms applied) into one mesh; its nodes' names and each
+  face's node go in ``mesh.metadata["parts"]`` (bake groups, :mod:`meshbake.groups`).
 - Normals: the file's vertex normals when it has them; otherwise smooth,
   area-weighted vertex normals computed over vertices that share a position
   (so a triangle soup or UV seams still shade smooth). ``normals_authored``
@@ -110,9 +111,17 @@ def _gltf_scene(path: Path):
     for mesh, part in zip(meshes, parts):
         if part.surface is not None:
             mesh.metadata["surface"] = part.surface
-    if len(meshes) > 1:
-        warnings.warn(f"{path.name}: scene with {len(meshes)} meshes merged into one", stacklevel=3)
-    return _concatenate(meshes)
+    return _with_parts(_concatenate(meshes), meshes, [p.name for p in parts])
+
+
+def _with_parts(mesh, meshes, names):
+    """``mesh`` (the concatenation of ``meshes``) with its parts in ``metadata["parts"]``:
+    part names (same name, same part) and each face's part index (see meshbake.groups)."""
+    unique = list(dict.fromkeys(names))
+    index = np.array([unique.index(n) for n in names], dtype=np.int32)
+    labels = np.repeat(index, [len(m.faces) for m in meshes])
+    mesh.metadata["parts"] = {"names": unique, "labels": labels}
+    return mesh
 
 
 def _check_binary_stl(path: Path) -> None:
@@ -145,12 +154,10 @@ def _flatten(obj, name: str) -> trimesh.Trimesh:
         geoms = _scene_meshes(obj)
         if not geoms:
             raise InputError(f"{name}: mesh has no faces")
-        if len(geoms) > 1:
-            warnings.warn(f"{name}: scene with {len(geoms)} meshes merged into one", stacklevel=3)
-        return _concatenate(geoms)
+        return _with_parts(_concatenate(geoms), geoms, [g.metadata["part_name"] for g in geoms])
     if isinstance(obj, trimesh.Trimesh):
         mesh = _copy(obj)
-        mesh.metadata.update({k: obj.metadata[k] for k in ("obj_runs",) if k in obj.metadata})
+        mesh.metadata.update({k: obj.metadata[k] for k in ("obj_runs", "parts") if k in obj.metadata})
         _keep_surface(mesh, obj)
         return mesh
     if isinstance(obj, trimesh.PointCloud) or obj is None or not hasattr(obj, "faces"):
@@ -178,6 +185,7 @@ def _scene_meshes(scene: trimesh.Scene) -> list:
         if np.linalg.det(m[:3, :3]) < 0:
             faces = faces[:, ::-1]  # a mirroring node flips the winding
         out.append(_keep_surface(_make(vertices, faces, _uv(geom), normals), geom))
+        out[-1].metadata["part_name"] = str(node)
     return out
 
 

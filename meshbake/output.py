@@ -115,18 +115,32 @@ def _encoded_maps(result) -> dict:
 
 def save_result(result, out_dir, stem: str = "bake") -> dict:
     planned = output_files(out_dir, stem, result.maps, getattr(result.settings, "format", "png"))
+    tiles = sorted(result.tiles)
+    if tiles:  # UDIM: {stem}_normal.1001.png, ... (meshbake.udim)
+        from .udim import tile_path
+
+        for name in result.maps:
+            base = planned.pop(name)
+            planned.update({f"{name}.{t}": tile_path(base, t) for t in tiles})
     check_outputs(planned.values(), result.inputs)
     ensure_folder(out_dir)
     t0 = time.perf_counter()
-    files = {}
-    encoded, textures = _encoded_maps(result)
-    for name in result.maps:
-        path = write_bytes(planned[name], encoded[name])
-        files[name] = path
-        result.report["maps"].setdefault(name, {})["file"] = path.name
+    files, textures = {}, None
+    for tile in tiles or [None]:
+        r = result if tile is None else result.tiles[tile]
+        encoded, slots = _encoded_maps(r)
+        textures = slots if textures is None else textures  # the GLB shows the first tile
+        for name in r.maps:
+            key = name if tile is None else f"{name}.{tile}"
+            files[key] = path = write_bytes(planned[key], encoded[name])
+            entry = result.report["maps"] if tile is None else result.report["udim"]["per_tile"][str(tile)]["maps"]
+            entry.setdefault(name, {})["file"] = path.name
+    if tiles:
+        for name in result.maps:
+            result.report["maps"].setdefault(name, {})["file"] = files[f"{name}.{tiles[0]}"].name
     low = result.low
     glb = write_glb(planned["glb"], low.vertices, low.vertex_normals, low.visual.uv,
-                    result.tangents, low.faces, textures=textures, name=stem)
+                    result.tangents, low.faces, textures=textures, name=stem, parts=_glb_parts(low))
     files["glb"] = glb
     result.report["glb"] = glb.name
     result.report["timings_s"]["write"] = round(time.perf_counter() - t0, 4)
@@ -146,3 +160,13 @@ def _jsonable(obj):
     if isinstance(obj, Path):
         return str(obj)
     raise TypeError(type(obj).__name__)
+
+
+def _glb_parts(low):
+    """[(part name, its faces)] of a low with several named parts, else None (one node)."""
+    from .groups import face_parts
+
+    labels, names = face_parts(low)
+    if len(names) < 2:
+        return None
+    return [(n or "unnamed", np.flatnonzero(labels == i)) for i, n in enumerate(names) if (labels == i).any()]

@@ -47,6 +47,8 @@ import numpy as np
 from . import memory, validate
 from .encode import check_convention
 from .errors import InputError, MeshbakeError, UsageError
+from .groups import MATCH_MODES, OCCLUDER_MODES, ungrouped
+from .udim import UDIM_MODES
 from .load import load_mesh
 from .maps import MAPS, OPTIONS, option_maps
 from .maps.samples import Samples
@@ -78,6 +80,9 @@ class BakeSettings:
     ray_normals: str = "averaged"
     keep_backfaces: bool = False
     unwrap_timeout: float = 300.0
+    match: str = "auto"  # bake groups: auto, by-name, off, fallback-all (meshbake.groups)
+    ao_occluders: str = "all"  # what ao/thickness rays meet: the whole high or the sample's group
+    udim: str = "auto"  # UDIM tiles: auto (when UVs leave [0, 1]) or off (meshbake.udim)
     tangents: str = "mikktspace"
     format: str = "png"  # "exr": float maps as 32-bit OpenEXR (meshbake.exr)
     map_options: dict = field(default_factory=dict)  # {option: value} given for the maps' own options
@@ -175,6 +180,9 @@ def make_settings(**kw) -> BakeSettings:
     s.padding = validate.integer("padding", s.padding, 0, MAX_PADDING)
     validate.choice("unwrap", s.unwrap, UNWRAP_MODES)
     validate.choice("ray normals", s.ray_normals, RAY_NORMAL_MODES)
+    validate.choice("match", s.match, MATCH_MODES)
+    validate.choice("ao occluders", s.ao_occluders, OCCLUDER_MODES)
+    validate.choice("udim", s.udim, UDIM_MODES)
     validate.choice("tangents", s.tangents, TANGENT_METHODS)
     if s.ray_distance is not None:
         s.ray_distance = validate.number("ray distance", s.ray_distance, hi=validate.LIMIT, positive=True)
@@ -204,6 +212,7 @@ class BakeResult:
     valid: np.ndarray  # (H, W) texels holding baked (or padded) data
     settings: BakeSettings = field(default_factory=BakeSettings)
     inputs: tuple = ()  # the input file paths, which save() never overwrites
+    tiles: dict = field(default_factory=dict)  # UDIM: {tile: BakeResult}, this result the first's
 
     def save(self, out_dir, stem: str | None = None) -> dict:
         """Write the maps, the GLB and the report into ``out_dir`` (and a decimated low); returns {name: path}."""
@@ -297,17 +306,22 @@ def _prepare_low(low, settings, timer):
 class _BandBaker:
     """Everything one band needs; ``run`` is called concurrently on disjoint bands."""
 
-    def __init__(self, scene, low, frames, rays, rasteriser, settings, acc, timer, progress, prepared=None):
+    def __init__(self, scene, low, frames, rays, rasteriser, settings, acc, timer, progress, groups=None,
+                 prepared=None):
         self.progress = progress if callable(progress) else None
         faces = np.asarray(low.faces)
         self.scene, self.rays, self.rasteriser = scene, rays, rasteriser
+        self.groups, self.scenes = groups or ungrouped(len(faces)), getattr(groups, "scenes", None) or [scene]
+        # AO and thickness rays meet the whole high unless --ao-occluders group.
+        self.occluders = self.scenes if settings.ao_occluders == "group" else [scene] * len(self.scenes)
         self.settings, self.acc, self.timer = settings, acc, timer
         self.prepared = prepared or {}
         # After the split every vertex of a (non-degenerate) face has the face's handedness.
         self.face_w = np.where(frames[faces, 3].sum(axis=1) < 0, -1.0, 1.0).astype(np.float32)
         self.specs = [MAPS[m] for m in settings.maps if MAPS[m].sample is not None]
         self.needs = set().union(*(spec.needs for spec in self.specs))
-        self.counts = {"rays": 0, "second_try": 0, "hits": 0, "samples": 0, "overlap": 0, "map_rays": {}}
+        self.counts = {"rays": 0, "second_try": 0, "hits": 0, "samples": 0, "overlap": 0, "map_rays": {},
+                       "groups": {}}
         self._lock = threading.Lock()  # bands finish on several threads; += is not atomic
 
     def run(self, band):
@@ -315,16 +329,45 @@ class _BandBaker:
         t0 = time.perf_counter()
         rec = self.rasteriser.band(row0, row1)
         t1 = time.perf_counter()
-        keep = self.settings.keep_backfaces
-        a = self.rays.rays(rec.face, rec.bary)
+        texels, hits, values, cast_s = [], [], [], 0.0
+        for g, idx in self.groups.split(rec.face):  # one part of the band per bake group
+            if g < 0:
+                continue  # a low part left as background: not covered
+            pick = (lambda x: x) if idx is None else (lambda x, i=idx: x[..., i])
+            texel, hit, vals, dt = self._run_group(g, rec, pick)
+            hits.append(hit + sum(len(t) for t in texels))
+            texels.append(texel)
+            values.append(vals)
+            cast_s += dt
+        texel = texels[0] if len(texels) == 1 else np.concatenate(texels or [rec.texel[:0]])
+        hit = hits[0] if len(hits) == 1 else np.concatenate(hits or [np.zeros(0, np.int64)])
+        merged = values[0] if len(values) == 1 else {
+            k: np.concatenate([v[k] for v in values if k in v], axis=-1) for k in set().union(*values)}
+        self.acc.add(row0, row1, texel, hit, merged)
+        t3 = time.perf_counter()
+        with self._lock:
+            self.timer.add("rasterise", t1 - t0)
+            self.timer.add("cast", cast_s)
+            self.timer.add("encode", t3 - t1 - cast_s)
+            self.counts["samples"] += len(rec)
+            self.counts["overlap"] += rec.stats.get("overlapping_samples", 0)
+            if self.progress is not None:
+                self.progress(len(rec))
+
+    def _run_group(self, g, rec, pick):
+        """(texels, indices of hit samples, {map: values}, seconds casting) of one group's samples."""
+        t1 = time.perf_counter()
+        scene, keep = self.scenes[g], self.settings.keep_backfaces
+        low_face = pick(rec.face)
+        a = self.rays.rays(low_face, pick(rec.bary.T).T)
         p, n, origins, directions = a["p"], a["n"], a["origin"], a["direction"]
-        hits = self.scene.intersect(origins.T, directions.T, a["tmax"], keep_backfaces=keep, threads=1)
+        hits = scene.intersect(origins.T, directions.T, a["tmax"], keep_backfaces=keep, threads=1)
         face, bary = hits.face, hits.bary
         want_height = "height" in self.needs
         h = heights(p, n, origins, directions, hits.t) if want_height else None
         miss = np.flatnonzero(face < 0)
         if len(miss):
-            f2, b2, h2 = self.rays.second_try(self.scene, p[:, miss], n[:, miss], keep, threads=1)
+            f2, b2, h2 = self.rays.second_try(scene, p[:, miss], n[:, miss], keep, threads=1)
             face, bary = face.copy(), np.array(bary)
             face[miss], bary[miss] = f2, b2
             if want_height:
@@ -332,34 +375,41 @@ class _BandBaker:
         t2 = time.perf_counter()
         hit = np.flatnonzero(face >= 0)
         every = len(hit) == len(face)  # the common case: skip the gathers
-        pick = (lambda x: x) if every else (lambda x: x[..., hit])
-        frame = (pick(a["N"]), pick(a["T"]), pick(self.face_w[rec.face])) if "frame" in self.needs else None
-        s = Samples(self.scene, self.settings, pick(rec.texel), pick(rec.stratum), pick(face), bary if every else bary[hit],
-                    None if h is None else pick(h), frame, self.prepared)
+        take = (lambda x: x) if every else (lambda x: x[..., hit])
+        frame = (take(a["N"]), take(a["T"]), take(self.face_w[low_face])) if "frame" in self.needs else None
+        texel = pick(rec.texel)
+        s = Samples(self.scene, self.settings, take(texel), take(pick(rec.stratum)), take(face), bary if every else bary[hit],  # (N, 3): samples on axis 0
+                   
+                    None if h is None else take(h), frame, occluders=self.occluders[g],
+                    prepared=self.prepared)
         values = {spec.name: spec.sample(s) for spec in self.specs} if len(hit) else {}
-        self.acc.add(row0, row1, rec.texel, hit, values)
-        t3 = time.perf_counter()
         with self._lock:
-            self.timer.add("rasterise", t1 - t0)
-            self.timer.add("cast", t2 - t1)
-            self.timer.add("encode", t3 - t2)
             c = self.counts
-            c["rays"] += len(rec) + 2 * len(miss)
+            c["rays"] += len(texel) + 2 * len(miss)
             c["second_try"] += len(miss)
             c["hits"] += len(hit)
-            c["samples"] += len(rec)
-            c["overlap"] += rec.stats.get("overlapping_samples", 0)
+            group = c["groups"].setdefault(g, {"rays": 0, "samples": 0, "hits": 0})
+            group["rays"] += len(texel) + 2 * len(miss)
+            group["samples"] += len(texel)
+            group["hits"] += len(hit)
             for name, cast in s.counts.items():
                 c["map_rays"][name] = c["map_rays"].get(name, 0) + cast
-            if self.progress is not None:
-                self.progress(len(rec))
+        return texel, hit, values, t2 - t1
+
+
+def _load_high(high, bar):
+    if isinstance(high, (list, tuple)):  # several files: their parts are the high's parts
+        from .groups import load_many
+
+        return load_many(high, "high", bar)
+    return load_mesh(high, "high", bar)
 
 
 def _load_inputs(high, low, cage, timer, warn, progress=None):
     with timer.stage("load"), warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         bar = None if progress is None else progress is True  # a loading bar only with the cast's bar
-        high_mesh = high.mesh if isinstance(high, HighScene) else load_mesh(high, "high", bar)
+        high_mesh = high.mesh if isinstance(high, HighScene) else _load_high(high, bar)
         low_mesh = load_mesh(low, "low") if low is not None else None  # None: decimated from high
         cage_mesh = load_mesh(cage, "cage") if cage is not None else None
     warn.extend(str(w.message) for w in caught)
@@ -372,9 +422,11 @@ def _load_inputs(high, low, cage, timer, warn, progress=None):
 def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_distance=None, cage=None,
          padding=16, normal_convention="opengl", bit_depth=8, unwrap="auto", threads=None,
          ray_normals="averaged", keep_backfaces=False, progress=None, unwrap_timeout=300.0,
-         tangents="mikktspace", decimate=None, format="png", **map_options) -> BakeResult:
+         tangents="mikktspace", decimate=None, match="auto", ao_occluders="all", udim="auto", format="png",
+         **map_options) -> BakeResult:
     """Bake maps from ``high`` onto ``low`` (or onto ``high`` decimated); see the module contract."""
-    validate.mesh_source("high", high, extra=(HighScene,))
+    for h in high if isinstance(high, (list, tuple)) and high else [high]:
+        validate.mesh_source("high", h, extra=(HighScene,))
     if low is not None:
         validate.mesh_source("low", low)
     if cage is not None:
@@ -383,7 +435,8 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
     settings = make_settings(size=size, samples=samples, maps=maps, ray_distance=ray_distance, padding=padding,
                              normal_convention=normal_convention, bit_depth=bit_depth, unwrap=unwrap,
                              threads=threads, ray_normals=ray_normals, keep_backfaces=keep_backfaces,
-                             unwrap_timeout=unwrap_timeout, tangents=tangents, format=format, **map_options)
+                             unwrap_timeout=unwrap_timeout, tangents=tangents, match=match,
+                             ao_occluders=ao_occluders, udim=udim, format=format, **map_options)
     _check_memory(settings, high)
     start = time.perf_counter()
     timer, warn = _Timer(), settings.unused_options()
@@ -395,25 +448,71 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
             low_mesh = decimate_mesh(high_mesh, faces=decimate)
         decimated = low_mesh.metadata["decimate"]
     low_mesh, vertex_map, frames = _prepare_low(low_mesh, settings, timer)
+    tiles = _plan_tiles(settings, low_mesh, warn)  # before the scene: a refusal costs no casting
     if cage_mesh is not None:
         cage_mesh = _remap_cage(cage_mesh, low_mesh, vertex_map)
     prepared = {m: MAPS[m].prepare(high_mesh, settings, warn) for m in settings.maps if MAPS[m].prepare}
     threads = settings.threads or default_threads()
     with timer.stage("scene"):
-        scene = high if isinstance(high, HighScene) else HighScene.from_mesh(high_mesh).commit()  # BVH now
+        scene = high if isinstance(high, HighScene) else HighScene.from_mesh(high_mesh)
+        groups = _plan_groups(settings, scene, low_mesh, high_mesh, warn)
+        if _needs_whole_scene(settings, groups):
+            scene.commit()  # BVH now; otherwise built only if something casts into it
     normals = low_ray_normals(low_mesh, settings.ray_normals)
     with timer.stage("ray_distance"):
-        distance, source = _ray_distance(settings, scene, low_mesh, normals, cage_mesh, threads)
-    width, height = settings.size
-    rasteriser = UVRasteriser(low_mesh.visual.uv, low_mesh.faces, width, height, settings.samples)
-    acc = _Accumulator(width, height, settings.maps)
+        face_distance = _group_distances(settings, groups, cage_mesh, low_mesh, normals, threads)
+        if face_distance is None:
+            distance, source = _ray_distance(settings, scene, low_mesh, normals, cage_mesh, threads)
+        else:
+            distance, source = float(max(groups.distances)), "auto"
     extra = None
     if any("frame" in MAPS[m].needs for m in settings.maps):
         # When the ray normals are the vertex normals (smooth meshes), interpolate them once.
         same = np.array_equal(normals, np.asarray(low_mesh.vertex_normals))
         extra = {"T": frames[:, :3]} if same else {"N": low_mesh.vertex_normals, "T": frames[:, :3]}
-    baker = _BandBaker(scene, low_mesh, frames, RaySetup(low_mesh, normals, distance, cage_mesh, extra),
-                       rasteriser, settings, acc, timer, progress, prepared)
+    rays = RaySetup(low_mesh, normals, distance if face_distance is None else face_distance, cage_mesh, extra)
+    result = _bake_tiles(tiles, scene, low_mesh, frames, rays, settings, timer, progress, groups, threads,
+                         dict(warn=warn, start=start, distance=distance, distance_source=source, high_mesh=high_mesh,
+                              prepared=prepared))
+    highs = list(high) if isinstance(high, (list, tuple)) else [getattr(high, "path", high)]
+    result.report["low"]["stem"] = _stem(low) if low is not None else _stem(highs[0], "_high")
+    if low is None:
+        result.report["low"]["decimated"] = decimated
+    result.inputs = tuple(p for p in (*highs, low, cage) if isinstance(p, (str, os.PathLike)))
+    return result
+
+
+def _bake_tiles(tiles, scene, low_mesh, frames, rays, settings, timer, progress, groups, threads, info):
+    """The finished BakeResult: one map set, or one per UDIM tile (its UVs moved into the unit square)."""
+    from .finish import finish
+    from .udim import combine, offset
+
+    uv = np.asarray(low_mesh.visual.uv, dtype=np.float64)
+    results, group_counts = {}, {}
+    for tile in tiles or [None]:
+        tile_uv = uv if tile is None else uv - np.asarray(offset(tile), dtype=np.float64)
+        rasteriser, baker = _cast_map(tile_uv, scene, low_mesh, frames, rays, settings, timer, progress, groups,
+                                      threads, info["prepared"])
+        results[tile] = finish(baker.acc, baker, rasteriser, settings, low_mesh, frames, timer, list(info["warn"]),
+                               info["start"], distance=info["distance"], distance_source=info["distance_source"],
+                               high_mesh=info["high_mesh"], prepared=info["prepared"])
+        for g, c in baker.counts["groups"].items():
+            total = group_counts.setdefault(g, dict.fromkeys(c, 0))
+            total.update({k: total[k] + v for k, v in c.items()})
+    result = combine(results) if tiles else results[None]
+    if groups.grouped:
+        from .groups import report_groups
+
+        result.report["groups"] = report_groups(groups, group_counts, info["distance"])
+    return result
+
+
+def _cast_map(uv, scene, low_mesh, frames, rays, settings, timer, progress, groups, threads, prepared=None):
+    """Rasterise ``uv`` and cast every band of the map over the thread pool: (rasteriser, baker)."""
+    width, height = settings.size
+    rasteriser = UVRasteriser(uv, low_mesh.faces, width, height, settings.samples)
+    acc = _Accumulator(width, height, settings.maps)
+    baker = _BandBaker(scene, low_mesh, frames, rays, rasteriser, settings, acc, timer, progress, groups, prepared)
     bands = rasteriser.band_rows(_band_samples(settings))
     bar = _progress_bar(progress, rasteriser)
     if bar is not None:
@@ -425,15 +524,21 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
         pool.shutdown(wait=True, cancel_futures=True)
         if bar is not None:
             bar.close()
-    from .finish import finish
+    return rasteriser, baker
 
-    result = finish(acc, baker, rasteriser, settings, low_mesh, frames, timer, warn, start,
-                    distance=distance, distance_source=source, high_mesh=high_mesh, prepared=prepared)
-    result.report["low"]["stem"] = _stem(low) if low is not None else _stem(high, "_high")
-    if low is None:
-        result.report["low"]["decimated"] = decimated
-    result.inputs = tuple(p for p in (getattr(high, "path", high), low, cage) if isinstance(p, (str, os.PathLike)))
-    return result
+
+def _plan_tiles(settings, low_mesh, warn) -> list:
+    """The UDIM tiles the low's UVs touch ([] for one map in [0, 1]); refuses what cannot fit in memory."""
+    from . import udim
+
+    tiles, notes = udim.plan_tiles(low_mesh.visual.uv, low_mesh.faces, settings.udim,
+                                   low_mesh.metadata.get("name", "low mesh"))
+    warn.extend(notes)
+    if len(tiles) > 1:
+        w, h = settings.size
+        finished = w * h * sum(4 * MAPS[m].channels + 2 for m in settings.maps)  # float maps + encoding
+        udim.check_memory(finished, tiles, settings.size, memory.available_bytes() - estimate_bytes(settings))
+    return tiles
 
 
 def _band_samples(settings) -> int:
@@ -520,6 +625,32 @@ def _remap_cage(cage_mesh, low_mesh, vertex_map):
     if "unwrap_vmapping" in low_mesh.metadata:
         vertices = vertices[low_mesh.metadata["unwrap_vmapping"]]
     return trimesh.Trimesh(vertices=vertices[vertex_map], faces=low_mesh.faces, process=False)
+
+
+def _plan_groups(settings, scene, low_mesh, high_mesh, warn):
+    """The bake groups, each with its scene (meshbake.groups)."""
+    from .groups import group_scenes, plan_groups
+
+    groups, notes = plan_groups(low_mesh, high_mesh, settings.match)
+    warn.extend(notes)
+    groups.scenes = group_scenes(scene, groups)
+    return groups
+
+
+def _needs_whole_scene(settings, groups) -> bool:
+    own_rays = any(MAPS[m].rays is not None for m in settings.maps)
+    whole = any(f is None for f in groups.high_faces)
+    return whole or not groups.grouped or (own_rays and settings.ao_occluders == "all")
+
+
+def _group_distances(settings, groups, cage_mesh, low_mesh, normals, threads):
+    """Per-low-face auto ray distance, each group's own (None when one distance serves all)."""
+    if not groups.grouped or cage_mesh is not None or settings.ray_distance is not None:
+        return None
+    from .groups import group_distances
+
+    per_face, groups.distances = group_distances(groups, groups.scenes, low_mesh, normals, threads)
+    return per_face
 
 
 def _ray_distance(settings, scene, low_mesh, normals, cage_mesh, threads):

@@ -91,7 +91,9 @@ class RaySetup:
         self.table = CornerTable(low.faces, p=low.vertices, n=normals,
                                  c=None if cage is None else cage.vertices, **(extra or {}))
         self.has_cage = cage is not None
-        self.distance = float(distance)
+        # One distance, or one per low face (each bake group its own: meshbake.groups).
+        self.face_distance = None if np.ndim(distance) == 0 else np.asarray(distance, dtype=np.float64)
+        self.distance = float(np.max(distance))
         # The second try reaches past the ray distance: misses are where d was too short.
         self.retry_reach = max(2.0 * self.distance, 0.25 * bounding_diagonal(low.vertices))
 
@@ -100,10 +102,11 @@ class RaySetup:
         a = self.table.at(face, bary)
         a.setdefault("N", a["n"])  # the unnormalised interpolation, as a viewer's N
         a["n"] = normalised(a["n"])
-        p, n, d = a["p"], a["n"], self.distance
+        p, n = a["p"], a["n"]
+        d = self.distance if self.face_distance is None else self.face_distance[face]
         if not self.has_cage:
             a["origin"], a["direction"] = p + d * n, -n
-            a["tmax"] = np.full(p.shape[1], 2.0 * d, dtype=np.float32)
+            a["tmax"] = np.broadcast_to(np.asarray(2.0 * d, dtype=np.float32), p.shape[1:]).copy()
             return a
         span = a["c"] - p
         length = np.sqrt(dot(span, span))

@@ -67,7 +67,7 @@ def test_missing_normals_become_smooth_area_weighted(tmp_path, ext):
     assert cos.min() > np.cos(np.radians(2.0))
 
 
-def test_glb_scene_is_merged_with_a_warning(tmp_path):
+def test_glb_scene_is_merged_keeping_its_parts(tmp_path):
     a = flat_grid(3)
     b = flat_grid(3)
     scene = trimesh.Scene()
@@ -75,9 +75,12 @@ def test_glb_scene_is_merged_with_a_warning(tmp_path):
     scene.add_geometry(b, node_name="b", transform=trimesh.transformations.translation_matrix([2, 0, 0]))
     path = tmp_path / "two.glb"
     scene.export(path)
-    with pytest.warns(UserWarning, match="merged"):
-        mesh = meshbake.load_mesh(path)
+    mesh = meshbake.load_mesh(path)
     assert len(mesh.faces) == len(a.faces) + len(b.faces)
+    parts = mesh.metadata["parts"]  # the nodes, for bake groups (meshbake.groups)
+    assert sorted(parts["names"]) == ["a", "b"]
+    b_faces = parts["labels"] == parts["names"].index("b")
+    assert b_faces.sum() == len(b.faces) and mesh.vertices[mesh.faces[b_faces]][..., 0].min() >= 2.0
     assert np.isclose(mesh.vertices[:, 0].max(), 3.0)  # the node transform is applied
     assert mesh.visual.uv.shape == (len(mesh.vertices), 2)
 

@@ -12,6 +12,8 @@ Contract
   face's unit normal turned to the side of ``high_normal``, and
   ``to_tangent(v)``: (3, N) vectors into the low's tangent frame at each
   sample (the frame the normal map uses; needs "frame").
+- ``occluders``: what the maps' own rays (ao, thickness) meet: the whole
+  high (``scene``) or, with ``--ao-occluders group``, the sample's bake group.
 - ``shared`` is a dict for results two maps compute the same way (the AO
   rays of ao and bent-normal); ``counts`` collects the rays maps cast;
   ``prepared[name]`` is what map ``name``'s ``prepare`` made for the bake;
@@ -30,8 +32,10 @@ from ..interp import cross, dot, normalised
 
 
 class Samples:
-    def __init__(self, scene, settings, texel, stratum, face, bary, height=None, frame=None, prepared=None):
+    def __init__(self, scene, settings, texel, stratum, face, bary, height=None, frame=None, occluders=None,
+                 prepared=None):
         self.scene, self.settings = scene, settings
+        self.occluders = scene if occluders is None else occluders
         self.texel, self.stratum, self.face, self.bary = texel, stratum, face, bary
         self.height = height
         self._frame = frame  # (N, T, w) of the low at each sample

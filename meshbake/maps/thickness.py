@@ -40,7 +40,7 @@ def sample(s):
         d, owner = directions(-s.high_normal[:, sl], inward, s.texel[sl], s.stratum[sl], rays, k, salt=1)
         origin = (s.position[:, sl] + lift * inward).T.astype(np.float32)
         origin = np.repeat(origin, m, axis=0) if owner is None else origin[owner]
-        hits = s.scene.intersect(origin, d, reach, keep_backfaces=True, threads=1)
+        hits = s.occluders.intersect(origin, d, reach, keep_backfaces=True, threads=1)
         length = np.where(hits.hit, hits.t, reach)
         count = sl.stop - sl.start
         out[sl] = per_sample_sum(length, owner, count) / ray_counts(owner, count, m)
