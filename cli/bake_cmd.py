@@ -85,7 +85,7 @@ def check_paths(args, stem: str) -> None:
     """Before any work: -o is a folder, and no output would overwrite an input."""
     from meshbake.output import output_files
     from meshbake.paths import check_output_folder, check_outputs
-    from meshbake.pipeline import normalise_maps
+    from meshbake.settings import normalise_maps
 
     check_output_folder(args.out)
     check_outputs(output_files(args.out, stem, normalise_maps(args.maps), args.format).values(),

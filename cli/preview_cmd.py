@@ -65,7 +65,7 @@ def run(args) -> int:
 
     from meshbake import validate
     from meshbake.paths import check_outputs
-    from meshbake.pipeline import parse_size
+    from meshbake.settings import parse_size
 
     if args.out is None and not args.window:
         raise UsageError("give --out FILE.png to render headless, or --window")

@@ -78,7 +78,6 @@ def load_many(sources, role: str, progress=None):
     import trimesh
 
     from .load import load_mesh
-    from .output import stem_of
 
     meshes, names, labels, owner = [], [], [], {}
     for src in sources:

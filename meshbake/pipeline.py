@@ -28,15 +28,16 @@ Contract
   triangles (``meshbake.decimate``) and unwrapped with xatlas;
   ``BakeResult.save`` then also writes it, with its UVs, as
   ``{stem}_low.obj`` (stem: HIGH's name without a trailing ``_high``).
+- Stages in their own modules: options in :mod:`meshbake.settings`, the
+  memory budget in :mod:`meshbake.budget`, the per-band work in
+  :mod:`meshbake.bands`; this module orchestrates them.
 - Errors: ``UsageError`` for invalid options, ``InputError`` for bad files,
   ``MeshbakeError`` when the bake cannot succeed (for example no ray hits).
 """
 
 from __future__ import annotations
 
-import contextlib
 import os
-import threading
 import time
 import warnings
 from concurrent.futures import ThreadPoolExecutor
@@ -45,163 +46,24 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import memory, validate
-from .encode import check_convention
+from .bands import Accumulator, BandBaker, Timer
+from .budget import HIGH_BYTES_PER_TRIANGLE, check_memory, estimate_bytes, high_triangles  # noqa: F401
 from .errors import InputError, MeshbakeError, UsageError
-from .groups import MATCH_MODES, OCCLUDER_MODES, ungrouped
-from .udim import UDIM_MODES
 from .load import load_mesh
-from .maps import MAPS, OPTIONS, option_maps
-from .maps.samples import Samples
-from .maps.vote import majority
-from .raster import VALID_SAMPLES, UVRasteriser
+from .maps import MAPS
+from .raster import UVRasteriser
 from .raycast import HighScene, default_threads
-from .rays import RAY_NORMAL_MODES, RaySetup, auto_ray_distance, heights
+from .rays import RaySetup, auto_ray_distance
 from .rays import ray_normals as low_ray_normals  # bake() has a ray_normals option
-from .tangent_space import METHODS as TANGENT_METHODS
+from .settings import (MAP_NAMES, MAX_SIZE, BakeSettings, make_settings, normalise_maps,  # noqa: F401
+                       parse_size)
 from .tangent_space import split_tangent_space
-from .uv_unwrap import UNWRAP_MODES, has_uvs, needs_unwrap, unwrap
+from .uv_unwrap import has_uvs, needs_unwrap, unwrap
 
-MAP_NAMES = tuple(MAPS)  # kept for callers; the registry itself is meshbake.maps.MAPS
-MAX_SIZE = 16384
 _BAND_SAMPLES = 1 << 17
-
-
-@dataclass
-class BakeSettings:
-    size: tuple = (1024, 1024)
-    samples: int = 4
-    maps: tuple = ("normal", "object_normal")
-    ray_distance: float | None = None
-    padding: int = 16
-    normal_convention: str = "opengl"
-    bit_depth: int = 8
-    unwrap: str = "auto"
-    threads: int | None = None
-    ray_normals: str = "averaged"
-    keep_backfaces: bool = False
-    unwrap_timeout: float = 300.0
-    match: str = "auto"  # bake groups: auto, by-name, off, fallback-all (meshbake.groups)
-    ao_occluders: str = "all"  # what ao/thickness rays meet: the whole high or the sample's group
-    udim: str = "auto"  # UDIM tiles: auto (when UVs leave [0, 1]) or off (meshbake.udim)
-    tangents: str = "mikktspace"
-    format: str = "png"  # "exr": float maps as 32-bit OpenEXR (meshbake.exr)
-    map_options: dict = field(default_factory=dict)  # {option: value} given for the maps' own options
-
-    def option(self, name: str):
-        """A map option's value: as given, else its default (None = worked out at bake time)."""
-        return self.map_options.get(name, OPTIONS[name].default)
-
-    def as_dict(self) -> dict:
-        """Flat options (the keyword arguments of ``bake``), map options only for the maps asked for."""
-        d = dict(self.__dict__)
-        d["size"] = list(self.size)
-        d["maps"] = list(self.maps)
-        del d["map_options"]
-        d.update({k: v for k, v in self.map_options.items() if set(option_maps(k)) & set(self.maps)})
-        return d
-
-    def unused_options(self) -> list:
-        """Warnings for map options given without any map that uses them."""
-        out = []
-        for name in self.map_options:
-            users = option_maps(name)
-            if not set(users) & set(self.maps):
-                out.append(f"{OPTIONS[name].flag} has no effect without --maps "
-                           + " or ".join(m.replace("_", "-") for m in users))
-        return out
-
-
-MAX_PADDING = 1024
-MAX_THREADS = 256
-MAX_UNWRAP_TIMEOUT = 86400.0
-FORMATS = ("png", "exr")
-
-
-def parse_size(size) -> tuple:
-    """N, (W, H), "N" or "WxH" -> (W, H), validated."""
-    if isinstance(size, str):
-        parts = size.lower().split("x")
-        try:
-            vals = [int(p) for p in parts]
-        except ValueError:
-            raise UsageError(f"--size: expected N or WxH, got {size!r}") from None
-        size = vals[0] if len(vals) == 1 else tuple(vals)
-    if isinstance(size, (int, np.integer)) and not isinstance(size, bool):
-        size = (size, size)
-    if not isinstance(size, (tuple, list)) or len(size) != 2:
-        raise UsageError(f"size: expected N or WxH, got {size!r}")
-    w, h = (validate.integer("size", s) for s in size)
-    if not (0 < w <= MAX_SIZE and 0 < h <= MAX_SIZE):
-        raise UsageError(f"size {w}x{h} out of range: each side must be 1 to {MAX_SIZE}")
-    return w, h
-
-
-def normalise_maps(maps) -> tuple:
-    if isinstance(maps, str):
-        maps = [m for m in maps.split(",") if m.strip()]
-    if not isinstance(maps, (list, tuple)) or not all(isinstance(m, str) for m in maps):
-        raise UsageError(f"maps must be a comma list or a list of map names, got {maps!r}")
-    out = []
-    for m in maps:
-        key = m.strip().replace("-", "_")
-        if key not in MAPS:
-            raise UsageError(f"unknown map {m!r} (choose from {', '.join(s.cli_name for s in MAPS.values())})")
-        if key not in out:
-            out.append(key)
-    if not out:
-        raise UsageError("no maps asked for")
-    return tuple(out)
-
-
-def check_map_options(options: dict) -> dict:
-    """{name: validated value} of map options; UsageError for unknown names and invalid values."""
-    out = {}
-    for name, value in options.items():
-        if name not in OPTIONS:
-            raise UsageError(f"unknown option {name!r}")
-        value = OPTIONS[name].validate(value)
-        if value is not None:
-            out[name] = value
-    return out
-
-
-def make_settings(**kw) -> BakeSettings:
-    extra = {k: kw.pop(k) for k in list(kw) if k in OPTIONS}
-    s = BakeSettings(**kw)
-    s.map_options = {**check_map_options(s.map_options), **check_map_options(extra)}
-    s.size = parse_size(s.size)
-    s.maps = normalise_maps(s.maps)
-    s.samples = validate.integer("samples", s.samples)
-    if s.samples not in VALID_SAMPLES:
-        raise UsageError(f"samples must be one of {', '.join(map(str, VALID_SAMPLES))}, got {s.samples}")
-    s.bit_depth = validate.integer("bit depth", s.bit_depth)
-    if s.bit_depth not in (8, 16):
-        raise UsageError(f"bit depth must be 8 or 16, got {s.bit_depth}")
-    s.padding = validate.integer("padding", s.padding, 0, MAX_PADDING)
-    validate.choice("unwrap", s.unwrap, UNWRAP_MODES)
-    validate.choice("ray normals", s.ray_normals, RAY_NORMAL_MODES)
-    validate.choice("match", s.match, MATCH_MODES)
-    validate.choice("ao occluders", s.ao_occluders, OCCLUDER_MODES)
-    validate.choice("udim", s.udim, UDIM_MODES)
-    validate.choice("tangents", s.tangents, TANGENT_METHODS)
-    if s.ray_distance is not None:
-        s.ray_distance = validate.number("ray distance", s.ray_distance, hi=validate.LIMIT, positive=True)
-    if s.threads is not None:
-        s.threads = validate.integer("threads", s.threads, 1, MAX_THREADS)
-    if not isinstance(s.keep_backfaces, bool):
-        raise UsageError(f"keep_backfaces must be True or False, got {s.keep_backfaces!r}")
-    s.unwrap_timeout = validate.number("unwrap timeout", s.unwrap_timeout, hi=MAX_UNWRAP_TIMEOUT, positive=True)
-    validate.choice("format", s.format, FORMATS)
-    if s.format == "exr":
-        from .exr import require
-
-        require()  # before any work: a one-line error telling how to install it
-    try:
-        check_convention(s.normal_convention)
-    except (ValueError, TypeError) as exc:
-        raise UsageError(str(exc)) from None
-    return s
-
+# Settings and the memory budget live in their own modules; these names stay importable from here.
+__all__ = ["bake", "BakeResult", "BakeSettings", "make_settings", "parse_size", "normalise_maps", "MAP_NAMES",
+           "MAX_SIZE", "estimate_bytes", "high_triangles", "HIGH_BYTES_PER_TRIANGLE"]
 
 @dataclass
 class BakeResult:
@@ -236,58 +98,6 @@ class BakeResult:
         return {"low": write_mesh(low_path, self.low), **files}
 
 
-class _Accumulator:
-    """Per-texel sums over the samples of each texel (bands write disjoint rows).
-
-    ``sums[name]`` is (texels, channels) for every requested map that samples.
-    """
-
-    def __init__(self, width, height, maps):
-        n = width * height
-        self.width = width
-        self.covered = np.zeros(n, dtype=np.int32)
-        self.hits = np.zeros(n, dtype=np.int32)
-        self.sums = {name: np.zeros((n, MAPS[name].channels), dtype=MAPS[name].accumulate)
-                     for name in maps if MAPS[name].sample is not None}
-        for name in maps:
-            if MAPS[name].combine == "majority":
-                self.sums[name][:] = -1
-
-    def add(self, row0, row1, texel, hit, values):
-        """``values``: {map: (channels, hits) per hit sample} of texels in rows [row0, row1)."""
-        base = row0 * self.width
-        count = (row1 - row0) * self.width
-        local = texel - base
-        sl = slice(base, base + count)
-        self.covered[sl] += np.bincount(local, minlength=count).astype(np.int32)
-        lh = local[hit]
-        self.hits[sl] += np.bincount(lh, minlength=count).astype(np.int32)
-        for name, val in values.items():
-            acc = self.sums[name]
-            if MAPS[name].combine == "majority":  # all of a texel's samples are in its band
-                texels, labels = majority(lh, val[0])
-                acc[base + texels, 0] = labels
-                continue
-            for k in range(acc.shape[1]):
-                acc[sl, k] += np.bincount(lh, weights=val[k], minlength=count)
-
-
-class _Timer:
-    def __init__(self):
-        self.t = {}
-
-    def add(self, name, seconds):
-        self.t[name] = self.t.get(name, 0.0) + seconds
-
-    @contextlib.contextmanager
-    def stage(self, name):
-        start = time.perf_counter()
-        try:
-            yield
-        finally:
-            self.add(name, time.perf_counter() - start)
-
-
 def _prepare_low(low, settings, timer):
     if needs_unwrap(low, settings.unwrap):
         with timer.stage("unwrap"):
@@ -301,100 +111,6 @@ def _prepare_low(low, settings, timer):
     timer.t.setdefault("unwrap", 0.0)
     with timer.stage("tangents"):
         return split_tangent_space(low, settings.tangents)
-
-
-class _BandBaker:
-    """Everything one band needs; ``run`` is called concurrently on disjoint bands."""
-
-    def __init__(self, scene, low, frames, rays, rasteriser, settings, acc, timer, progress, groups=None,
-                 prepared=None):
-        self.progress = progress if callable(progress) else None
-        faces = np.asarray(low.faces)
-        self.scene, self.rays, self.rasteriser = scene, rays, rasteriser
-        self.groups, self.scenes = groups or ungrouped(len(faces)), getattr(groups, "scenes", None) or [scene]
-        # AO and thickness rays meet the whole high unless --ao-occluders group.
-        self.occluders = self.scenes if settings.ao_occluders == "group" else [scene] * len(self.scenes)
-        self.settings, self.acc, self.timer = settings, acc, timer
-        self.prepared = prepared or {}
-        # After the split every vertex of a (non-degenerate) face has the face's handedness.
-        self.face_w = np.where(frames[faces, 3].sum(axis=1) < 0, -1.0, 1.0).astype(np.float32)
-        self.specs = [MAPS[m] for m in settings.maps if MAPS[m].sample is not None]
-        self.needs = set().union(*(spec.needs for spec in self.specs))
-        self.counts = {"rays": 0, "second_try": 0, "hits": 0, "samples": 0, "overlap": 0, "map_rays": {},
-                       "groups": {}}
-        self._lock = threading.Lock()  # bands finish on several threads; += is not atomic
-
-    def run(self, band):
-        row0, row1 = band
-        t0 = time.perf_counter()
-        rec = self.rasteriser.band(row0, row1)
-        t1 = time.perf_counter()
-        texels, hits, values, cast_s = [], [], [], 0.0
-        for g, idx in self.groups.split(rec.face):  # one part of the band per bake group
-            if g < 0:
-                continue  # a low part left as background: not covered
-            pick = (lambda x: x) if idx is None else (lambda x, i=idx: x[..., i])
-            texel, hit, vals, dt = self._run_group(g, rec, pick)
-            hits.append(hit + sum(len(t) for t in texels))
-            texels.append(texel)
-            values.append(vals)
-            cast_s += dt
-        texel = texels[0] if len(texels) == 1 else np.concatenate(texels or [rec.texel[:0]])
-        hit = hits[0] if len(hits) == 1 else np.concatenate(hits or [np.zeros(0, np.int64)])
-        merged = values[0] if len(values) == 1 else {
-            k: np.concatenate([v[k] for v in values if k in v], axis=-1) for k in set().union(*values)}
-        self.acc.add(row0, row1, texel, hit, merged)
-        t3 = time.perf_counter()
-        with self._lock:
-            self.timer.add("rasterise", t1 - t0)
-            self.timer.add("cast", cast_s)
-            self.timer.add("encode", t3 - t1 - cast_s)
-            self.counts["samples"] += len(rec)
-            self.counts["overlap"] += rec.stats.get("overlapping_samples", 0)
-            if self.progress is not None:
-                self.progress(len(rec))
-
-    def _run_group(self, g, rec, pick):
-        """(texels, indices of hit samples, {map: values}, seconds casting) of one group's samples."""
-        t1 = time.perf_counter()
-        scene, keep = self.scenes[g], self.settings.keep_backfaces
-        low_face = pick(rec.face)
-        a = self.rays.rays(low_face, pick(rec.bary.T).T)
-        p, n, origins, directions = a["p"], a["n"], a["origin"], a["direction"]
-        hits = scene.intersect(origins.T, directions.T, a["tmax"], keep_backfaces=keep, threads=1)
-        face, bary = hits.face, hits.bary
-        want_height = "height" in self.needs
-        h = heights(p, n, origins, directions, hits.t) if want_height else None
-        miss = np.flatnonzero(face < 0)
-        if len(miss):
-            f2, b2, h2 = self.rays.second_try(scene, p[:, miss], n[:, miss], keep, threads=1)
-            face, bary = face.copy(), np.array(bary)
-            face[miss], bary[miss] = f2, b2
-            if want_height:
-                h[miss] = h2
-        t2 = time.perf_counter()
-        hit = np.flatnonzero(face >= 0)
-        every = len(hit) == len(face)  # the common case: skip the gathers
-        take = (lambda x: x) if every else (lambda x: x[..., hit])
-        frame = (take(a["N"]), take(a["T"]), take(self.face_w[low_face])) if "frame" in self.needs else None
-        texel = pick(rec.texel)
-        s = Samples(self.scene, self.settings, take(texel), take(pick(rec.stratum)), take(face), bary if every else bary[hit],  # (N, 3): samples on axis 0
-                   
-                    None if h is None else take(h), frame, occluders=self.occluders[g],
-                    prepared=self.prepared)
-        values = {spec.name: spec.sample(s) for spec in self.specs} if len(hit) else {}
-        with self._lock:
-            c = self.counts
-            c["rays"] += len(texel) + 2 * len(miss)
-            c["second_try"] += len(miss)
-            c["hits"] += len(hit)
-            group = c["groups"].setdefault(g, {"rays": 0, "samples": 0, "hits": 0})
-            group["rays"] += len(texel) + 2 * len(miss)
-            group["samples"] += len(texel)
-            group["hits"] += len(hit)
-            for name, cast in s.counts.items():
-                c["map_rays"][name] = c["map_rays"].get(name, 0) + cast
-        return texel, hit, values, t2 - t1
 
 
 def _load_high(high, bar):
@@ -437,9 +153,9 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
                              threads=threads, ray_normals=ray_normals, keep_backfaces=keep_backfaces,
                              unwrap_timeout=unwrap_timeout, tangents=tangents, match=match,
                              ao_occluders=ao_occluders, udim=udim, format=format, **map_options)
-    _check_memory(settings, high)
+    check_memory(settings, high)
     start = time.perf_counter()
-    timer, warn = _Timer(), settings.unused_options()
+    timer, warn = Timer(), settings.unused_options()
     high_mesh, low_mesh, cage_mesh = _load_inputs(high, low, cage, timer, warn, progress)
     if low_mesh is None:
         from .decimate import decimate as decimate_mesh
@@ -511,8 +227,8 @@ def _cast_map(uv, scene, low_mesh, frames, rays, settings, timer, progress, grou
     """Rasterise ``uv`` and cast every band of the map over the thread pool: (rasteriser, baker)."""
     width, height = settings.size
     rasteriser = UVRasteriser(uv, low_mesh.faces, width, height, settings.samples)
-    acc = _Accumulator(width, height, settings.maps)
-    baker = _BandBaker(scene, low_mesh, frames, rays, rasteriser, settings, acc, timer, progress, groups, prepared)
+    acc = Accumulator(width, height, settings.maps)
+    baker = BandBaker(scene, low_mesh, frames, rays, rasteriser, settings, acc, timer, progress, groups, prepared)
     bands = rasteriser.band_rows(_band_samples(settings))
     bar = _progress_bar(progress, rasteriser)
     if bar is not None:
@@ -576,46 +292,6 @@ def _progress_bar(progress, rasteriser):
     total = rasteriser.estimated_samples()
     return tqdm(total=total, unit="ray", unit_scale=True, desc="casting rays", leave=False,
                 dynamic_ncols=True)
-
-
-def estimate_bytes(settings, high_triangles: int = 0) -> int:
-    """Peak memory of a bake: its maps (measured: ~1.6 GB at 4096^2 with two normal maps) plus
-    the high mesh and its Embree scene (measured: ~260 bytes per triangle at 5.2M triangles)."""
-    width, height = settings.size
-    per_texel = 40 + sum(MAPS[m].bytes_per_texel for m in settings.maps)
-    return width * height * per_texel + HIGH_BYTES_PER_TRIANGLE * high_triangles + (300 << 20)
-
-
-HIGH_BYTES_PER_TRIANGLE = 260
-# File bytes per triangle, per format, to count a high's triangles from its size before reading
-# it: a binary PLY face row plus half a float32 vertex (19), STL's 50-byte records; for OBJ, 60
-# is between a sculpt with positions only (~41: "f a b c" plus half a "v" line, 7-digit indices)
-# and one with normals (~82) or UVs too (~110).
-_FILE_BYTES_PER_TRIANGLE = {".obj": 60, ".ply": 19, ".stl": 50, ".off": 40}
-
-
-def high_triangles(high) -> int:
-    """Triangles of ``high`` for the estimate: counted when loaded, bounded by its file's size when not."""
-    import os
-    from pathlib import Path
-
-    if isinstance(high, HighScene):
-        return 0  # already in memory
-    if hasattr(high, "faces"):
-        return len(high.faces)
-    try:
-        path = Path(os.fspath(high))
-        return path.stat().st_size // _FILE_BYTES_PER_TRIANGLE.get(path.suffix.lower(), 40)
-    except (OSError, TypeError):
-        return 0  # a missing file is reported by the loader
-
-
-def _check_memory(settings, high=None):
-    need, have = estimate_bytes(settings, high_triangles(high)), memory.available_bytes()
-    if need > 0.9 * have:
-        w, h = settings.size
-        raise UsageError(f"a {w}x{h} bake of {', '.join(settings.maps)} needs about {need / 2**30:.1f} GiB, "
-                         f"more than the {have / 2**30:.1f} GiB available; use a smaller --size or fewer maps")
 
 
 def _remap_cage(cage_mesh, low_mesh, vertex_map):

@@ -32,7 +32,7 @@ from pathlib import Path
 
 from meshbake.errors import UsageError
 from meshbake.maps import OPTIONS as MAP_OPTIONS
-from meshbake.pipeline import BakeSettings, make_settings
+from meshbake.settings import BakeSettings, make_settings
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -258,7 +258,7 @@ def resolve_mode(scene, mode):
 
 
 def parse_size(size) -> tuple:
-    from ..pipeline import parse_size as parse
+    from ..settings import parse_size as parse
 
     return parse(size)
 
