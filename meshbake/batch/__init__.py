@@ -120,7 +120,7 @@ def plan(assets, out, *, config=None, options: dict | None = None, patterns: dic
             problems.append({"id": f.asset_id, "status": "failed", "files": [f.low.name, f.high.name],
                              "reason": f"its report would overwrite OUT/{_report.REPORT_NAME}: rename it"})
             continue
-        clash = _overwrites_input(out / f.folder if f.folder else out, f.name, settings["maps"], every_input)
+        clash = _overwrites_input(out / f.folder if f.folder else out, f.name, settings, every_input)
         if clash:
             problems.append({"id": f.asset_id, "status": "failed", "files": [f.low.name, f.high.name],
                              "reason": clash})
@@ -140,13 +140,13 @@ def plan(assets, out, *, config=None, options: dict | None = None, patterns: dic
     return the_plan
 
 
-def _overwrites_input(out_dir: Path, stem: str, maps, inputs) -> str | None:
+def _overwrites_input(out_dir: Path, stem: str, settings: dict, inputs) -> str | None:
     """Why this asset's outputs would overwrite an input of the batch, or None."""
     from meshbake.output import output_files
     from meshbake.paths import check_outputs
 
     try:
-        check_outputs(output_files(out_dir, stem, maps).values(), inputs)
+        check_outputs(output_files(out_dir, stem, settings["maps"], settings.get("format", "png")).values(), inputs)
     except UsageError as exc:
         return str(exc)
     return None
