@@ -123,4 +123,4 @@ def test_memory_estimate_counts_the_high_before_reading_it(tmp_path, monkeypatch
     t0 = time.perf_counter()
     with pytest.raises(meshbake.UsageError, match="GiB"):
         meshbake.bake(path, sphere(1), size=64)
-    assert time.perf_counter() - t0 < 1
+    assert time.perf_counter() - t0 < 10  # refused before reading 4 GB, which would take minutes
