@@ -127,9 +127,8 @@ def _with_parts(mesh, meshes, names):
 def _check_binary_stl(path: Path) -> None:
     """A binary STL is 84 bytes + 50 per triangle: say so when the file is cut short."""
     size = path.stat().st_size
-    with open(path, "rb") as f:
-        head = f.read(84)
-    if head[:5].lower() == b"solid" and b"facet" in _peek(path, 4096):
+    head = _peek(path, 4096)
+    if head[:5].lower() == b"solid" and b"facet" in head:
         return  # ASCII STL: trimesh parses it
     if len(head) < 84:
         raise InputError(f"{path}: truncated binary STL ({size} bytes, the header alone is 84)")
