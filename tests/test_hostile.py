@@ -372,6 +372,9 @@ def test_small_and_broken_files_are_named(tmp_path):
     (tmp_path / "cut.stl").write_bytes(data[: len(data) // 2])
     proc = run_cli("bake", tmp_path / "cut.stl", tmp_path / "cut.stl", "-o", tmp_path / "out")
     assert_one_line_error(proc, 1, "cut.stl", "truncated binary STL")
+    (tmp_path / "ascii.stl").write_text(trimesh.exchange.stl.export_stl_ascii(m))  # not mistaken for binary
+    assert len(meshbake.load_mesh(tmp_path / "ascii.stl").faces) == len(m.faces)
+    assert len(meshbake.load_mesh(tmp_path / "full.stl").faces) == len(m.faces)
     assert not (tmp_path / "n.png").exists() and not (tmp_path / "out").exists()
 
 
