@@ -22,11 +22,11 @@ Contract
 from __future__ import annotations
 
 import base64
-from urllib.parse import unquote, urlparse
 
 import numpy as np
 
 from .errors import InputError
+from .paths import uri_file
 from .surface import DEFAULT_NAME, Material, Texture
 
 _WRAP = {10497: "repeat", 33071: "clamp", 33648: "mirror"}
@@ -62,11 +62,11 @@ def _texture_images(gltf) -> list:
 
 
 def _image_path(path, uri: str, what: str):
-    parsed = urlparse(uri)
-    if parsed.scheme or uri.startswith(("/", "\\")):
+    file = uri_file(path.parent, uri)
+    if file is None:
         raise MaterialError(f"{what} URI {uri[:80]!r} is not a relative file path "
                             "(only files beside the glTF are read)")
-    return path.parent / unquote(uri)
+    return file
 
 
 class Materials:

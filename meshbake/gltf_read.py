@@ -27,18 +27,16 @@ from __future__ import annotations
 
 import base64
 import json
-import os
 import struct
 from dataclasses import dataclass
 from pathlib import Path
-from urllib.parse import unquote, urlparse
 
 import numpy as np
 
 from .errors import InputError
 from .surface import Surface
 from .gltf_materials import MaterialError, Materials, image_files, vertex_colors
-from .paths import regular_file
+from .paths import regular_file, uri_file
 
 _COMPONENT = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}
 _WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
@@ -100,10 +98,10 @@ def _document(path: Path):
 
 
 def _buffer_uri(path: Path, uri: str) -> Path:
-    parsed = urlparse(uri)
-    if parsed.scheme or uri.startswith(("/", "\\")) or os.path.isabs(unquote(uri)):
+    file = uri_file(path.parent, uri)
+    if file is None:
         raise _Bad(f"buffer URI {uri[:80]!r} is not a relative file path (only files beside the glTF are read)")
-    return path.parent / unquote(uri)
+    return file
 
 
 def resources(path) -> list:

@@ -11,6 +11,8 @@ Contract
   a folder.
 - ``output_stem(stem)``: a file-name stem that cannot leave its folder
   (no separators, no "..", no NUL), else ``UsageError``.
+- ``uri_file(folder, uri)`` -> ``Path | None``: a glTF buffer or image URI
+  as a file beside ``folder``, or ``None`` when it is remote or absolute.
 - ``inside(root, rel)`` -> ``Path | None``: ``root / rel`` when ``rel`` is a
   relative path that stays inside ``root``, else ``None`` (for paths read
   from files such as the batch state, which are not trusted).
@@ -83,6 +85,17 @@ def output_stem(stem) -> str:
             or os.path.isabs(stem):
         raise UsageError(f"output stem {stem!r} must be a plain file name (no folders, '..' or NUL)")
     return stem
+
+
+def uri_file(folder, uri: str) -> Path | None:
+    """The file a glTF URI names beside ``folder``, or None unless it is a plain relative path
+    (no scheme such as file: or http:, not absolute, also not once percent-decoded)."""
+    from urllib.parse import unquote, urlparse
+
+    path = unquote(uri)
+    if urlparse(uri).scheme or uri.startswith(("/", "\\")) or os.path.isabs(path) or path.startswith("\\"):
+        return None
+    return Path(folder) / path
 
 
 def inside(root, rel) -> Path | None:
