@@ -36,19 +36,18 @@
     (likewise for its occlusionTexture) and "node_matrix"
     (4x4 float64 world transform of the first node holding the mesh, composed up the
     node hierarchy from matrix or TRS; identity when no node holds it).
-    Handles interleaved/strided buffer views, accessor byteOffset, sparse accessors,
-    component types float/int8/uint8/int16/uint16/uint32 and normalized ints.
+    Documents, buffers, accessors (strided views, sparse, normalized ints) and images are
+    decoded by :mod:`meshbake.gltf_read`, with its rules: relative regular files only,
+    extensions it cannot decode are errors.
     Only triangle primitives (mode 4).  A malformed file raises
     ``meshbake.errors.InputError`` with a one-line message naming the file.
 """
 
 from __future__ import annotations
 
-import base64
 import json
 import os
 import struct
-import urllib.parse
 from pathlib import Path
 
 import numpy as np
@@ -63,9 +62,7 @@ _ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
 _FLOAT, _U16, _U32 = 5126, 5123, 5125
 _LINEAR, _LINEAR_MIPMAP_LINEAR, _REPEAT = 9729, 9987, 10497
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-_DTYPES = {5120: "<i1", 5121: "<u1", 5122: "<i2", 5123: "<u2", 5125: "<u4", 5126: "<f4"}
 _SLOTS = ("normalTexture", "occlusionTexture", "baseColorTexture")  # material texture slots, in image order
-_NCOMP = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
 
 
 # ----------------------------------------------------------------------------- writing
@@ -220,99 +217,21 @@ def write_glb(path: str | os.PathLike, positions, normals, uvs, tangents, faces,
 
 
 # ----------------------------------------------------------------------------- reading
+# The strict reader (meshbake.gltf_read) decodes documents, buffers and accessors, with its URI
+# rules; this reader only picks what the preview needs from the first mesh.
 
-def _load_uri(uri: str, folder: Path) -> bytes:
-    if uri.startswith("data:"):
-        return base64.b64decode(uri.split(",", 1)[1])
-    return (folder / urllib.parse.unquote(uri)).read_bytes()
-
-
-def _strided(doc, buffer, view_index: int, offset: int, count: int, dtype: str, ncomp: int) -> np.ndarray:
-    """(count, ncomp) copy of elements from a possibly interleaved buffer view."""
-    view = doc["bufferViews"][view_index]
-    data = buffer(view["buffer"])
-    dt = np.dtype(dtype)
-    elem = dt.itemsize * ncomp
-    stride = view.get("byteStride") or elem   # no byteStride = tightly packed
-    start = view.get("byteOffset", 0) + offset
-    span = (count - 1) * stride + elem if count else 0
-    if offset + span > view["byteLength"] or start + span > len(data):
-        raise ValueError(f"accessor reads past the end of bufferView {view_index}")
-    return np.ndarray((count, ncomp), dt, buffer=data, offset=start, strides=(stride, dt.itemsize)).copy()
+def _attribute(acc, index) -> np.ndarray:
+    """An accessor as this reader returns it: float32 for float and normalised data, ints as stored."""
+    values = acc.get(index)
+    return values.astype(np.float32) if values.dtype == np.float64 else values
 
 
-def _accessor(doc, buffer, index: int) -> np.ndarray:
-    acc = doc["accessors"][index]
-    dtype, ncomp, count = _DTYPES[acc["componentType"]], _NCOMP[acc["type"]], acc["count"]
-    if "bufferView" in acc:
-        out = _strided(doc, buffer, acc["bufferView"], acc.get("byteOffset", 0), count, dtype, ncomp)
-    else:   # spec: an accessor without a bufferView is all zeros (sparse may fill it)
-        out = np.zeros((count, ncomp), dtype)
-    sparse = acc.get("sparse")
-    if sparse:
-        si, sv, n = sparse["indices"], sparse["values"], sparse["count"]
-        where = _strided(doc, buffer, si["bufferView"], si.get("byteOffset", 0), n, _DTYPES[si["componentType"]], 1)
-        out[where[:, 0]] = _strided(doc, buffer, sv["bufferView"], sv.get("byteOffset", 0), n, dtype, ncomp)
-    if acc.get("normalized") and out.dtype.kind in "iu":
-        # glTF: unsigned c / max; signed max(c / max, -1).
-        out = np.maximum(out / np.iinfo(out.dtype).max, -1.0).astype(np.float32)
-    return out
+def _parse(path: Path) -> dict:
+    from .gltf_read import _Accessors, _buffers, _check_extensions, _document, _local_matrix
 
-
-def _local_matrix(node: dict) -> np.ndarray:
-    if "matrix" in node:
-        return np.asarray(node["matrix"], float).reshape(4, 4).T   # stored column-major
-    x, y, z, w = node.get("rotation", (0.0, 0.0, 0.0, 1.0))
-    rot = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                    [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                    [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-    m = np.eye(4)
-    m[:3, :3] = rot * np.asarray(node.get("scale", (1.0, 1.0, 1.0)), float)   # R @ diag(S)
-    m[:3, 3] = node.get("translation", (0.0, 0.0, 0.0))
-    return m   # T @ R @ S
-
-
-def _parse(data: bytes, path: Path) -> dict:
-    bin_chunk = None
-    if data[:4] == _GLB_MAGIC:
-        _, version, length = struct.unpack_from("<4sII", data)
-        if version != 2:
-            raise ValueError(f"GLB version {version} is not 2")
-        if length > len(data):
-            raise ValueError(f"file is truncated ({len(data)} of {length} bytes)")
-        doc, pos = None, 12
-        while pos + 8 <= length:
-            size, kind = struct.unpack_from("<II", data, pos)
-            chunk = data[pos + 8:pos + 8 + size]
-            if len(chunk) < size:
-                raise ValueError("truncated chunk")
-            pos += 8 + size
-            if kind == _CHUNK_JSON and doc is None:
-                doc = json.loads(chunk)
-            elif kind == _CHUNK_BIN and bin_chunk is None:
-                bin_chunk = chunk
-        if doc is None:
-            raise ValueError("no JSON chunk")
-    elif data.lstrip()[:1] == b"{":
-        doc = json.loads(data)   # a plain .gltf
-    else:
-        raise ValueError("not a glTF file (no 'glTF' magic)")
-
-    cache: dict[int, bytes] = {}
-
-    def buffer(i: int) -> bytes:
-        if i not in cache:
-            spec = doc["buffers"][i]
-            if "uri" in spec:
-                cache[i] = _load_uri(spec["uri"], path.parent)
-            elif bin_chunk is not None:
-                cache[i] = bin_chunk
-            else:
-                raise ValueError(f"buffer {i} has no uri and there is no BIN chunk")
-            if len(cache[i]) < spec["byteLength"]:
-                raise ValueError(f"buffer {i} is shorter than its byteLength")
-        return cache[i]
-
+    doc, binary = _document(path)
+    _check_extensions(doc)  # Draco / meshopt: a clear error, not zeros
+    acc = _Accessors(doc, _buffers(path, doc, binary))
     if not doc.get("meshes"):
         raise ValueError("no meshes")
     prim = doc["meshes"][0]["primitives"][0]
@@ -321,29 +240,22 @@ def _parse(data: bytes, path: Path) -> dict:
     attrs = prim["attributes"]
     if "POSITION" not in attrs:
         raise ValueError("first primitive has no POSITION")
-    out: dict = {k: _accessor(doc, buffer, attrs[k]) for k in ("POSITION", "NORMAL", "TEXCOORD_0", "TANGENT")
-                 if k in attrs}
+    out: dict = {k: _attribute(acc, attrs[k]) for k in ("POSITION", "NORMAL", "TEXCOORD_0", "TANGENT") if k in attrs}
     nv = len(out["POSITION"])
-    idx = (_accessor(doc, buffer, prim["indices"]).reshape(-1).astype(np.int64)
-           if "indices" in prim else np.arange(nv, dtype=np.int64))
-    if idx.size % 3 or (idx.size and (idx.min() < 0 or idx.max() >= nv)):
-        raise ValueError("indices are not whole triangles within the vertex count")
-    out["indices"] = idx.reshape(-1, 3)
+    idx = acc.get(prim["indices"]).reshape(-1).astype(np.int64) if "indices" in prim else np.arange(nv)
     # meshbake's parts: more meshes whose primitive shares the first one's attributes join it.
     more = [m["primitives"][0] for m in doc["meshes"][1:] if len(m.get("primitives", ())) == 1]
     more = [p for p in more if p.get("attributes") == attrs and "indices" in p and p.get("mode", 4) == 4]
-    if more:
-        extra = [_accessor(doc, buffer, p["indices"]).reshape(-1).astype(np.int64) for p in more]
-        idx = np.concatenate([idx] + extra)
-        if idx.size % 3 or idx.min() < 0 or idx.max() >= nv:
-            raise ValueError("indices are not whole triangles within the vertex count")
-        out["indices"] = idx.reshape(-1, 3)
+    idx = np.concatenate([idx] + [acc.get(p["indices"]).reshape(-1).astype(np.int64) for p in more])
+    if idx.size % 3 or (idx.size and (idx.min() < 0 or idx.max() >= nv)):
+        raise ValueError("indices are not whole triangles within the vertex count")
+    out["indices"] = idx.reshape(-1, 3)
 
     material = doc["materials"][prim["material"]] if "material" in prim else {}
     for slot, key in (("normalTexture", "normal_texture_png"), ("occlusionTexture", "occlusion_texture_png")):
-        out[key] = _texture_bytes(doc, buffer, material.get(slot), path)
+        out[key] = _texture_bytes(path, doc, acc, material.get(slot))
     base = (material.get("pbrMetallicRoughness") or {}).get("baseColorTexture")
-    out["base_color_texture_png"] = _texture_bytes(doc, buffer, base, path)
+    out["base_color_texture_png"] = _texture_bytes(path, doc, acc, base)
 
     nodes = doc.get("nodes", [])
     parent = {c: p for p, node in enumerate(nodes) for c in node.get("children", [])}
@@ -359,30 +271,31 @@ def _parse(data: bytes, path: Path) -> dict:
     return out
 
 
-def _texture_bytes(doc, buffer, ref, path: Path):
-    """The image bytes of a material texture reference, or None."""
+def _texture_bytes(path: Path, doc, acc, ref):
+    """The image bytes of a material texture reference, or None (images read as the strict reader does)."""
+    from .gltf_materials import MaterialError, Materials
+
     if ref is None:
         return None
     source = doc["textures"][ref["index"]].get("source")   # absent for extension-only images
     if source is None:
         return None
-    image = doc["images"][source]
-    if "bufferView" in image:
-        view = doc["bufferViews"][image["bufferView"]]
-        start = view.get("byteOffset", 0)
-        return bytes(buffer(view["buffer"])[start:start + view["byteLength"]])
-    return _load_uri(image["uri"], path.parent) if "uri" in image else None
+    try:
+        return Materials(path, doc, acc)._image(source, doc["images"][source]).read()
+    except MaterialError as exc:
+        raise ValueError(str(exc)) from None
 
 
 def read_glb(path: str | os.PathLike) -> dict:
     """Read the first mesh primitive of a GLB; see the module docstring."""
-    path = Path(path)
+    from .gltf_read import _Bad
+    from .paths import regular_file
+
+    path = regular_file(path, "glTF file")
     try:
-        data = path.read_bytes()
+        return _parse(path)
     except OSError as e:
         raise InputError(f"cannot read glTF file {path}: {e.strerror or e}") from e
-    try:
-        return _parse(data, path)
-    except (KeyError, IndexError, ValueError, TypeError, AttributeError, struct.error, OSError) as e:
+    except (_Bad, KeyError, IndexError, ValueError, TypeError, AttributeError, struct.error) as e:
         detail = f"{type(e).__name__}: {e}" if isinstance(e, (KeyError, IndexError, TypeError)) else str(e)
         raise InputError(f"malformed glTF file {path}: {' '.join(detail.split())}") from e

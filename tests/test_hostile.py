@@ -204,9 +204,14 @@ def test_gltf_buffer_uris_that_are_not_plain_files_fail_and_are_not_hashed(tmp_p
     (tmp_path / "zero.bin").symlink_to("/dev/zero")
     path = _gltf_with_buffer(tmp_path, uri)
     code = ("import sys; from pathlib import Path; from meshbake.batch.state import file_digest; "
-            "print(file_digest(Path(sys.argv[1])))")
+            "from meshbake.gltf import read_glb; from meshbake.errors import InputError\n"
+            "print(file_digest(Path(sys.argv[1])))\n"
+            "try: read_glb(sys.argv[1])\n"
+            "except InputError as e: print('refused', e)")  # the preview's reader follows the same rules
     digest = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=60)
-    assert digest.returncode == 0 and len(digest.stdout.strip()) == 64, digest.stderr
+    lines = digest.stdout.splitlines()
+    assert digest.returncode == 0 and len(lines[0]) == 64, digest.stderr
+    assert lines[1].startswith("refused") and "quad_low.gltf" in lines[1], digest.stdout
     with pytest.raises(InputError, match="quad_low.gltf"):
         meshbake.load_mesh(path)
 
