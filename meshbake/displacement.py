@@ -39,7 +39,7 @@ import trimesh
 from . import memory, validate
 from .errors import InputError, UsageError
 from .heightmap import read_height_map
-from .interp import normalised
+from .interp import bilinear, normalised
 from .load import load_mesh, position_groups, smooth_normals
 from .rays import ray_normals
 from .subdivide import SCHEMES, levels_for_edge_length, subdivide
@@ -50,19 +50,8 @@ _BYTES_PER_FACE = 220  # measured peak of a midpoint level per output face (floa
 
 
 def sample_bilinear(img: np.ndarray, uv: np.ndarray) -> np.ndarray:
-    """Bilinear samples of (H, W) ``img`` at (N, 2) UVs; texel centres as in the bake."""
-    h, w = img.shape
-    x = uv[:, 0] * w - 0.5
-    y = (1.0 - uv[:, 1]) * h - 0.5
-    x0, y0 = np.floor(x), np.floor(y)
-    fx, fy = x - x0, y - y0
-    c0 = np.clip(x0.astype(np.int64), 0, w - 1)
-    c1 = np.clip(x0.astype(np.int64) + 1, 0, w - 1)
-    r0 = np.clip(y0.astype(np.int64), 0, h - 1)
-    r1 = np.clip(y0.astype(np.int64) + 1, 0, h - 1)
-    top = img[r0, c0] * (1 - fx) + img[r0, c1] * fx
-    bottom = img[r1, c0] * (1 - fx) + img[r1, c1] * fx
-    return top * (1 - fy) + bottom * fy
+    """Bilinear samples of (H, W) ``img`` at (N, 2) UVs; texel centres as in the bake, edges clamped."""
+    return bilinear(img[..., None], uv.T, ("clamp", "clamp"))[0]
 
 
 def estimate_bytes(n_faces: int, levels: int) -> int:

@@ -7,6 +7,9 @@ Contract
   returns {name: (C, N) array}: value = b0 * A[f0] + b1 * A[f1] + b2 * A[f2].
   Results are channel-major ("structure of arrays"): each channel is one
   contiguous row, which is what the per-sample vector maths wants.
+- ``bilinear(texture, uv, wrap)``: (C, N) bilinear samples of an (H, W, C)
+  image at (2, N) UVs, texel centres at ((c + 0.5) / W, 1 - (r + 0.5) / H)
+  as in the bake, each axis wrapped "repeat", "clamp" or "mirror".
 """
 
 from __future__ import annotations
@@ -67,3 +70,27 @@ def scatter_sum(index: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
     """Sum the rows of (N, C) ``values`` into (n, C) by ``index`` (a bincount per channel)."""
     return np.stack([np.bincount(index, weights=values[:, k], minlength=n) for k in range(values.shape[1])],
                     axis=1)
+
+
+def _wrapped(i, n, mode):
+    if mode == "clamp":
+        return np.clip(i, 0, n - 1)
+    if mode == "mirror":
+        j = np.mod(i, 2 * n)
+        return np.where(j < n, j, 2 * n - 1 - j)
+    return np.mod(i, n)
+
+
+def bilinear(texture, uv, wrap=("repeat", "repeat")) -> np.ndarray:
+    """(C, N) bilinear samples of an (H, W, C) texture (row 0 = v 1) at (2, N) UVs."""
+    h, w = texture.shape[:2]
+    x = uv[0] * w - 0.5
+    y = (1.0 - uv[1]) * h - 0.5
+    x0, y0 = np.floor(x), np.floor(y)
+    fx, fy = (x - x0)[:, None], (y - y0)[:, None]
+    x0, y0 = x0.astype(np.int64), y0.astype(np.int64)
+    xa, xb = _wrapped(x0, w, wrap[0]), _wrapped(x0 + 1, w, wrap[0])
+    ya, yb = _wrapped(y0, h, wrap[1]), _wrapped(y0 + 1, h, wrap[1])
+    top = texture[ya, xa] * (1 - fx) + texture[ya, xb] * fx
+    bottom = texture[yb, xa] * (1 - fx) + texture[yb, xb] * fx
+    return (top * (1 - fy) + bottom * fy).T

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..interp import bilinear
 from ..surface import linear_to_srgb, surface_of
 from .spec import MapSpec
 
@@ -58,30 +59,6 @@ def sample(s):
             if len(on):
                 out[:, on] = st["factor"][i][:, None] * bilinear(texture, uv[:, on], wrap)
     return out
-
-
-def _wrapped(i, n, mode):
-    if mode == "clamp":
-        return np.clip(i, 0, n - 1)
-    if mode == "mirror":
-        j = np.mod(i, 2 * n)
-        return np.where(j < n, j, 2 * n - 1 - j)
-    return np.mod(i, n)
-
-
-def bilinear(texture, uv, wrap=("repeat", "repeat")) -> np.ndarray:
-    """(C, N) bilinear samples of an (H, W, C) texture (row 0 = v 1) at (2, N) UVs."""
-    h, w = texture.shape[:2]
-    x = uv[0] * w - 0.5
-    y = (1.0 - uv[1]) * h - 0.5
-    x0, y0 = np.floor(x), np.floor(y)
-    fx, fy = (x - x0)[:, None], (y - y0)[:, None]
-    x0, y0 = x0.astype(np.int64), y0.astype(np.int64)
-    xa, xb = _wrapped(x0, w, wrap[0]), _wrapped(x0 + 1, w, wrap[0])
-    ya, yb = _wrapped(y0, h, wrap[1]), _wrapped(y0 + 1, h, wrap[1])
-    top = texture[ya, xa] * (1 - fx) + texture[ya, xb] * fx
-    bottom = texture[yb, xa] * (1 - fx) + texture[yb, xb] * fx
-    return (top * (1 - fy) + bottom * fy).T
 
 
 def report(values, valid, state):
