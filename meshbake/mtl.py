@@ -20,6 +20,8 @@ Contract
 
 from __future__ import annotations
 
+import re
+
 from pathlib import Path
 
 import numpy as np
@@ -44,29 +46,46 @@ def obj_surface(obj_path, runs: dict, face_count: int, colors) -> Surface | None
     return Surface(materials, labels, colors, problems)
 
 
-def obj_resources(obj_path) -> list:
-    import re
+_MTLLIB = re.compile(rb"(?m)^[ \t]*mtllib[ \t]+([^\r\n]*)")
 
+
+class MtllibScanner:
+    """The ``mtllib`` names of an OBJ whose bytes are fed in chunks (so one read can also hash it)."""
+
+    def __init__(self):
+        self.libs, self.tail = [], b""
+
+    def feed(self, chunk: bytes) -> None:
+        data = self.tail + chunk  # whole lines per step: a line never straddles two
+        cut = data.rfind(b"\n") + 1
+        self._scan(data[:cut])
+        self.tail = data[cut:]
+
+    def names(self) -> list:
+        self._scan(self.tail)
+        self.tail = b""
+        return list(dict.fromkeys(self.libs))
+
+    def _scan(self, text: bytes) -> None:
+        self.libs += [n for m in _MTLLIB.finditer(text) for n in m.group(1).decode("utf-8", "replace").split()]
+
+
+def obj_resources(obj_path, libs=None) -> list:
+    """The MTL files an OBJ names and their map_Kd textures; ``libs``: the names, if already scanned."""
     from .paths import is_regular
 
-    path, libs, tail = Path(obj_path), [], b""
-    line = re.compile(rb"(?m)^[ \t]*mtllib[ \t]+([^\r\n]*)")
-
-    def names(text):
-        return [n for m in line.finditer(text) for n in m.group(1).decode("utf-8", "replace").split()]
-
-    try:
-        with open(path, "rb") as fh:
-            while chunk := fh.read(1 << 20):  # whole lines per step: a line never straddles two
-                data = tail + chunk
-                cut = data.rfind(b"\n") + 1
-                libs += names(data[:cut])
-                tail = data[cut:]
-        libs += names(tail)
-    except OSError:
-        return []
+    path = Path(obj_path)
+    if libs is None:
+        scanner = MtllibScanner()
+        try:
+            with open(path, "rb") as fh:
+                while chunk := fh.read(1 << 20):
+                    scanner.feed(chunk)
+        except OSError:
+            return []
+        libs = scanner.names()
     out = []
-    for lib in dict.fromkeys(libs):
+    for lib in libs:
         mtl = path.parent / lib
         out.append(mtl)
         if is_regular(mtl):

@@ -41,26 +41,33 @@ _CHUNK = 1 << 20
 
 
 def file_digest(path: Path) -> str:
-    """SHA-256 of a mesh file and of the buffer files its loader reads (regular files only)."""
+    """SHA-256 of a mesh file and of the files its loader reads (buffers, MTLs, textures; regular only)."""
     from meshbake.gltf_read import resources
+    from meshbake.mtl import MtllibScanner, obj_resources
 
     h = hashlib.sha256()
-    from meshbake.mtl import obj_resources
-
     ext = path.suffix.lower()
-    extra = resources(path) if ext == ".gltf" else obj_resources(path) if ext == ".obj" else []
-    for p in [path] + extra:
-        h.update(p.name.encode() + b"\0")
-        if not is_regular(p):  # a FIFO or device would block; the bake reports the file
-            h.update(b"<not a regular file>")
-            continue
-        try:
-            with open(p, "rb") as f:
-                while chunk := f.read(_CHUNK):
-                    h.update(chunk)
-        except OSError:
-            h.update(b"<unreadable>")  # the bake will report it; the hash just has to differ
+    scanner = MtllibScanner() if ext == ".obj" else None
+    _hash_file(h, path, scanner)  # an OBJ's mtllib lines are found in the same read
+    extra = resources(path) if ext == ".gltf" else obj_resources(path, scanner.names()) if scanner else []
+    for p in extra:
+        _hash_file(h, p)
     return h.hexdigest()
+
+
+def _hash_file(h, p: Path, scanner=None) -> None:
+    h.update(p.name.encode() + b"\0")
+    if not is_regular(p):  # a FIFO or device would block; the bake reports the file
+        h.update(b"<not a regular file>")
+        return
+    try:
+        with open(p, "rb") as f:
+            while chunk := f.read(_CHUNK):
+                h.update(chunk)
+                if scanner is not None:
+                    scanner.feed(chunk)
+    except OSError:
+        h.update(b"<unreadable>")  # the bake will report it; the hash just has to differ
 
 
 def _clean_entry(entry, out: Path):
