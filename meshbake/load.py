@@ -156,7 +156,7 @@ def _flatten(obj, name: str) -> trimesh.Trimesh:
         return _with_parts(_concatenate(geoms), geoms, [g.metadata["part_name"] for g in geoms])
     if isinstance(obj, trimesh.Trimesh):
         mesh = _copy(obj)
-        mesh.metadata.update({k: obj.metadata[k] for k in ("obj_runs", "parts") if k in obj.metadata})
+        mesh.metadata.update({k: obj.metadata[k] for k in ("obj_runs", "parts", "uv_missing") if k in obj.metadata})
         _keep_surface(mesh, obj)
         return mesh
     if isinstance(obj, trimesh.PointCloud) or obj is None or not hasattr(obj, "faces"):

@@ -5,7 +5,8 @@ Contract
   lines with the ``f`` keyword blanked, each line ending in a newline, holding
   only digits, ``-``, ``/`` and whitespace (the caller checks). Returns
   {"v", "t", "n": (3 T,) int64 raw OBJ indices per triangle corner ("t"/"n"
-  None when no corner has them, ValueError when only some do), "line": a
+  None when no corner has them; ``MISSING`` at the corners without one where
+  only some corners have them), "line": a
   function giving the (3 T,) index of each corner's line, "triangles": (L,)
   triangles per line}. Corners
   are ``v``, ``v/vt``, ``v//vn`` or ``v/vt/vn``; an n-gon is a fan from its
@@ -27,6 +28,7 @@ import numpy as np
 from .obj_numbers import Digits, token_bounds
 
 _SLASH, _MINUS = ord("/"), ord("-")
+MISSING = 1 << 62  # a corner without a vt (vn) index: larger than any 16-digit index
 
 
 class FaceError(ValueError):
@@ -93,15 +95,21 @@ def parse_face_lines(text: np.ndarray, line_starts: np.ndarray) -> dict:
     out = {"v": take(values[is_v]), "triangles": tris,
            "line": lambda: take(np.repeat(np.arange(len(counts)), counts))}  # only negative indices need it
     n_corners = np.count_nonzero(is_v)
+    corner = None
     for key, r in (("t", 1), ("n", 2)):
         mine = role == r
         have = np.count_nonzero(mine)
         if have == 0:
             out[key] = None
             continue
-        if have != n_corners:
-            raise FaceError(f"some face corners have a {'vt' if r == 1 else 'vn'} index and some do not")
-        out[key] = take(values[mine])
+        if have == n_corners:
+            out[key] = take(values[mine])
+            continue
+        # Parts merged from several files: corners without this index get MISSING.
+        corner = np.cumsum(is_v) - 1 if corner is None else corner
+        full = np.full(n_corners, MISSING, dtype=np.int64)
+        full[corner[mine]] = values[mine]
+        out[key] = take(full)
     return out
 
 
@@ -142,13 +150,19 @@ def split_corners(cv, ct, cn, n_vertices: int):
 
 
 def _pair_key(ct, cn):
+    """One int64 per corner for its (vt, vn) pair; -1 (no index) is shifted to 0 when both are there."""
     if ct is None and cn is None:
         return None
     if ct is None:
         return cn  # read only below
     if cn is None:
         return ct
-    return ct * (int(cn.max()) + 1) + cn
+    shift = _shift(ct, cn)
+    return (ct + shift) * (int(cn.max()) + 1 + shift) + (cn + shift)
+
+
+def _shift(ct, cn) -> int:
+    return int(min(ct.min(), cn.min()) < 0)
 
 
 def _unpair(src_pair, ct, cn):
@@ -156,5 +170,6 @@ def _unpair(src_pair, ct, cn):
         return None, src_pair
     if cn is None:
         return src_pair, None
-    stride = int(cn.max()) + 1
-    return src_pair // stride, src_pair % stride
+    shift = _shift(ct, cn)
+    stride = int(cn.max()) + 1 + shift
+    return src_pair // stride - shift, src_pair % stride - shift

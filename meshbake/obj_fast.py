@@ -14,7 +14,15 @@ Contract
   corner (the triangles trimesh makes). Faces with fewer than 3 corners are
   skipped. Indices are 1-based; negative ones count back from the last
   ``v``/``vt``/``vn`` line read before the face (the OBJ rule).
-- UVs (normals) are kept when every face corner has a ``vt`` (``vn``) index.
+- UVs (normals) are kept when any face corner has a ``vt`` (``vn``) index,
+  as in a file merged from parts with and without them. A vertex whose corner
+  has no ``vt`` gets UV (0, 0) and its faces are flagged in ``uv_missing``
+  (F,) bool (None when every corner has one); one without a ``vn`` gets a
+  zero normal, which :mod:`meshbake.load` replaces by the smooth normal of
+  its position.
+- ``#`` starts a comment anywhere on a line (``f 1 2 3 # tri``); a line that
+  ends in ``\\`` continues on the next. Blocks without either take the fast
+  path unchanged; error messages keep the file's line numbers.
   ``vt`` keeps u, v (a w is dropped); ``v`` keeps x, y, z, and ``colors``
   (V, 3) float64 r g b when every ``v`` line is ``v x y z r g b`` (else None).
 - ``runs``: {"object" | "group" | "material": (first triangle (k,) int64,
@@ -44,7 +52,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
-from .obj_faces import first_bad_byte, parse_face_lines, split_corners
+from .obj_faces import MISSING, first_bad_byte, parse_face_lines, split_corners
 from .obj_numbers import parse_floats
 
 BLOCK = 1 << 20  # 1 MiB of text per parse step: its temporaries stay in cache
@@ -64,6 +72,7 @@ class ObjData:
     normals: np.ndarray | None
     runs: dict = field(default_factory=dict)
     colors: np.ndarray | None = None
+    uv_missing: np.ndarray | None = None
 
 
 def face_labels(runs: dict, kind: str, face_count: int):
@@ -92,7 +101,6 @@ class _Parser:
         self.parts = {0: [], 1: [], 2: []}
         self.count = [0, 0, 0]  # v, vt, vn lines so far
         self.corners = {"v": [], "t": [], "n": []}
-        self.has = {"t": True, "n": True}
         self.triangles = 0
         self.line = 0  # lines before the current block, for messages
         self.ends_mid_line = False  # set for the last block of a file without a final newline
@@ -106,6 +114,7 @@ class _Parser:
     # ----------------------------------------------------------- one block
     def parse(self, buf: np.ndarray) -> dict:
         """Parse whole lines ``buf`` (ends with a newline) on its own: safe on any thread."""
+        buf = clean_lines(buf)
         ends = np.flatnonzero(buf == 10) + 1
         starts = np.concatenate([[0], ends[:-1]])
         kind = self._kinds(buf, starts)
@@ -131,12 +140,12 @@ class _Parser:
             self.parts[k].append(values)
         parsed = block["faces"]
         for key, k in (("v", 0), ("t", 1), ("n", 2)) if parsed is not None else ():
-            if key != "v" and parsed[key] is None:
-                self.has[key] = False
-            if parsed[key] is not None and self.has.get(key, True):
-                lines = block["face_lines"]
-                self.corners[key].append(self._resolve(parsed[key], parsed["line"], lines,
-                                                       block["kind_lines"][k], k))
+            if parsed[key] is None:  # no corner of this block has one: a count, filled with -1 at the end
+                self.corners[key].append(len(parsed["v"]))
+                continue
+            lines = block["face_lines"]
+            self.corners[key].append(self._resolve(parsed[key], parsed["line"], lines,
+                                                   block["kind_lines"][k], k))
         for key, (tri, names) in block["events"].items():
             self.events[key][0].extend(t + self.triangles for t in tri)
             self.events[key][1].extend(names)
@@ -230,6 +239,8 @@ class _Parser:
         if neg.any():
             seen = self.count[k] + np.searchsorted(kind_lines, lines)  # per face line
             out[neg] = seen[corner_line()[neg]] + idx[neg]
+        if k and out.max() == MISSING - 1:
+            out[out == MISSING - 1] = -1  # a corner without this index
         return out
 
     def _events(self, buf, starts, ends, kind, faces, tri_per_face) -> dict:
@@ -258,13 +269,12 @@ class _Parser:
         cv = np.concatenate(self.corners["v"])
         self.corners["v"] = None
         self._check_range(cv, len(v), "v")
-        t = self._stack(1) if self.has["t"] else None
-        n = self._stack(2) if self.has["n"] else None
-        ct = np.concatenate(self.corners["t"]) if t is not None else None
-        cn = np.concatenate(self.corners["n"]) if n is not None else None
+        ct, cn = self._optional_corners("t"), self._optional_corners("n")
+        t = self._stack(1) if ct is not None else None
+        n = self._stack(2) if cn is not None else None
         for c, arr, name in ((ct, t, "vt"), (cn, n, "vn")):
             if c is not None:
-                self._check_range(c, len(arr), name)
+                self._check_range(c, len(arr), name, missing_ok=True)
         src_v, src_t, src_n, faces = split_corners(cv, ct, cn, len(v))
         if self.ends_mid_line:  # cut inside the face list? then the last vertices' faces are gone
             used = np.zeros(len(v), dtype=bool)
@@ -273,9 +283,18 @@ class _Parser:
                 raise InputError(f"{self.path}: ends mid-line and {len(v) - int(used.sum()):,} of its {len(v):,} "
                                  "vertices are in no face: truncated file?")
         runs = {k: (np.asarray(s, dtype=np.int64), names) for k, (s, names) in self.events.items() if s}
-        return ObjData(vertices=v[src_v], faces=faces.reshape(-1, 3),
-                       uv=None if t is None else t[src_t], normals=None if n is None else n[src_n], runs=runs,
-                       colors=None if colors is None else colors[src_v])
+        faces = faces.reshape(-1, 3)
+        uv, uv_missing = _take_optional(t, src_t, faces)
+        normals, _ = _take_optional(n, src_n, faces)
+        return ObjData(vertices=v[src_v], faces=faces, uv=uv, normals=normals, runs=runs,
+                       colors=None if colors is None else colors[src_v], uv_missing=uv_missing)
+
+    def _optional_corners(self, key):
+        """The vt (vn) index of every corner, -1 where it has none; None when no corner has one."""
+        parts, self.corners[key] = self.corners[key], None
+        if all(isinstance(p, int) for p in parts):
+            return None
+        return np.concatenate([np.full(p, -1, np.int64) if isinstance(p, int) else p for p in parts])
 
     def _stack(self, k):
         parts, self.parts[k] = self.parts[k], []
@@ -283,11 +302,80 @@ class _Parser:
             parts = [p[:, :3] for p in parts]
         return np.concatenate(parts) if parts else np.zeros((0, _WIDTH[k]))
 
-    def _check_range(self, corners, available, name):
+    def _check_range(self, corners, available, name, missing_ok=False):
         lo, hi = int(corners.min()), int(corners.max())
+        if missing_ok and lo == -1:  # corners without this index
+            lo = int(corners[corners >= 0].min())
         if lo < 0 or hi >= available:
             bad = hi + 1 if hi >= available else lo + 1
             self.fail(f"face refers to {name} {bad} but the file has {available} {name} lines")
+
+
+def _take_optional(values, source, faces):
+    """``values[source]`` where ``source`` >= 0, zeros elsewhere; and the faces touching a -1 (None when none)."""
+    if values is None:
+        return None, None
+    out = values[source]
+    if isinstance(source, slice) or source.min() >= 0:
+        return out, None
+    missing = source < 0
+    out[missing] = 0.0
+    return out, missing[faces].any(axis=1)
+
+
+_HASH, _BACKSLASH, _LF, _CR = 35, 92, 10, 13
+
+
+def clean_lines(buf: np.ndarray) -> np.ndarray:
+    """``buf`` with comments after elements blanked and ``\\`` continuations joined.
+
+    A joined line's newlines move after it, so every later line keeps its number. Whole-line
+    comments (``#`` first) need nothing: the parser ignores lines it does not know.
+    """
+    hashes = np.flatnonzero(buf == _HASH)
+    if len(hashes) and hashes[0] == 0:
+        hashes = hashes[1:]
+    late = hashes[buf[hashes - 1] != _LF] if len(hashes) else hashes
+    joins = np.flatnonzero(buf == _BACKSLASH)
+    if len(late) == 0 and len(joins) == 0:
+        return buf
+    buf = buf.copy()
+    newlines = np.flatnonzero(buf == _LF)
+    if len(late):  # blank from '#' up to (not including) its line's newline
+        mark = np.zeros(len(buf) + 1, dtype=np.int32)
+        np.add.at(mark, late, 1)
+        np.add.at(mark, newlines[np.searchsorted(newlines, late)], -1)
+        buf[np.cumsum(mark[:-1]) > 0] = 32
+    return _join_continued(buf, joins)
+
+
+def _join_continued(buf, joins):
+    """Join the lines ending in a backslash (before an optional CR) to the next, keeping the line count."""
+    if len(joins) == 0:
+        return buf
+    after = joins + 1 + (buf[np.minimum(joins + 1, len(buf) - 1)] == _CR)
+    joins, after = joins[buf[after] == _LF], after[buf[after] == _LF]
+    if len(joins) == 0:
+        return buf
+    buf[joins] = 32
+    buf[after] = 32
+    buf[after - 1] = 32  # the CR, or the backslash again
+    newlines = np.flatnonzero(buf == _LF)
+    ends = np.append(newlines, len(buf) - 1)[np.searchsorted(newlines, after)] + 1  # after the joined line
+    return np.insert(buf, ends, _LF)
+
+
+def _cut(chunk: bytes) -> int:
+    """Where the last whole line of ``chunk`` ends: after a newline that no backslash continues."""
+    cut = chunk.rfind(b"\n") + 1
+    while cut > 0 and _continued(chunk, cut - 1):
+        cut = chunk.rfind(b"\n", 0, cut - 1) + 1
+    return cut
+
+
+def _continued(chunk: bytes, newline: int) -> bool:
+    i = newline - 1 - (newline > 0 and chunk[newline - 1] == _CR)
+    return i >= 0 and chunk[i] == _BACKSLASH
 
 
 def _blocks(fh):
@@ -298,7 +386,7 @@ def _blocks(fh):
         if not data:
             break
         chunk = tail + data
-        cut = chunk.rfind(b"\n") + 1
+        cut = _cut(chunk)
         tail = chunk[cut:]
         yield np.frombuffer(chunk, dtype=np.uint8, count=cut), len(data)
     if tail.strip():  # the file ends mid-line
@@ -372,6 +460,8 @@ def load_obj_mesh(path, progress=None):
         mesh.vertex_normals = data.normals
     mesh.metadata["normals_authored"] = data.normals is not None
     mesh.metadata["obj_runs"] = data.runs
+    if data.uv_missing is not None:
+        mesh.metadata["uv_missing"] = data.uv_missing
     from .mtl import obj_surface
 
     colors = None if data.colors is None else _vertex_colours(data.colors)

@@ -108,9 +108,27 @@ def _prepare_low(low, settings, timer):
     elif not has_uvs(low):
         name = low.metadata.get("name", "low mesh")
         raise InputError(f"{name}: has no UVs and unwrap is 'never' (add UVs, or use --unwrap auto)")
+    else:
+        _check_partial_uvs(low)
     timer.t.setdefault("unwrap", 0.0)
     with timer.stage("tangents"):
         return split_tangent_space(low, settings.tangents)
+
+
+def _check_partial_uvs(low) -> None:
+    """A low baked in its own UVs needs them on every face: name the parts (or faces) without."""
+    missing = low.metadata.get("uv_missing")
+    if missing is None or not np.any(missing):
+        return
+    from .groups import face_parts
+
+    labels, names = face_parts(low)
+    named = [names[i] or "(unnamed)" for i in np.unique(labels[missing]) if i >= 0]
+    faces = np.flatnonzero(missing)
+    where = (f"part{'s' * (len(named) > 1)} {', '.join(repr(n) for n in named[:5])}" if named
+             else f"faces {faces[0]}-{faces[-1]}")
+    raise InputError(f"{low.metadata.get('name', 'low mesh')}: {len(faces):,} faces have no UVs ({where}); "
+                     "add UVs there, or use --unwrap always")
 
 
 def _load_high(high, bar):

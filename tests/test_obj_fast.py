@@ -188,7 +188,6 @@ def test_blocks_join_across_boundaries(tmp_path, monkeypatch):
     ("v 0 0 0\nv 1 x 0\nv 0 1 0\nf 1 2 3\n", "malformed number"),
     ("v 0 0 0\nv 1 0\nv 0 1 0\nf 1 2 3\n", "expected 3 numbers (line 2)"),
     ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3.5\n", "unexpected character on a face line (line 4)"),
-    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3\n", "some face corners have a vt index"),
     ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1///2 2 3\n", "malformed face corner"),
     ("v 0 0 0\nv 1 0 0\nv 0 1 0\n", "mesh has no faces"),
 ])
@@ -223,3 +222,107 @@ def test_progress_counts_every_byte_and_bar_only_for_big_files(tmp_path, monkeyp
     assert obj_fast._progress_bar(path, False) is None and obj_fast._progress_bar(path, None) is None  # no tty
     meshbake.load_mesh(path, progress=True)
     assert "reading m.obj" in capsys.readouterr().err
+
+
+# ------------------------------------------------- OBJ features other tools write (issue 17)
+def with_comments(text):
+    """``text`` with a comment after every element line, and one with a '#' glued to the last number."""
+    lines = text.splitlines()
+    out = [f"{line} # {k} note, f 9 9 9 /" if k % 2 else f"{line}#tight" for k, line in enumerate(lines)]
+    return "# exported by a tool\n" + "\n".join(out) + "\n"
+
+
+def with_continuations(text, crlf=False):
+    """``text`` with every face line broken after its first corner by a trailing backslash."""
+    nl = "\r\n" if crlf else "\n"
+    out = []
+    for line in text.splitlines():
+        if line.startswith("f "):
+            head, first, rest = line.split(" ", 2)
+            line = f"{head} {first} \\{nl}   {rest}"
+        out.append(line)
+    return nl.join(out) + nl
+
+
+@pytest.mark.parametrize("block", [1 << 20, 37])
+def test_comments_after_elements_read_as_the_file_without_them(tmp_path, monkeypatch, block):
+    import meshbake.obj_fast as obj_fast
+
+    clean = write(tmp_path, seam_cube_obj(np.random.default_rng(7)), "clean.obj")
+    commented = write(tmp_path, with_comments(clean.read_text()), "commented.obj")
+    monkeypatch.setattr(obj_fast, "BLOCK", block)  # a comment cut by a block boundary too
+    rows, d = fast_rows(commented)
+    assert d.uv is not None and d.normals is not None
+    np.testing.assert_array_equal(rows, trimesh_rows(clean))
+
+
+@pytest.mark.parametrize("block, crlf", [(1 << 20, False), (1 << 20, True), (41, False)])
+def test_backslash_continued_lines_read_as_one(tmp_path, monkeypatch, block, crlf):
+    import meshbake.obj_fast as obj_fast
+
+    clean = write(tmp_path, seam_cube_obj(np.random.default_rng(8)), "clean.obj")
+    continued = write(tmp_path, with_continuations(clean.read_text(), crlf), "continued.obj")
+    assert continued.read_bytes().count(b"\\") == 6
+    monkeypatch.setattr(obj_fast, "BLOCK", block)  # a continuation across a block boundary too
+    rows, _ = fast_rows(continued)
+    np.testing.assert_array_equal(rows, trimesh_rows(clean))
+
+
+def test_line_numbers_survive_continuations_and_comments(tmp_path):
+    text = "v 0 0 0 # a\nv 1 0 0\nv 0 1 0\nf 1 \\\n 2 \\\n 3\nf 1 2 3.5\n"
+    path = write(tmp_path, text, "bad.obj")
+    with pytest.raises(InputError, match=r"bad\.obj: unexpected character on a face line \(line 7\)"):
+        read_obj(path)
+
+
+PLATE_AND_LABEL = """o plate
+v 0 0 0
+v 2 0 0
+v 2 1 0
+v 0 1 0
+vt 0.1 0.2
+vt 0.9 0.2
+vt 0.9 0.7
+vt 0.1 0.7
+vn 0 0 1
+f 1/1/1 2/2/1 3/3/1 4/4/1
+o label
+v 0 0 0.5
+v 0 1 0.5
+v 0 0 1.5
+f 5 6 7
+"""
+
+
+@pytest.mark.parametrize("block", [1 << 20, 64])
+def test_parts_with_and_without_vt_vn_keep_what_each_has(tmp_path, monkeypatch, block):
+    import meshbake.obj_fast as obj_fast
+
+    path = write(tmp_path, PLATE_AND_LABEL, "merged.obj")
+    monkeypatch.setattr(obj_fast, "BLOCK", block)  # with 64, the label's block has no vt or vn at all
+    d = read_obj(path)
+    # trimesh reads the positions (it drops UVs and normals of such a file): the triangles agree.
+    np.testing.assert_array_equal(triangle_rows(d.vertices, d.faces), trimesh_rows(path)[:, :9])
+    plate = d.vertices[d.faces][:, :, 2].max(axis=1) < 0.25  # z = 0: the plate's two triangles
+    assert plate.sum() == 2 and d.uv_missing.tolist() == (~plate).tolist()
+    uv_of = {(0, 0): (0.1, 0.2), (2, 0): (0.9, 0.2), (2, 1): (0.9, 0.7), (0, 1): (0.1, 0.7)}
+    for f in d.faces[plate]:
+        for v in f:
+            assert tuple(d.uv[v]) == uv_of[tuple(d.vertices[v][:2].astype(int))]
+            assert d.normals[v].tolist() == [0, 0, 1]
+    label = meshbake.load_mesh(path)  # corners without vn: the smooth normal there (the label's plane, x)
+    lv = label.faces[~plate].reshape(-1)
+    np.testing.assert_allclose(np.abs(label.vertex_normals[lv]), [[1, 0, 0]] * 3, atol=1e-12)
+    np.testing.assert_array_equal(label.vertex_normals[label.faces[plate].reshape(-1)], [[0, 0, 1]] * 6)
+
+
+def test_a_low_with_a_part_without_uvs_names_it(tmp_path):
+    from meshbake.errors import InputError as IE
+
+    low = write(tmp_path, PLATE_AND_LABEL, "merged_low.obj")
+    high = write(tmp_path, PLATE_AND_LABEL.replace("vt", "#").replace("/1/1", "").replace("/2/1", "")
+                 .replace("/3/1", "").replace("/4/1", ""), "merged_high.obj")
+    with pytest.raises(IE, match=r"merged_low\.obj: 1 faces have no UVs \(part 'label'\).*--unwrap always"):
+        meshbake.bake(high, low, size=16, samples=1, maps=("normal",), unwrap="auto")
+    result = meshbake.bake(high, low, size=16, samples=1, maps=("normal",), unwrap="always")
+    assert result.report["coverage"] > 0
