@@ -28,9 +28,9 @@ from pathlib import Path
 import numpy as np
 
 import meshbake
+from meshbake.core.threads import default_threads
 from meshbake.maps.ao import LIFT
 from meshbake.maps.hemisphere import directions
-from meshbake.raycast import default_threads
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_bake import make_case  # noqa: E402

@@ -24,10 +24,11 @@ import numpy as np
 import trimesh
 
 import meshbake
-from meshbake.raster import UVRasteriser
-from meshbake.raycast import default_threads
-from meshbake.rays import RaySetup, auto_ray_distance, ray_normals
-from meshbake.raycast import HighScene
+from meshbake.baking.raster import UVRasteriser
+from meshbake.baking.raycast import HighScene
+from meshbake.baking.rays import RaySetup, auto_ray_distance
+from meshbake.core.threads import default_threads
+from meshbake.mesh.normals import ray_normals
 
 
 def make_case():
@@ -87,7 +88,7 @@ def whole_process(high, low, samples):
     import tempfile
     from pathlib import Path
 
-    from meshbake.export import write_mesh
+    from meshbake.io.export import write_mesh
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)

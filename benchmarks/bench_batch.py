@@ -23,7 +23,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from analytic import flat_grid, heightfield_mesh  # noqa: E402
 
-from meshbake.raycast import default_threads  # noqa: E402
+from meshbake.core.threads import default_threads
 
 
 def make_assets(root: Path, n: int) -> None:

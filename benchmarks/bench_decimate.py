@@ -29,8 +29,8 @@ import numpy as np
 import trimesh
 
 import meshbake
-from meshbake.raycast import HighScene
-from meshbake.topology import describe
+from meshbake.baking.raycast import HighScene
+from meshbake.mesh.topology import describe
 
 
 def bumpy_sphere(subdivisions=7):

@@ -16,8 +16,8 @@ import numpy as np
 import trimesh
 
 import meshbake
-from meshbake.export import write_mesh
-from meshbake.pngio import write_png
+from meshbake.io.export import write_mesh
+from meshbake.io.png import write_png
 
 
 def main():

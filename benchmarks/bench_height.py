@@ -13,8 +13,8 @@ import time
 import numpy as np
 
 import meshbake
-from meshbake.encode import vectors_to_rgb
-from meshbake.pngio import encode_png
+from meshbake.io.png import encode_png
+from meshbake.mesh.encode import vectors_to_rgb
 
 
 def best(fn, repeat=5):

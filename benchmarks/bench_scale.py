@@ -52,8 +52,9 @@ def whole_process(high: Path, low: Path, size: int, samples: int, maps: str):
 def primary_rays(size: int, samples: int, ray_distance: float):
     """The bake's primary rays (same low unwrap, same ray distance), built outside any timing."""
     import meshbake
-    from meshbake.raster import UVRasteriser
-    from meshbake.rays import RaySetup, ray_normals
+    from meshbake.baking.raster import UVRasteriser
+    from meshbake.baking.rays import RaySetup
+    from meshbake.mesh.normals import ray_normals
 
     low = meshbake.unwrap(meshbake.load_mesh(low_file(), "low"), size=(size, size), padding=16)
     normals = ray_normals(low)
@@ -92,7 +93,7 @@ def floor(path: Path, vertices, faces, rays, threads: int) -> dict:
 
 
 def bench_case(high: Path, args, threads: int):
-    from meshbake.load import load_mesh
+    from meshbake.io.load import load_mesh
 
     if not args.no_floor:
         mesh = load_mesh(high, "high")  # outside the timings: arrays for the floor's scene
@@ -134,10 +135,9 @@ def blender_side(python: str, high: Path, size: int, samples: int) -> dict:
 
 def bench_pad(size: int = 8192):
     """The padding plan against scipy's dense chessboard transform with indices."""
-    from meshbake.pad import nearest_valid, padding_plan
-    from meshbake.raster import UVRasteriser
-
     import meshbake
+    from meshbake.baking.pad import nearest_valid, padding_plan
+    from meshbake.baking.raster import UVRasteriser
 
     low = meshbake.unwrap(meshbake.load_mesh(low_file(), "low"), size=(size, size))
     rec = UVRasteriser(low.visual.uv, low.faces, size, size, 1).band(0, size)
@@ -157,7 +157,7 @@ def bench_pad(size: int = 8192):
 
 
 def main():
-    from meshbake.raycast import default_threads
+    from meshbake.core.threads import default_threads
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--high", nargs="+", default=["5M"], choices=sorted(SUBDIVISIONS))

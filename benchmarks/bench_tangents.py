@@ -19,8 +19,8 @@ import time
 import numpy as np
 import trimesh
 
-from meshbake.mikktspace import corner_tangents
-from meshbake.tangent_space import split_tangent_space, tangents
+from meshbake.mesh.mikktspace import corner_tangents
+from meshbake.mesh.tangent_space import split_tangent_space, tangents
 
 
 def best(fn, repeat=5):

@@ -32,7 +32,7 @@ MESH_EXTS = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
 def _seed_meshes() -> list[bytes]:
     import trimesh
 
-    from meshbake.gltf import encode_glb
+    from meshbake.io.gltf import encode_glb
 
     m = trimesh.creation.box()
     uv = np.c_[m.vertices[:, 0], m.vertices[:, 1]] * 0.5 + 0.5
@@ -48,7 +48,7 @@ def _seed_meshes() -> list[bytes]:
 
 
 def _seed_pngs() -> list[bytes]:
-    from meshbake.pngio import encode_png
+    from meshbake.io.png import encode_png
 
     rng = np.random.default_rng(0)
     return [encode_png(rng.random((5, 7)), 16), encode_png(rng.random((4, 4, 3)), 8),
@@ -57,7 +57,7 @@ def _seed_pngs() -> list[bytes]:
 
 def _try(reader, path: str, data: bytes) -> None:
     """Write ``data`` to ``path`` and read it; meshbake's own errors are the expected outcome."""
-    from meshbake.errors import MeshbakeError
+    from meshbake.core.errors import MeshbakeError
 
     with open(path, "wb") as f:
         f.write(data)
@@ -70,20 +70,20 @@ def _try(reader, path: str, data: bytes) -> None:
 
 
 def _mesh_input(data: bytes, folder: str):
-    from meshbake.load import load_mesh
+    from meshbake.io.load import load_mesh
 
     if data:
         _try(load_mesh, os.path.join(folder, "fuzz" + MESH_EXTS[data[0] % len(MESH_EXTS)]), data[1:])
 
 
 def _png_input(data: bytes, folder: str):
-    from meshbake.heightmap import read_height_map
+    from meshbake.height.heightmap import read_height_map
 
     _try(read_height_map, os.path.join(folder, "fuzz.png"), data)
 
 
 def _gltf_input(data: bytes, folder: str):
-    from meshbake.gltf_read import read_gltf
+    from meshbake.io.gltf_read import read_gltf
 
     _try(read_gltf, os.path.join(folder, "fuzz.glb"), data)
 

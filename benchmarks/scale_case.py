@@ -34,7 +34,7 @@ def bumpy_sphere(subdivisions: int):
     bump = 1.0 + 0.01 * np.sin(40 * v[:, 0]) * np.sin(40 * v[:, 1]) * np.sin(40 * v[:, 2])
     v = v * bump[:, None]
     faces = np.asarray(ico.faces, dtype=np.int64)
-    from meshbake.load import smooth_normals
+    from meshbake.mesh.normals import smooth_normals
 
     return v, faces, smooth_normals(v, faces)
 

@@ -83,9 +83,9 @@ def add_parser(sub) -> None:
 
 def check_paths(args, stem: str) -> None:
     """Before any work: -o is a folder, and no output would overwrite an input."""
-    from meshbake.output import output_files
-    from meshbake.paths import check_output_folder, check_outputs
-    from meshbake.settings import normalise_maps
+    from meshbake.baking.output import output_files
+    from meshbake.baking.settings import normalise_maps
+    from meshbake.core.paths import check_output_folder, check_outputs
 
     check_output_folder(args.out)
     check_outputs(output_files(args.out, stem, normalise_maps(args.maps), args.format).values(),
@@ -94,8 +94,8 @@ def check_paths(args, stem: str) -> None:
 
 def run(args) -> int:
     from meshbake import bake
-    from meshbake.errors import UsageError
-    from meshbake.output import stem_of
+    from meshbake.baking.output import stem_of
+    from meshbake.core.errors import UsageError
 
     if (args.low is None) == (args.decimate is None):
         raise UsageError("bake: give LOW or --decimate N (exactly one)")

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import argparse
 
-from meshbake.errors import UsageError
+from meshbake.core.errors import UsageError
 
 from .bake_cmd import add_bake_options, bake_kwargs
 from .common import add_common

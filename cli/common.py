@@ -23,9 +23,9 @@ def mesh_output(out, inputs):
     """``-o`` of a command that writes one mesh, checked before the work: its format, and that it is no input."""
     from pathlib import Path
 
-    from meshbake.errors import UsageError
-    from meshbake.export import FORMATS
-    from meshbake.paths import check_outputs
+    from meshbake.core.errors import UsageError
+    from meshbake.core.paths import check_outputs
+    from meshbake.io.export import FORMATS
 
     out = Path(out)
     if out.suffix.lower() not in FORMATS:

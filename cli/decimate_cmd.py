@@ -27,8 +27,8 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from meshbake.decimate import decimate
-    from meshbake.export import write_mesh
+    from meshbake.io.export import write_mesh
+    from meshbake.remesh.decimate import decimate
 
     out = mesh_output(args.out, [args.mesh])
     low = decimate(args.mesh, faces=args.faces, ratio=args.ratio, decimator=args.decimator,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from .common import add_common, info, mesh_output
 
+
 def add_parser(sub) -> None:
     p = sub.add_parser("displace", help="subdivide a mesh and displace it by a height map",
                        description="Subdivide MESH, then move each vertex along its smooth normal by the height "
@@ -30,8 +31,8 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     import time
 
-    from meshbake.displacement import displace
-    from meshbake.export import write_mesh
+    from meshbake.height.displacement import displace
+    from meshbake.io.export import write_mesh
 
     out = mesh_output(args.out, [args.mesh, args.height])  # before the work, not after it
     t0 = time.perf_counter()

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from meshbake import validate
-from meshbake.errors import InputError, UsageError
+from meshbake.core import validate
+from meshbake.core.errors import InputError, UsageError
 
 from .common import add_common, info
 
@@ -35,7 +35,7 @@ def add_parser(sub) -> None:
 
 
 def _out_png(path, source):
-    from meshbake.paths import check_outputs
+    from meshbake.core.paths import check_outputs
 
     if not str(path).lower().endswith(".png"):
         raise UsageError(f"{path}: output must be a .png file")
@@ -43,9 +43,9 @@ def _out_png(path, source):
 
 
 def run_height2normal(args) -> int:
-    from meshbake.encode import vectors_to_rgb
-    from meshbake.heightmap import height_to_normal, read_height_map
-    from meshbake.pngio import write_png
+    from meshbake.height.heightmap import height_to_normal, read_height_map
+    from meshbake.io.png import write_png
+    from meshbake.mesh.encode import vectors_to_rgb
 
     _out_png(args.out, args.height)
     validate.number("--strength", args.strength, -validate.LIMIT, validate.LIMIT)
@@ -64,10 +64,10 @@ def run_height2normal(args) -> int:
 
 
 def run_normal2height(args) -> int:
-    from meshbake.encode import rgb_to_vectors
-    from meshbake.heightmap import normal_to_height
-    from meshbake.output import height_image
-    from meshbake.pngio import read_png, write_png
+    from meshbake.baking.output import height_image
+    from meshbake.height.heightmap import normal_to_height
+    from meshbake.io.png import read_png, write_png
+    from meshbake.mesh.encode import rgb_to_vectors
 
     _out_png(args.out, args.normal)
     rgb, _ = read_png(args.normal)

@@ -7,7 +7,7 @@ import signal
 import sys
 import traceback
 
-from meshbake.errors import MeshbakeError, UsageError
+from meshbake.core.errors import MeshbakeError, UsageError
 
 from . import bake_cmd, batch_cmd, decimate_cmd, displace_cmd, height_cmd, preview_cmd
 
@@ -32,13 +32,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _version() -> str:
-    from meshbake import __version__
+    from meshbake.core.version import __version__
 
     return f"meshbake {__version__}"
 
 
 def main(argv=None) -> int:
-    from meshbake import signals
+    from meshbake.core import signals
 
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from meshbake.errors import UsageError
+from meshbake.core.errors import UsageError
 
 from .common import add_common, info
 
@@ -63,9 +63,9 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     import time
 
-    from meshbake import validate
-    from meshbake.paths import check_outputs
-    from meshbake.settings import parse_size
+    from meshbake.core import validate
+    from meshbake.core.paths import check_outputs
+    from meshbake.core.validate import parse_size
 
     if args.out is None and not args.window:
         raise UsageError("give --out FILE.png to render headless, or --window")
@@ -84,7 +84,7 @@ def run(args) -> int:
 
         run_window(args.mesh, size=size, **kwargs)
         return 0
-    from meshbake.pngio import write_png
+    from meshbake.io.png import write_png
     from meshbake.preview import render
 
     t0 = time.perf_counter()

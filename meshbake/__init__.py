@@ -1,38 +1,58 @@
-"""meshbake: bake normal, height, AO, bent-normal and thickness maps from a high-poly mesh onto a low-poly mesh.
+"""meshbake: bake maps (normal, height, AO, bent normal, thickness, the high's material, ...) from a high-poly
+mesh onto a low-poly mesh, and apply height maps as displacement.
 
-The public API (see README.md, "Library"):
+The public API, loaded on first use so that ``import meshbake`` (and the CLI's ``--help``) stays fast:
     bake(high, low, ...) -> BakeResult     (high: a path, a mesh, or prepare_high(path))
-    tangents(mesh, method="mikktspace") -> (V, 4) array   (meshbake.mikktspace: per-corner arrays)
+    tangents(mesh, method="mikktspace") -> (V, 4) array
     unwrap(mesh, ...) -> trimesh.Trimesh
     load_mesh(path) -> trimesh.Trimesh
     height_to_normal(height, ...) -> (H, W, 3) array; normal_to_height(normals, ...) -> (H, W)
     displace(mesh, height, ...) -> trimesh.Trimesh
     decimate(mesh, faces=None, ratio=None, decimator="fast", ...) -> trimesh.Trimesh
-    batch.plan(assets, out, ...) / batch.run(jobs, ...)   (loaded on first use)
-    preview.render(mesh, ...) -> (H, W, 3) uint8           (loaded on first use)
+    MAPS: the map registry (meshbake.maps)
+    batch.plan(assets, out, ...) / batch.run(jobs, ...)
+    preview.render(mesh, ...) -> (H, W, 3) uint8     (needs the `preview` extra)
+
+The packages, from the bottom up (a package imports only those below it):
+    core     errors, argument checks, paths, atomic writes, memory, threads, signals
+    mesh     geometry on arrays: normals, tangents (MikkTSpace), UV unwrap, UDIM tiles, topology
+    io       readers and writers: OBJ, MTL, PLY, STL, glTF/GLB, PNG, EXR
+    remesh   subdivision and decimation (pymeshlab, GPL, only behind remesh.meshlab)
+    height   height maps to normals and back, displacement
+    maps     one module per baked map and the registry MAPS
+    baking   the pipeline: settings, rasterise, rays, bands, finish, pad, groups, output
+    preview  the OpenGL preview;  batch: many assets, locally or on Dask
 """
 
-from .decimate import decimate  # the function; the module is importlib.import_module("meshbake.decimate")
-from .displacement import displace
-from .errors import InputError, MeshbakeError, UsageError
-from .heightmap import height_to_normal, normal_to_height
-from .load import load_mesh
-from .pipeline import BakeResult, bake
-from .raycast import HighScene, prepare_high
-from .tangent_space import tangents
-from .uv_unwrap import unwrap
+from importlib import import_module
 
-__version__ = "0.1.0"
+from meshbake.core.errors import InputError, MeshbakeError, UsageError
+from meshbake.core.version import __version__
+
+_API = {  # public name -> the module that defines it
+    "bake": "meshbake.baking.pipeline", "BakeResult": "meshbake.baking.result",
+    "prepare_high": "meshbake.baking.raycast", "HighScene": "meshbake.baking.raycast",
+    "tangents": "meshbake.mesh.tangent_space", "unwrap": "meshbake.mesh.uv_unwrap",
+    "load_mesh": "meshbake.io.load", "height_to_normal": "meshbake.height.heightmap",
+    "normal_to_height": "meshbake.height.heightmap", "displace": "meshbake.height.displacement",
+    "decimate": "meshbake.remesh.decimate", "MAPS": "meshbake.maps",
+}
+_PACKAGES = ("batch", "preview", "maps", "baking", "core", "io", "mesh", "remesh", "height")
 
 
 def __getattr__(name):
-    # ``meshbake.batch`` and ``meshbake.preview`` load on first use (preview needs OpenGL).
-    if name in ("batch", "preview"):
-        import importlib
+    if name in _API:
+        value = getattr(import_module(_API[name]), name)
+    elif name in _PACKAGES:
+        value = import_module(f"{__name__}.{name}")
+    else:
+        raise AttributeError(f"module 'meshbake' has no attribute {name!r}")
+    globals()[name] = value
+    return value
 
-        return importlib.import_module(f".{name}", __name__)
-    raise AttributeError(f"module 'meshbake' has no attribute {name!r}")
 
-__all__ = ["bake", "BakeResult", "prepare_high", "HighScene", "tangents", "unwrap", "load_mesh", "height_to_normal", "normal_to_height",
-           "displace", "decimate",
-           "InputError", "MeshbakeError", "UsageError", "__version__"]
+def __dir__():
+    return sorted(set(globals()) | set(_API) | set(_PACKAGES))
+
+
+__all__ = [*_API, "InputError", "MeshbakeError", "UsageError", "__version__"]

@@ -146,8 +146,8 @@ def decode_baked(glb_path, normal_png, size, keep=None):
     Returns (P, N, T, w, rows, cols, decoded) for the texel centres the GLB's UV triangles
     cover (only faces whose centroid passes ``keep``, when given).
     """
-    from meshbake.gltf import read_glb
-    from meshbake.pngio import read_png
+    from meshbake.io.gltf import read_glb
+    from meshbake.io.png import read_png
 
     glb = read_glb(glb_path)
     if keep is not None:

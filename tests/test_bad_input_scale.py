@@ -8,7 +8,7 @@ import pytest
 import trimesh
 
 import meshbake
-from meshbake.errors import InputError
+from meshbake.core.errors import InputError
 
 
 def sphere(subdivisions=3):
@@ -109,8 +109,9 @@ def test_valid_ply_still_loads(tmp_path, ascii):
 def test_memory_estimate_counts_the_high_before_reading_it(tmp_path, monkeypatch):
     # A high whose file alone implies more triangles than memory can hold is refused up front,
     # from its size (the file here is sparse: nothing of it is read).
-    import meshbake.memory
-    from meshbake.pipeline import HIGH_BYTES_PER_TRIANGLE, estimate_bytes, high_triangles, make_settings
+    import meshbake.core.memory
+    from meshbake.baking.budget import HIGH_BYTES_PER_TRIANGLE, estimate_bytes, high_triangles
+    from meshbake.baking.settings import make_settings
 
     path = tmp_path / "big_high.obj"
     with open(path, "wb") as fh:

@@ -4,14 +4,25 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from analytic import (
+    angle_deg,
+    bumps,
+    decode_baked,
+    decode_rgb,
+    decode_tangent_space,
+    field_normal,
+    flat_grid,
+    glb_texel_frames,
+    heightfield_mesh,
+    smooth_sphere,
+    swirled_grid,
+    texel_uv,
+    unit,
+)
 
 import meshbake
-from meshbake.gltf import read_glb
-from meshbake.pngio import read_png
-
-from analytic import (angle_deg, bumps, decode_baked, decode_rgb, decode_tangent_space, field_normal, flat_grid,
-                      glb_texel_frames,
-                      heightfield_mesh, smooth_sphere, swirled_grid, texel_uv, unit)
+from meshbake.io.gltf import read_glb
+from meshbake.io.png import read_png
 
 SIZE = 256
 

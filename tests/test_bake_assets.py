@@ -4,12 +4,11 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
+from analytic import angle_deg, decode_rgb, decode_tangent_space, glb_texel_frames, smooth_sphere, unit
 
 import meshbake
-from meshbake.gltf import read_glb
-from meshbake.pngio import read_png
-
-from analytic import angle_deg, decode_rgb, decode_tangent_space, glb_texel_frames, smooth_sphere, unit
+from meshbake.io.gltf import read_glb
+from meshbake.io.png import read_png
 
 DATA = Path(__file__).resolve().parent.parent / "data"
 
@@ -17,7 +16,6 @@ DATA = Path(__file__).resolve().parent.parent / "data"
 def assert_valid_gltf(path):
     """The Khronos validator (npm gltf-validator) finds no error in a baked GLB."""
     import pytest
-
     from gltf_validator import ValidatorUnavailable, format_messages, validate
 
     try:
@@ -66,7 +64,7 @@ def test_cage_bake_matches_sphere_normals():
     assert result.report["hit_fraction"] > 0.999
     # Rays run from the cage toward the low point; on a sphere that is radial, so the hit's
     # normal is the direction of the low point itself.
-    from meshbake.raster import rasterise
+    from meshbake.baking.raster import rasterise
 
     low_out = result.low
     rec = rasterise(low_out.visual.uv, low_out.faces, 256, 256, 1)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from analytic import flat_grid, heightfield_mesh, texel_uv
 
 import meshbake

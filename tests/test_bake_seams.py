@@ -2,13 +2,21 @@
 
 import numpy as np
 import trimesh
+from analytic import (
+    angle_deg,
+    bumps,
+    decode_baked,
+    decode_rgb,
+    field_normal,
+    flat_grid,
+    grid_faces,
+    heightfield_mesh,
+    smooth_sphere,
+)
 
 import meshbake
-from meshbake.gltf import read_glb
-from meshbake.pngio import read_png
-
-from analytic import (angle_deg, bumps, decode_baked, decode_rgb, field_normal, flat_grid, grid_faces,
-                      heightfield_mesh, smooth_sphere)
+from meshbake.io.gltf import read_glb
+from meshbake.io.png import read_png
 
 SIZE = 256
 

@@ -10,13 +10,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from analytic import flat_grid, heightfield_mesh
 from test_cli import assert_one_line_error, run_cli
 
 from meshbake import batch
-from meshbake.errors import InputError, UsageError
-from meshbake.pngio import read_png
+from meshbake.core.errors import InputError, UsageError
+from meshbake.io.png import read_png
 
 
 @pytest.fixture(scope="module")

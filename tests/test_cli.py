@@ -11,7 +11,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-
 from analytic import flat_grid, heightfield_mesh
 
 REPO = Path(__file__).resolve().parent.parent
@@ -141,7 +140,7 @@ def test_degenerate_and_overlapping_uvs_warn_not_crash(tmp_path):
 
 def test_bake_too_big_for_memory_is_refused_up_front(pair, monkeypatch):
     import meshbake
-    import meshbake.memory
+    import meshbake.core.memory
 
     monkeypatch.setattr(meshbake.memory, "available_bytes", lambda: 4 << 30)
     with pytest.raises(meshbake.UsageError, match="GiB.*--size"):

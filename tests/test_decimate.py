@@ -15,17 +15,16 @@ import sys
 import numpy as np
 import pytest
 import trimesh
-
-import meshbake
-from meshbake.errors import InputError, MeshbakeError, UsageError
-from meshbake.raycast import HighScene
-from meshbake.topology import clean_faces, describe
-from meshbake_cli.main import main
-
 from analytic import flat_grid, heightfield_mesh
 
+import meshbake
+from meshbake.baking.raycast import HighScene
+from meshbake.core.errors import InputError, MeshbakeError, UsageError
+from meshbake.mesh.topology import clean_faces, describe
+from meshbake_cli.main import main
+
 AMP = 0.01
-decimate_module = importlib.import_module("meshbake.decimate")  # ``meshbake.decimate`` is the function
+decimate_module = importlib.import_module("meshbake.remesh.decimate")  # ``meshbake.remesh.decimate`` is the function
 
 
 def radius(u):
@@ -272,7 +271,7 @@ def test_bake_decimate_writes_the_low_beside_the_maps(files, tmp_path, capsys):
     again = tmp_path / "again"
     assert main(["bake", str(files / "rock_high.ply"), str(out / "rock_low.obj"), "-o", str(again),
                  "--size", "128"]) == 0
-    from meshbake.png_read import read_png
+    from meshbake.io.png_read import read_png
 
     a, b = read_png(out / "rock_normal.png")[0], read_png(again / "rock_normal.png")[0]
     assert np.mean(np.abs(np.asarray(a, float) - np.asarray(b, float)) > 2) < 0.01

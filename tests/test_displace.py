@@ -3,12 +3,11 @@
 import numpy as np
 import pytest
 import trimesh
-
-import meshbake
-from meshbake.pngio import write_png
-
 from analytic import flat_grid
 from test_cli import assert_one_line_error, run_cli
+
+import meshbake
+from meshbake.io.png import write_png
 
 W, H = 64, 48
 

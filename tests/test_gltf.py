@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from meshbake.errors import InputError
-from meshbake.gltf import encode_glb, read_glb, write_glb
+from meshbake.core.errors import InputError
+from meshbake.io.gltf import encode_glb, read_glb, write_glb
 
 try:
     from tests.gltf_validator import ValidatorUnavailable, format_messages, validate

@@ -11,9 +11,9 @@ import pytest
 import trimesh
 
 import meshbake
-from meshbake.errors import InputError
-from meshbake.gltf import read_glb
-from meshbake.groups import base_name
+from meshbake.baking.groups import base_name
+from meshbake.core.errors import InputError
+from meshbake.io.gltf import read_glb
 
 TILT = 0.25
 PLATE_UV, BOLT_UV = (0.02, 0.48, 0.02, 0.98), (0.55, 0.95, 0.3, 0.7)

@@ -2,13 +2,11 @@
 
 import numpy as np
 import pytest
+from analytic import angle_deg, decode_rgb, unit
+from test_cli import assert_one_line_error, run_cli
 
 import meshbake
-from meshbake.pngio import read_png, write_png
-
-from analytic import angle_deg, decode_rgb, unit
-
-from test_cli import assert_one_line_error, run_cli
+from meshbake.io.png import read_png, write_png
 
 W = H = 512
 RANGE = 0.15  # object units spanned by height values 0..1 over a 1 x 1 map

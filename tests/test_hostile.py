@@ -19,13 +19,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-
 from analytic import flat_grid, heightfield_mesh
 from test_cli import REPO, assert_one_line_error, run_cli
 
 import meshbake
 from meshbake import batch
-from meshbake.errors import InputError, MeshbakeError, UsageError
+from meshbake.core.errors import InputError, MeshbakeError, UsageError
 
 
 @pytest.fixture(scope="module")
@@ -75,7 +74,7 @@ def _quad_doc(**extra) -> tuple[dict, bytes]:
 # ------------------------------------------------------------------ 1. only its own outputs, inside OUT
 
 def test_an_output_that_is_an_input_is_refused_before_any_work(plate, tmp_path):
-    from meshbake.export import write_mesh
+    from meshbake.io.export import write_mesh
 
     low = write_mesh(tmp_path / "rock.glb", meshbake.load_mesh(plate / "plate_low.obj"))
     before = _tree(tmp_path)
@@ -91,7 +90,7 @@ def test_an_output_that_is_an_input_is_refused_before_any_work(plate, tmp_path):
 
 
 def test_single_file_commands_refuse_to_overwrite_their_input(tmp_path):
-    from meshbake.pngio import write_png
+    from meshbake.io.png import write_png
 
     h = write_png(tmp_path / "h.png", np.random.default_rng(0).random((8, 8)), bit_depth=16)
     before = h.read_bytes()
@@ -240,7 +239,7 @@ def test_a_gltf_buffer_beside_it_is_read_and_hashed(tmp_path):
 
 
 def test_xatlas_gets_bounded_padding(monkeypatch):
-    from meshbake import uv_unwrap
+    from meshbake.mesh import uv_unwrap
 
     seen = {}
     real = uv_unwrap._run_worker
@@ -297,7 +296,7 @@ def test_output_folder_problems_name_the_path_and_the_cause(plate, tmp_path):
 def test_a_full_file_system_names_the_file_and_leaves_no_part_file(plate, tmp_path, monkeypatch):
     import errno
 
-    from meshbake import atomic
+    from meshbake.core import atomic
 
     result = meshbake.bake(plate / "plate_high.ply", plate / "plate_low.obj", size=16, samples=1)
 
@@ -366,7 +365,7 @@ def test_gltf_node_transforms_match_trimesh(tmp_path):
 
 
 def test_small_and_broken_files_are_named(tmp_path):
-    from meshbake.pngio import write_png
+    from meshbake.io.png import write_png
 
     write_png(tmp_path / "one.png", np.full((1, 1), 0.5))
     assert_one_line_error(run_cli("height2normal", tmp_path / "one.png", "-o", tmp_path / "n.png"), 1,
@@ -387,7 +386,7 @@ def test_small_and_broken_files_are_named(tmp_path):
 
 def test_values_that_overflow_are_usage_errors(plate, tmp_path):
     high, low = plate / "plate_high.ply", plate / "plate_low.obj"
-    from meshbake.pngio import write_png
+    from meshbake.io.png import write_png
 
     h = write_png(tmp_path / "h.png", np.random.default_rng(1).random((8, 8)), bit_depth=16)
     cases = [("height2normal", h, "-o", tmp_path / "n.png", "--strength", "1e38"),
@@ -407,7 +406,7 @@ def test_values_that_overflow_are_usage_errors(plate, tmp_path):
 
 
 def test_large_but_finite_scales_write_finite_files(plate, tmp_path):
-    from meshbake.pngio import read_png, write_png
+    from meshbake.io.png import read_png, write_png
 
     h = write_png(tmp_path / "h.png", np.random.default_rng(2).random((8, 8)), bit_depth=16)
     proc = run_cli("height2normal", h, "-o", tmp_path / "n.png", "--strength", "1e12")
@@ -432,7 +431,7 @@ def test_the_address_space_limit_is_respected(plate, tmp_path):
 
 
 def test_cgroup_limits_are_read_v1_and_v2(tmp_path):
-    from meshbake.memory import cgroup_room
+    from meshbake.core.memory import cgroup_room
 
     v2 = tmp_path / "v2"
     (v2 / "farm" / "job").mkdir(parents=True)
@@ -461,8 +460,8 @@ def _png(width, height, idat: bytes) -> bytes:
 
 
 def test_an_image_is_checked_against_its_decoded_size_before_decoding(tmp_path, monkeypatch):
-    from meshbake import memory
-    from meshbake.pngio import read_png, write_png
+    from meshbake.core import memory
+    from meshbake.io.png import read_png, write_png
 
     bomb = tmp_path / "bomb.png"
     bomb.write_bytes(_png(13000, 13000, zlib.compress(b"\0" * (3 * 13000 + 1) * 100, 9)))

@@ -5,11 +5,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from analytic import flat_grid, unit
 
 import meshbake
-from meshbake.gltf import write_glb
-
-from analytic import flat_grid, unit
+from meshbake.io.gltf import write_glb
 
 DATA = Path(__file__).resolve().parent.parent / "data"
 

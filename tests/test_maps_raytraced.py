@@ -16,11 +16,11 @@ import json
 import numpy as np
 import pytest
 import trimesh
+from analytic import angle_deg, decode_rgb, flat_grid, quantise, texel_uv
 
 import meshbake
-from analytic import angle_deg, decode_rgb, flat_grid, quantise, texel_uv
-from meshbake.encode import vectors_to_rgb
-from meshbake.errors import UsageError
+from meshbake.core.errors import UsageError
+from meshbake.mesh.encode import vectors_to_rgb
 
 WALL_H = 0.5
 WALL = np.array([[0, -0.5, 0], [0, 1.5, 0], [0, 1.5, WALL_H], [0, -0.5, WALL_H]], float)  # the plane x = 0
@@ -156,8 +156,8 @@ def test_thickness_grows_with_a_wedge():
 
 
 def test_ray_maps_are_written_with_their_ranges(floor_and_wall, tmp_path):
-    from meshbake.gltf import read_glb
-    from meshbake.png_read import read_png
+    from meshbake.io.gltf import read_glb
+    from meshbake.io.png_read import read_png
 
     high, low = floor_and_wall
     r = meshbake.bake(high, low, size=32, samples=1, maps=["normal", "ao", "bent_normal", "thickness"],
@@ -285,7 +285,8 @@ def test_a_new_map_is_one_spec_in_the_registry(floor_and_wall, tmp_path, monkeyp
 def test_bent_normals_of_an_open_surface_are_its_normal_map(tmp_path):
     """Nothing occludes a convex high: the bent normal map is the normal map, in the same frame and convention."""
     from analytic import smooth_sphere
-    from meshbake.png_read import read_png
+
+    from meshbake.io.png_read import read_png
 
     ico = trimesh.creation.icosphere(subdivisions=2)
     low = trimesh.Trimesh(ico.vertices * 0.99, ico.faces, process=False)

@@ -17,11 +17,11 @@ import json
 import numpy as np
 import pytest
 import trimesh
+from analytic import AMP, bumps, flat_grid, heightfield_mesh, smooth_sphere, texel_uv
 
 import meshbake
-from analytic import AMP, bumps, flat_grid, heightfield_mesh, smooth_sphere, texel_uv
-from meshbake.errors import InputError, MeshbakeError, UsageError
-from meshbake.pngio import encode_png, read_png
+from meshbake.core.errors import InputError, MeshbakeError, UsageError
+from meshbake.io.png import encode_png, read_png
 
 SIZE = 64
 THETA, SCALE, SHIFT = 0.6, 1.7, np.array([0.3, -0.2])
@@ -99,8 +99,9 @@ def test_base_color_from_an_obj_texture(textured_obj, tmp_path):
     mean, p99 = colour_error(img, truth)
     assert mean <= 1.5 and p99 <= 4.0, (mean, p99)
     assert np.all(img[..., 3] == 1.0)
-    from meshbake.gltf import read_glb
     from test_bake_assets import assert_valid_gltf
+
+    from meshbake.io.gltf import read_glb
 
     assert read_glb(files["glb"])["base_color_texture_png"] == files["base_color"].read_bytes()
     assert_valid_gltf(files["glb"])
@@ -108,7 +109,7 @@ def test_base_color_from_an_obj_texture(textured_obj, tmp_path):
 
 def test_base_color_glb_texture_factor_and_clamp(tmp_path):
     """A GLB with an embedded texture, a colour factor and a clamping sampler."""
-    from meshbake.gltf import encode_glb
+    from meshbake.io.gltf import encode_glb
 
     high = flat_grid(9)
     uv = high_uv(np.asarray(high.vertices)[:, :2])
@@ -337,7 +338,7 @@ def test_curvature_of_a_sphere_and_a_given_range(tmp_path):
 
 def test_exr_equals_png_and_truth(high_field, tmp_path):
     pytest.importorskip("OpenEXR")
-    from meshbake.exr import read_exr
+    from meshbake.io.exr import read_exr
 
     png = position_bake(high_field).save(tmp_path / "png", stem="a")
     ex = position_bake(high_field, "exr").save(tmp_path / "exr", stem="a")
@@ -359,7 +360,7 @@ def test_exr_equals_png_and_truth(high_field, tmp_path):
 
 def test_exr_normal_map_is_unit_vectors_in_its_convention(tmp_path):
     pytest.importorskip("OpenEXR")
-    from meshbake.exr import read_exr
+    from meshbake.io.exr import read_exr
 
     high = heightfield_mesh(100)
     files = meshbake.bake(high, flat_grid(2), size=32, samples=1, maps="normal", padding=0, format="exr",
@@ -417,7 +418,7 @@ def test_high_without_uvs_falls_back_with_a_warning(tmp_path):
 def test_gltf_missing_image_and_resources(tmp_path):
     import base64
 
-    from meshbake.gltf_read import resources
+    from meshbake.io.gltf_read import resources
 
     data = np.array([0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 1, 1, 1, 0, 0], np.float32).tobytes()  # xyz, then uv
     doc = {"asset": {"version": "2.0"}, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
@@ -508,7 +509,7 @@ def test_batch_hash_follows_the_mtl_and_its_texture(textured_obj, tmp_path):
     import shutil
 
     from meshbake.batch.state import file_digest
-    from meshbake.mtl import obj_resources
+    from meshbake.io.mtl import obj_resources
 
     folder = tmp_path / "copy"
     shutil.copytree(textured_obj.parent, folder)

@@ -7,15 +7,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from analytic import decode_rgb, decode_tangent_space, flat_grid, heightfield_mesh, swirled_grid, texel_owners, unit
 
 import meshbake
-from meshbake.gltf import read_glb
-from meshbake.mikktspace import corner_groups, corner_tangents
-from meshbake.pngio import read_png
-from meshbake.tangent_space import split_handedness, split_tangent_space, tangent_frames
-
-from analytic import (decode_rgb, decode_tangent_space, flat_grid, heightfield_mesh, swirled_grid, texel_owners,
-                      unit)
+from meshbake.io.gltf import read_glb
+from meshbake.io.png import read_png
+from meshbake.mesh.mikktspace import corner_groups, corner_tangents
+from meshbake.mesh.tangent_space import split_handedness, split_tangent_space, tangent_frames
 
 DATA = Path(__file__).parent / "data" / "mikktspace"
 ASSETS = Path(__file__).resolve().parent.parent / "data"
@@ -241,9 +239,10 @@ def test_spot_decodes_in_engines(tmp_path):
 def test_cli_bake_and_batch_take_the_option(tmp_path):
     import json
 
-    from meshbake import batch
-    from meshbake.errors import UsageError
     from test_cli import assert_one_line_error, run_cli
+
+    from meshbake import batch
+    from meshbake.core.errors import UsageError
 
     heightfield_mesh(30).export(tmp_path / "plate_high.ply")
     swirled_grid(4).export(tmp_path / "plate_low.obj")
@@ -275,7 +274,7 @@ def test_cli_bake_and_batch_take_the_option(tmp_path):
 
 
 def test_preview_recomputes_tangents_when_asked(tmp_path):
-    from meshbake.gltf import write_glb
+    from meshbake.io.gltf import write_glb
     from meshbake.preview.scene import prepare
     from meshbake_cli.main import build_parser
 
@@ -306,7 +305,7 @@ def test_cage_follows_the_split_low():
     baked = meshbake.bake(heightfield_mesh(120), low, cage=cage, size=64, samples=1,
                           maps=("object_normal", "height"), padding=0)
     assert len(baked.low.vertices) == 30 and baked.report["ray_distance_source"] == "cage"
-    from meshbake.raster import rasterise
+    from meshbake.baking.raster import rasterise
 
     rec = rasterise(baked.low.visual.uv, baked.low.faces, 64, 64, 1)
     p = np.einsum("nk,nkc->nc", rec.bary, baked.low.vertices[baked.low.faces[rec.face]])

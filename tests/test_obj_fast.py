@@ -7,9 +7,10 @@ import pytest
 import trimesh
 
 import meshbake
-from meshbake.errors import InputError
-from meshbake.obj_fast import face_labels, read_obj
-from meshbake.obj_numbers import Digits, parse_floats
+from meshbake.core.errors import InputError
+from meshbake.io.obj import read_obj
+from meshbake.io.obj_numbers import Digits, parse_floats
+from meshbake.io.obj_runs import face_labels
 
 DATA = Path(__file__).resolve().parent.parent / "data"
 
@@ -172,7 +173,7 @@ def test_digits_exact_up_to_16_digits():
 
 
 def test_blocks_join_across_boundaries(tmp_path, monkeypatch):
-    import meshbake.obj_fast as obj_fast
+    import meshbake.io.obj as obj_fast
 
     path = write(tmp_path, seam_cube_obj(np.random.default_rng(5)))
     whole, _ = fast_rows(path)
@@ -208,7 +209,7 @@ def test_more_normals_than_positions_with_matching_indices(tmp_path):
 
 
 def test_progress_counts_every_byte_and_bar_only_for_big_files(tmp_path, monkeypatch, capsys):
-    import meshbake.obj_fast as obj_fast
+    import meshbake.io.obj as obj_fast
 
     path = write(tmp_path, seam_cube_obj(np.random.default_rng(6)))
     seen = []
@@ -246,7 +247,7 @@ def with_continuations(text, crlf=False):
 
 @pytest.mark.parametrize("block", [1 << 20, 37])
 def test_comments_after_elements_read_as_the_file_without_them(tmp_path, monkeypatch, block):
-    import meshbake.obj_fast as obj_fast
+    import meshbake.io.obj as obj_fast
 
     clean = write(tmp_path, seam_cube_obj(np.random.default_rng(7)), "clean.obj")
     commented = write(tmp_path, with_comments(clean.read_text()), "commented.obj")
@@ -258,7 +259,7 @@ def test_comments_after_elements_read_as_the_file_without_them(tmp_path, monkeyp
 
 @pytest.mark.parametrize("block, crlf", [(1 << 20, False), (1 << 20, True), (41, False)])
 def test_backslash_continued_lines_read_as_one(tmp_path, monkeypatch, block, crlf):
-    import meshbake.obj_fast as obj_fast
+    import meshbake.io.obj as obj_fast
 
     clean = write(tmp_path, seam_cube_obj(np.random.default_rng(8)), "clean.obj")
     continued = write(tmp_path, with_continuations(clean.read_text(), crlf), "continued.obj")
@@ -296,7 +297,7 @@ f 5 6 7
 
 @pytest.mark.parametrize("block", [1 << 20, 64])
 def test_parts_with_and_without_vt_vn_keep_what_each_has(tmp_path, monkeypatch, block):
-    import meshbake.obj_fast as obj_fast
+    import meshbake.io.obj as obj_fast
 
     path = write(tmp_path, PLATE_AND_LABEL, "merged.obj")
     monkeypatch.setattr(obj_fast, "BLOCK", block)  # with 64, the label's block has no vt or vn at all
@@ -317,7 +318,7 @@ def test_parts_with_and_without_vt_vn_keep_what_each_has(tmp_path, monkeypatch, 
 
 
 def test_a_low_with_a_part_without_uvs_names_it(tmp_path):
-    from meshbake.errors import InputError as IE
+    from meshbake.core.errors import InputError as IE
 
     low = write(tmp_path, PLATE_AND_LABEL, "merged_low.obj")
     high = write(tmp_path, PLATE_AND_LABEL.replace("vt", "#").replace("/1/1", "").replace("/2/1", "")

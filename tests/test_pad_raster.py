@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from meshbake.pad import pad
-from meshbake.raster import UVRasteriser, rasterise
+from meshbake.baking.pad import pad
+from meshbake.baking.raster import UVRasteriser, rasterise
 
 
 def test_full_square_covers_each_sample_exactly_once():
@@ -79,7 +79,7 @@ def test_padding_fills_from_nearest_chart_texel_up_to_the_limit():
 def test_padding_plan_matches_the_dense_chessboard_transform():
     # Random charts and far chart texels without hits: the band-only plan fills the same texels as
     # the dense transform (scipy), each from a source at exactly the nearest-hit distance.
-    from meshbake.pad import nearest_valid, padding_plan
+    from meshbake.baking.pad import nearest_valid, padding_plan
 
     rng = np.random.default_rng(7)
     for trial in range(20):

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 from PIL import Image, PngImagePlugin
 
-from meshbake.errors import InputError
-from meshbake.pngio import encode_png, read_png, to_luminance, write_png
+from meshbake.core.errors import InputError
+from meshbake.io.png import encode_png, read_png, to_luminance, write_png
 
 SHAPES = {"gray": (13, 17), "rgb": (11, 9, 3), "rgba": (7, 12, 4)}
 PILLOW_MODE = {"gray": "L", "rgb": "RGB", "rgba": "RGBA"}

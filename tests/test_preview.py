@@ -14,15 +14,15 @@ import sys
 import numpy as np
 import pytest
 import trimesh
+from analytic import bumps, flat_grid, heightfield_mesh, texel_uv, unit
+from test_cli import assert_one_line_error, run_cli
 
 import meshbake
-from analytic import bumps, flat_grid, heightfield_mesh, texel_uv, unit
-from meshbake.errors import InputError, MeshbakeError, UsageError
+from meshbake.core.errors import InputError, MeshbakeError, UsageError
 from meshbake.preview import MODES, render
 from meshbake.preview import renderer as R
 from meshbake.preview.camera import default_camera
 from meshbake.preview.scene import WELSH_SCALE, prepare
-from test_cli import assert_one_line_error, run_cli
 
 SIZE = (256, 256)
 
@@ -215,7 +215,7 @@ def test_bump_agrees_with_height2normal():
 # --- inputs ---------------------------------------------------------------------------------------
 
 def test_glb_tangents_and_embedded_texture_are_used(sphere):
-    from meshbake.gltf import read_glb
+    from meshbake.io.gltf import read_glb
 
     _, files = sphere
     s = prepare(files["glb"])
@@ -227,7 +227,7 @@ def test_glb_tangents_and_embedded_texture_are_used(sphere):
 
 def test_height_units(plate, tmp_path):
     _, files = plate
-    from meshbake.pngio import read_png, write_png
+    from meshbake.io.png import read_png, write_png
 
     text = read_png(files["height"])[1]["text"]
     lo, hi = float(text["meshbake:height_min"]), float(text["meshbake:height_max"])
@@ -290,7 +290,7 @@ def test_cli_renders_png(plate, tmp_path):
                    "checker", "--out", out, "--size", "96x64", "--eye", "0.5,-1,1", "--target", "0.5,0.5,0",
                    "--light", "0,0,1", "--up", "0,0,1", "--height-scale", "0.1")
     assert proc.returncode == 0, proc.stderr
-    from meshbake.pngio import read_png
+    from meshbake.io.png import read_png
 
     img, _ = read_png(out)
     assert img.shape == (64, 96, 3) and img.std() > 0.05

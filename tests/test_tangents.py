@@ -5,12 +5,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from analytic import flat_grid, unit
 
 import meshbake
-from meshbake.gltf import read_glb
-from meshbake.tangent_space import split_handedness
-
-from analytic import flat_grid, unit
+from meshbake.io.gltf import read_glb
+from meshbake.mesh.tangent_space import split_handedness
 
 DATA = Path(__file__).parent / "data"
 
@@ -113,8 +112,8 @@ def test_khronos_normal_tangent_test_decodes_as_domes(tmp_path):
     # world space; a flipped bitangent would tilt half of them inward.
     from scipy import ndimage
 
-    from meshbake.pngio import read_png
-    from meshbake.raster import rasterise
+    from meshbake.baking.raster import rasterise
+    from meshbake.io.png import read_png
 
     g = read_glb(DATA / "NormalTangentTest.glb")
     uv = g["TEXCOORD_0"].astype(np.float64).copy()

@@ -7,13 +7,13 @@ through the written GLB's own tangents (tests/analytic.py, not meshbake's raster
 import numpy as np
 import pytest
 import trimesh
+from analytic import angle_deg, decode_rgb, decode_tangent_space, glb_texel_frames, smooth_sphere, unit
 
 import meshbake
-from analytic import angle_deg, glb_texel_frames, decode_rgb, decode_tangent_space, smooth_sphere, unit
-from meshbake.errors import InputError, UsageError
-from meshbake.gltf import read_glb
-from meshbake.pngio import read_png
-from meshbake.udim import plan_tiles, tile_path, tiled_files
+from meshbake.core.errors import InputError, UsageError
+from meshbake.io.gltf import read_glb
+from meshbake.io.png import read_png
+from meshbake.mesh.udim import plan_tiles, tile_path, tiled_files
 
 SIZE = 64
 LAT = 75.0  # the low is the band of the sphere between -LAT and +LAT degrees
@@ -76,11 +76,13 @@ def test_tiles_beyond_1999_and_memory(monkeypatch):
         uv=low.visual.uv + [0, 99]), process=False)
     with pytest.raises(InputError, match="beyond tile 1999"):
         meshbake.bake(smooth_sphere(2), far, size=SIZE, maps=("normal",))
-    from meshbake import memory, pipeline
+    from meshbake.baking.budget import estimate_bytes
+    from meshbake.baking.settings import make_settings
+    from meshbake.core import memory
 
-    settings = pipeline.make_settings(size=4096, maps=("normal",))
+    settings = make_settings(size=4096, maps=("normal",))
     # room for one 4096^2 map set, not for four tiles of finished maps
-    monkeypatch.setattr(memory, "available_bytes", lambda: int(pipeline.estimate_bytes(settings) / 0.9) + (300 << 20))
+    monkeypatch.setattr(memory, "available_bytes", lambda: int(estimate_bytes(settings) / 0.9) + (300 << 20))
     with pytest.raises(UsageError, match=r"4 UDIM tiles \(1001\.\.1012\) at 4096x4096"):
         meshbake.bake(smooth_sphere(2), low, size=4096, maps=("normal",))
 

@@ -7,8 +7,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from meshbake.errors import MeshbakeError, UsageError
-from meshbake.uv_unwrap import has_uvs, needs_unwrap, unwrap
+from meshbake.core.errors import MeshbakeError, UsageError
+from meshbake.mesh.uv_unwrap import has_uvs, needs_unwrap, unwrap
 
 SIZE, PADDING = 1024, 16
 

@@ -32,12 +32,11 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from meshbake import validate
-from meshbake.errors import InputError, UsageError
+from meshbake.core import validate
+from meshbake.core.errors import InputError, UsageError
 
 from . import report as _report
-from .config import Config, settings_key
-from .config import AUTO_LOW
+from .config import AUTO_LOW, Config, settings_key
 from .discover import Discovery, Found, discover, lone_high_problem
 from .state import State, remove_stale
 
@@ -58,7 +57,7 @@ class Job:
     cage: Path | None
     out_dir: Path  # OUT/folder
     stem: str  # output files are out_dir/{stem}_*
-    settings: dict  # normalised bake options (meshbake.pipeline.make_settings(...).as_dict())
+    settings: dict  # normalised bake options (meshbake.baking.pipeline.make_settings(...).as_dict())
     action: str  # "bake" or "skip"
     reason: str  # why ("new", "low changed", "settings changed: size", "unchanged", ...)
     root: Path = Path(".")
@@ -89,7 +88,7 @@ class Plan(list):
 
 def plan(assets, out, *, config=None, options: dict | None = None, patterns: dict | None = None,
          force: bool = False) -> Plan:
-    from meshbake import __version__
+    from meshbake.core.version import __version__
 
     t0 = time.perf_counter()
     for name, value in (("assets", assets), ("out", out)):
@@ -142,8 +141,8 @@ def plan(assets, out, *, config=None, options: dict | None = None, patterns: dic
 
 def _overwrites_input(out_dir: Path, stem: str, settings: dict, inputs) -> str | None:
     """Why this asset's outputs would overwrite an input of the batch, or None."""
-    from meshbake.output import output_files
-    from meshbake.paths import check_outputs
+    from meshbake.baking.output import output_files
+    from meshbake.core.paths import check_outputs
 
     try:
         check_outputs(output_files(out_dir, stem, settings["maps"], settings.get("format", "png")).values(), inputs)
@@ -154,7 +153,7 @@ def _overwrites_input(out_dir: Path, stem: str, settings: dict, inputs) -> str |
 
 def run(jobs, executor: str = "local", *, workers: int | None = None, scheduler: str | None = None,
         progress: bool = False) -> dict:
-    from meshbake import __version__
+    from meshbake.core.version import __version__
 
     from . import executors
 

@@ -30,9 +30,9 @@ import os
 import sys
 from pathlib import Path
 
-from meshbake.errors import UsageError
+from meshbake.baking.settings import BakeSettings, make_settings
+from meshbake.core.errors import UsageError
 from meshbake.maps import OPTIONS as MAP_OPTIONS
-from meshbake.settings import BakeSettings, make_settings
 
 if sys.version_info >= (3, 11):
     import tomllib

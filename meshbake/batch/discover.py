@@ -4,7 +4,7 @@ Contract
 - ``discover(root, patterns=None, exclude=()) -> Discovery`` walks ``root``
   (sorted, so the order is stable; hidden folders and ``exclude`` folders,
   e.g. an output folder inside ``root``, are skipped). A file takes part when
-  its extension is in ``meshbake.load.SUPPORTED`` and its stem matches a
+  its extension is in ``meshbake.io.load.SUPPORTED`` and its stem matches a
   pattern ("*_high", "*_low", "*_cage" by default; case-insensitive, ``*`` is
   the asset name). Files of one name in one folder make one asset; the
   extensions may differ (rock_high.ply with rock_low.obj).
@@ -30,8 +30,8 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from meshbake.load import SUPPORTED
-from meshbake.paths import is_regular
+from meshbake.core.paths import is_regular
+from meshbake.io.load import SUPPORTED
 
 from .config import DEFAULT_PATTERNS
 

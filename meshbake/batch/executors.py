@@ -35,7 +35,7 @@ import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
-from meshbake.errors import MeshbakeError, UsageError
+from meshbake.core.errors import MeshbakeError, UsageError
 
 _MAX_ATTEMPTS = 3  # times an asset may be taken down by another asset's crash before we give up on it
 _RESULT_MARK = "MESHBAKE-BATCH-RESULT "
@@ -43,7 +43,7 @@ _TEST_CRASH = "_MESHBAKE_BATCH_CRASH"  # tests only: the asset id to kill with S
 
 
 def cores() -> int:
-    from meshbake.raycast import default_threads
+    from meshbake.core.threads import default_threads
 
     return default_threads()
 
@@ -63,7 +63,7 @@ def bake_task(task: dict) -> dict:
     try:
         return _bake_task(task, t0)
     except KeyboardInterrupt as exc:  # SIGTERM / SIGINT: .part files are gone by now; die by the signal
-        from meshbake.signals import Terminated, die
+        from meshbake.core.signals import Terminated, die
 
         die(signal.SIGTERM if isinstance(exc, Terminated) else signal.SIGINT)
         raise
@@ -110,7 +110,7 @@ _started = None  # in a worker: the queue telling the parent which process runs 
 
 
 def _init_worker(queue):
-    from meshbake.signals import install
+    from meshbake.core.signals import install
 
     global _started
     _started = queue
@@ -128,7 +128,7 @@ def _mp_context():
     if "forkserver" in mp.get_all_start_methods():
         ctx = mp.get_context("forkserver")
         # Imported once in the fork server, so each per-asset process starts in milliseconds, not seconds.
-        ctx.set_forkserver_preload(["meshbake.pipeline", "meshbake.batch.executors"])
+        ctx.set_forkserver_preload(["meshbake.baking.pipeline", "meshbake.batch.executors"])
         return ctx
     return mp.get_context("spawn")
 
@@ -222,16 +222,16 @@ def run_in_subprocess(task: dict) -> dict:
 
 
 def _child_main() -> None:
-    from meshbake.signals import install
+    from meshbake.core.signals import install
 
     install()
     task = json.loads(sys.stdin.read())
     out = sys.stdout
     sys.stdout = sys.stderr  # anything the bake prints must not mix with the result line
-    from meshbake.output import _jsonable
+    from meshbake.baking.output import jsonable
 
     result = bake_task(task)
-    out.write(_RESULT_MARK + json.dumps(result, default=_jsonable) + "\n")
+    out.write(_RESULT_MARK + json.dumps(result, default=jsonable) + "\n")
     out.flush()
 
 

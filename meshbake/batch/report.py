@@ -26,7 +26,7 @@ import sys
 import time
 from pathlib import Path
 
-from meshbake.atomic import write_text
+from meshbake.core.atomic import write_text
 
 REPORT_NAME = "batch_report.json"
 STATUSES = ("baked", "failed", "skipped", "unpaired")
@@ -105,7 +105,7 @@ def problem_entry(problem: dict) -> dict:
 
 
 def build(entries, root, out, info: dict, started: float, timings: dict) -> dict:
-    from meshbake import __version__
+    from meshbake.core.version import __version__
 
     entries = sorted(entries, key=lambda e: e["id"])
     counts = {"total": len(entries)} | {s: sum(e["status"] == s for e in entries) for s in STATUSES}

@@ -4,7 +4,7 @@ Contract
 - The state lives in ``OUT/.meshbake-batch-state.json``: per asset id, the
   SHA-256 of each input file (high, low, cage; a .gltf also hashes the
   buffers and images it references, an .obj its MTL files and their
-  textures: ``meshbake.mtl.obj_resources``), the settings that decide the outputs
+  textures: ``meshbake.io.mtl.obj_resources``), the settings that decide the outputs
   (``config.settings_key``), the meshbake version, the status of the last
   bake ("baked" or "failed") and the files it wrote (relative to OUT).
 - ``decide(...)`` -> ("bake" | "skip", reason). An asset is skipped only when
@@ -14,13 +14,13 @@ Contract
 - Hashes are by content, every run: touching a file without changing it
   rebakes nothing, and a change that keeps size and mtime still rebakes. A
   .gltf's hash covers exactly the buffer files the loader reads
-  (``meshbake.gltf_read.resources``); only regular files are opened.
+  (``meshbake.io.gltf_read.resources``); only regular files are opened.
 - The state file is input from disk and not trusted: a file of the wrong
   shape is ignored with a note in ``State.problem`` (every asset rebakes);
   an asset entry of the wrong shape is dropped; output paths that are not
   relative paths inside OUT are dropped, so they are never checked,
   deleted or rewritten.
-- ``save()`` rewrites the file atomically (``meshbake.atomic.write_text``);
+- ``save()`` rewrites the file atomically (``meshbake.core.atomic.write_text``);
   a missing state file means every asset is new.
 """
 
@@ -32,8 +32,8 @@ import os
 import time
 from pathlib import Path
 
-from meshbake.atomic import write_text
-from meshbake.paths import inside, is_regular
+from meshbake.core.atomic import write_text
+from meshbake.core.paths import inside, is_regular
 
 STATE_NAME = ".meshbake-batch-state.json"
 FORMAT = 1
@@ -42,8 +42,8 @@ _CHUNK = 1 << 20
 
 def file_digest(path: Path) -> str:
     """SHA-256 of a mesh file and of the files its loader reads (buffers, MTLs, textures; regular only)."""
-    from meshbake.gltf_read import resources
-    from meshbake.mtl import MtllibScanner, obj_resources
+    from meshbake.io.gltf_read import resources
+    from meshbake.io.mtl import MtllibScanner, obj_resources
 
     h = hashlib.sha256()
     ext = path.suffix.lower()

@@ -11,7 +11,19 @@ Contract
 
 from __future__ import annotations
 
-from . import ao, base_color, bent_normal, curvature, height, material_id, misses, normal, object_normal, position, thickness
+from . import (
+    ao,
+    base_color,
+    bent_normal,
+    curvature,
+    height,
+    material_id,
+    misses,
+    normal,
+    object_normal,
+    position,
+    thickness,
+)
 
 MAPS = {
     "normal": normal.MAP,

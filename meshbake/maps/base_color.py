@@ -1,7 +1,7 @@
 """The base-colour map: ``{stem}_base_color.png``, 8-bit sRGB RGBA.
 
 Contract
-- At each hit, the high's colour (:mod:`meshbake.surface`): where the hit
+- At each hit, the high's colour (:mod:`meshbake.io.surface`): where the hit
   face's material has a base-colour texture, the texture sampled bilinearly
   (texel centres at (i + 0.5) / size, filtered in linear light) at the hit's
   interpolated UV, wrapped per axis as its sampler says (repeat, clamp or
@@ -23,8 +23,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..interp import bilinear
-from ..surface import linear_to_srgb, surface_of
+from meshbake.io.surface import linear_to_srgb, surface_of
+from meshbake.mesh.interp import bilinear
+
 from .spec import MapSpec
 
 

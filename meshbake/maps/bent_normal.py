@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..interp import dot
+from meshbake.mesh.interp import dot
+
 from . import normal
 from .ao import AO_DISTANCE, AO_RAYS, NEEDS, ao_rays, hemisphere_rays
 from .spec import MapSpec

@@ -23,7 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..interp import normalised
+from meshbake.mesh.interp import normalised
+
 from .spec import MapSpec, Option, raw
 
 CURVATURE_RANGE = Option("curvature_range", None, float, "the curvature written as white (and minus it as black), "
@@ -45,7 +46,7 @@ def face_curvature(vertices, faces, normals) -> np.ndarray:
 
 def vertex_curvature(vertices, faces, normals) -> np.ndarray:
     """(V,) area-weighted mean of the faces' curvature around each vertex position."""
-    from ..load import position_groups
+    from meshbake.mesh.normals import position_groups
 
     v = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(faces, dtype=np.int64)

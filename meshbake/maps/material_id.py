@@ -23,7 +23,8 @@ import hashlib
 
 import numpy as np
 
-from ..surface import surface_of
+from meshbake.io.surface import surface_of
+
 from .spec import MapSpec
 
 _CLOSE_HUE = 12 / 360

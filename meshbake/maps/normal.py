@@ -1,15 +1,16 @@
 """The tangent-space normal map: ``{stem}_normal.png``.
 
 The high's interpolated normal in the low's per-sample tangent frame
-(:func:`meshbake.encode.to_tangent_space`), normalised mean over a texel's
+(:func:`meshbake.mesh.encode.to_tangent_space`), normalised mean over a texel's
 samples; background (0, 0, 1); RGB at ``--bit-depth`` in ``--normal-convention``;
 the GLB's normalTexture (always OpenGL, glTF's convention).
 """
 
 from __future__ import annotations
 
-from ..encode import vectors_to_rgb
 import numpy as np
+
+from meshbake.mesh.encode import vectors_to_rgb
 
 from .spec import MapSpec
 

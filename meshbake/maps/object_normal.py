@@ -7,7 +7,8 @@ n * 0.5 + 0.5 at ``--bit-depth``.
 
 from __future__ import annotations
 
-from ..encode import vectors_to_rgb
+from meshbake.mesh.encode import vectors_to_rgb
+
 from .spec import MapSpec, raw
 
 

@@ -2,7 +2,7 @@
 
 Contract
 - One :class:`Samples` per band holds the samples whose ray hit the high
-  (N of them), channel-major like :mod:`meshbake.interp`:
+  (N of them), channel-major like :mod:`meshbake.mesh.interp`:
   ``texel`` (N,) flat texel index, ``stratum`` (N,) the sample's index within
   its texel (0 .. k-1 for ``--samples k``), ``face`` / ``bary`` (N,), (N, 3):
   the hit on the high; ``height`` (N,) (when a map needs "height").
@@ -27,8 +27,8 @@ from functools import cached_property
 
 import numpy as np
 
-from ..encode import to_tangent_space
-from ..interp import cross, dot, normalised
+from meshbake.mesh.encode import to_tangent_space
+from meshbake.mesh.interp import cross, dot, normalised
 
 
 class Samples:

@@ -24,7 +24,7 @@ Contract
   and ``--flag`` with "-" for "_") that only some maps use. ``default`` None
   means "worked out at bake time". ``validate(value)``: an int option must be a
   whole number in [lo, hi], a float option a finite number > 0 (and <= hi,
-  else :data:`meshbake.validate.LIMIT`); ``UsageError`` naming the flag.
+  else :data:`meshbake.core.validate.LIMIT`); ``UsageError`` naming the flag.
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ class Option:
 
     def validate(self, value):
         """The value as ``kind`` (None stays None); UsageError when it is invalid."""
-        from .. import validate
+        from meshbake.core import validate
 
         label = self.name.replace("_", "-")
         if value is None:

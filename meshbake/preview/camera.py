@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import UsageError
+from meshbake.core.errors import UsageError
 
 UP_SWITCH_DEG = 10.0
 

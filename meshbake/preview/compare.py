@@ -1,7 +1,7 @@
 """``compare``: every technique in one labelled grid, same camera and light.
 
 Contract
-- ``compare_grid(renderer, gpu, camera, light, size) -> (rgb, coverage)``: a
+- ``compare_grid(renderer, gpu, camera, light, size, techniques, background_rgb) -> (rgb, coverage)``: a
   3 x 2 grid of cells of (W // 3, H // 2) pixels in the order of
   ``renderer.TECHNIQUES`` (row by row), the image exactly ``size``; leftover
   pixels are background. Each cell is labelled with its technique in its top
@@ -17,15 +17,14 @@ import numpy as np
 COLUMNS, ROWS = 3, 2
 
 
-def compare_grid(renderer, gpu, camera, light, size):
-    from .renderer import BACKGROUND_RGB, TECHNIQUES
-
+def compare_grid(renderer, gpu, camera, light, size, techniques, background_rgb):
+    """The ``techniques`` in a labelled grid (those a scene cannot show are named, on ``background_rgb``)."""
     w, h = size
     cw, ch = max(1, w // COLUMNS), max(1, h // ROWS)
     out = np.empty((h, w, 3), np.uint8)
-    out[:] = BACKGROUND_RGB
+    out[:] = background_rgb
     cov = np.zeros((h, w), bool)
-    for i, technique in enumerate(TECHNIQUES):
+    for i, technique in enumerate(techniques):
         r, c = divmod(i, COLUMNS)
         y, x = r * ch, c * cw
         why = gpu.scene.available(technique)

@@ -27,7 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import MeshbakeError, UsageError
+from meshbake.core.errors import MeshbakeError, UsageError
+
 from .camera import default_camera, default_light, unit
 from .scene import prepare
 
@@ -258,7 +259,7 @@ def resolve_mode(scene, mode):
 
 
 def parse_size(size) -> tuple:
-    from ..settings import parse_size as parse
+    from meshbake.core.validate import parse_size as parse
 
     return parse(size)
 
@@ -298,7 +299,7 @@ def render(mesh, mode=None, normal_map=None, height_map=None, albedo=None, eye=N
         if mode == "compare":
             from .compare import compare_grid
 
-            rgb, cov = compare_grid(r, gpu, camera, light, size)
+            rgb, cov = compare_grid(r, gpu, camera, light, size, TECHNIQUES, BACKGROUND_RGB)
         else:
             rgb, cov = r.frame(gpu, mode, camera, light, size)
     finally:

@@ -7,11 +7,11 @@ Contract
 - Tangents: ``tangents`` (V, 4) when given; a method name ("mikktspace" or
   "lengyel") recomputes them that way, ignoring any TANGENT in the file (as
   Blender, Unity and Unreal do); else (None) the GLB's TANGENT (read with
-  ``meshbake.gltf.read_glb``, which trimesh's loader drops) when the file has
+  ``meshbake.io.gltf.read_glb``, which trimesh's loader drops) when the file has
   one for the same vertices; else MikkTSpace. Recomputed frames come from
   ``split_tangent_space``, i.e. exactly the frames the bake uses.
 - Maps are ``(H, W[, C])`` arrays in [0, 1] with row 0 = top of the image
-  (v = 1), or paths read with ``meshbake.pngio``. A GLB's embedded normal
+  (v = 1), or paths read with ``meshbake.io.png``. A GLB's embedded normal
   texture stands in when no normal map is given, its occlusionTexture (red
   channel) when no ``ao_map`` is given; the AO map multiplies the ambient term.
 - Heights in object units: ``h = (value - mid) * scale``. From the map's
@@ -25,7 +25,7 @@ Contract
 - ``frames=False`` skips the tangents when only phong will be drawn (they cost
   more than the frame itself on a large mesh).
 - UDIM: a map path naming tiles (``x_normal.<UDIM>.png``, ``x_normal.1001.png``,
-  or ``x_normal.png`` with only its tiles beside it, :mod:`meshbake.udim`) is
+  or ``x_normal.png`` with only its tiles beside it, :mod:`meshbake.mesh.udim`) is
   drawn as one mosaic of its tiles, the UVs scaled into it; height tiles are
   brought to one range. Every map of a scene then needs that tile layout.
 - ``require(mode)`` raises ``InputError`` with one line when the mode needs UVs
@@ -40,9 +40,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import InputError, UsageError
-from ..heightmap import height_range_from_text
-from ..tangent_space import METHODS
+from meshbake.core.errors import InputError, UsageError
+from meshbake.height.heightmap import height_range_from_text
+from meshbake.mesh.tangent_space import METHODS
 
 WELSH_SCALE = 0.04  # Welsh's s (texture units); b = -s / 2, i.e. mid = 0.5
 NEEDS_UV = {"normal", "bump", "parallax", "pom", "displacement"}
@@ -127,8 +127,8 @@ class Scene:
 
 def prepare(mesh, normal_map=None, height_map=None, albedo=None, tangents=None, height_range=None,
             height_scale=None, frames=True, ao_map=None) -> Scene:
-    from ..load import load_mesh
-    from ..uv_unwrap import has_uvs
+    from meshbake.io.load import load_mesh
+    from meshbake.mesh.uv_unwrap import has_uvs
 
     source = mesh
     mesh = load_mesh(mesh, "mesh")
@@ -148,7 +148,7 @@ def prepare(mesh, normal_map=None, height_map=None, albedo=None, tangents=None, 
         if frames.shape != (len(mesh.vertices), 4):
             raise UsageError(f"tangents must be ({len(mesh.vertices)}, 4), got {frames.shape}")
     if uv is not None and frames is None and want_frames:  # phong alone needs no frames: skip the cost
-        from ..tangent_space import split_tangent_space
+        from meshbake.mesh.tangent_space import split_tangent_space
 
         mesh, _, frames = split_tangent_space(mesh, method)
         uv = np.asarray(mesh.visual.uv, dtype=np.float64)
@@ -199,8 +199,8 @@ def _is_path(x) -> bool:
 
 def load_map(source, role: str, channels: int, udim: bool = True) -> Map:
     """A map as floats in [0, 1], row 0 = top, with 1 or 3 channels; UDIM tiles as one mosaic."""
-    from ..pngio import read_png, to_luminance
-    from ..udim import resolve
+    from meshbake.io.png import read_png, to_luminance
+    from meshbake.mesh.udim import resolve
 
     tiles = resolve(source) if udim and _is_path(source) else {}
     if tiles:
@@ -227,7 +227,7 @@ def load_map(source, role: str, channels: int, udim: bool = True) -> Map:
 
 def _load_tiles(tiles: dict, role: str, channels: int) -> Map:
     """The tiles' mosaic; heights with a range each are brought to the range of them all."""
-    from ..udim import mosaic
+    from meshbake.mesh.udim import mosaic
 
     maps = {t: load_map(p, role, channels, udim=False) for t, p in tiles.items()}
     ranges = {t: height_range_from_text(m.text, m.name) for t, m in maps.items()} if channels == 1 else {}
@@ -263,7 +263,7 @@ def _set_height(scene: Scene, source, height_range, height_scale) -> None:
 
 
 def uv_to_object_scale(positions, uv, faces) -> tuple:
-    from ..tangent_space import face_derivatives
+    from meshbake.mesh.tangent_space import face_derivatives
 
     dpdu, dpdv, det = face_derivatives(positions, uv, faces)
     w = np.abs(det)
@@ -276,7 +276,7 @@ def uv_to_object_scale(positions, uv, faces) -> tuple:
 
 def _glb_extras(path, mesh):
     """(TANGENT or None, embedded normal and occlusion texture bytes or None) of a GLB, when they fit ``mesh``."""
-    from ..gltf import read_glb
+    from meshbake.io.gltf import read_glb
 
     try:
         g = read_glb(path)
@@ -299,7 +299,7 @@ def _glb_extras(path, mesh):
 
 def _decode_embedded(data: bytes, name: str, role: str = "normal texture") -> Map:
     """An embedded texture: RGB for the normal texture, the red channel for the occlusion texture (as glTF)."""
-    from ..png_read import read_png_bytes
+    from meshbake.io.png_read import read_png_bytes
 
     try:
         img, info = read_png_bytes(data)  # the same size checks before decoding as a PNG file
@@ -313,8 +313,8 @@ def _decode_embedded(data: bytes, name: str, role: str = "normal texture") -> Ma
 
 
 def _tessellate(scene: Scene):
-    from ..load import average_by_position, position_groups
-    from ..subdivide import midpoint_level
+    from meshbake.mesh.normals import average_by_position, position_groups
+    from meshbake.remesh.subdivide import midpoint_level
 
     v, f = scene.positions, scene.faces
     # Displacement directions: normals pooled by position, as the bake's ray normals.

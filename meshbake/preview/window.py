@@ -21,7 +21,7 @@ import sys
 
 import numpy as np
 
-from ..errors import MeshbakeError
+from meshbake.core.errors import MeshbakeError
 
 NO_DISPLAY = "no display available for --window; use --out FILE.png to render headless"
 

@@ -1,0 +1,174 @@
+"""The band stage of a bake: rasterised samples -> rays -> per-map values, summed per texel.
+
+Contract
+- ``BandBaker.run((row0, row1))`` is called concurrently on disjoint bands of
+  texel rows: it rasterises the band (``raster.UVRasteriser``), casts each
+  bake group's samples into that group's scene (a second, longer try for the
+  misses), builds one :class:`meshbake.maps.samples.Samples` record of the hit
+  samples and hands it to every requested map, then adds the values to the
+  ``Accumulator``. ``counts`` holds rays, hits, samples and per-group figures.
+- ``Accumulator``: per-texel sums (or majority labels) of every sampling map,
+  plus ``covered`` (samples) and ``hits`` per texel.
+- ``Timer``: seconds per stage, summed over threads.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import threading
+import time
+
+import numpy as np
+
+from meshbake.maps import MAPS
+from meshbake.maps.samples import Samples
+from meshbake.maps.vote import majority
+
+from .groups import ungrouped
+from .rays import heights
+
+
+class Accumulator:
+    """Per-texel sums over the samples of each texel (bands write disjoint rows).
+
+    ``sums[name]`` is (texels, channels) for every requested map that samples.
+    """
+
+    def __init__(self, width, height, maps):
+        n = width * height
+        self.width = width
+        self.covered = np.zeros(n, dtype=np.int32)
+        self.hits = np.zeros(n, dtype=np.int32)
+        self.sums = {name: np.zeros((n, MAPS[name].channels), dtype=MAPS[name].accumulate)
+                     for name in maps if MAPS[name].sample is not None}
+        for name in maps:
+            if MAPS[name].combine == "majority":
+                self.sums[name][:] = -1
+
+    def add(self, row0, row1, texel, hit, values):
+        """``values``: {map: (channels, hits) per hit sample} of texels in rows [row0, row1)."""
+        base = row0 * self.width
+        count = (row1 - row0) * self.width
+        local = texel - base
+        sl = slice(base, base + count)
+        self.covered[sl] += np.bincount(local, minlength=count).astype(np.int32)
+        lh = local[hit]
+        self.hits[sl] += np.bincount(lh, minlength=count).astype(np.int32)
+        for name, val in values.items():
+            acc = self.sums[name]
+            if MAPS[name].combine == "majority":  # all of a texel's samples are in its band
+                texels, labels = majority(lh, val[0])
+                acc[base + texels, 0] = labels
+                continue
+            for k in range(acc.shape[1]):
+                acc[sl, k] += np.bincount(lh, weights=val[k], minlength=count)
+
+
+class Timer:
+    def __init__(self):
+        self.t = {}
+
+    def add(self, name, seconds):
+        self.t[name] = self.t.get(name, 0.0) + seconds
+
+    @contextlib.contextmanager
+    def stage(self, name):
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.add(name, time.perf_counter() - start)
+
+
+class BandBaker:
+    """Everything one band needs; ``run`` is called concurrently on disjoint bands."""
+
+    def __init__(self, scene, low, frames, rays, rasteriser, settings, acc, timer, progress, groups=None,
+                 prepared=None):
+        self.progress = progress if callable(progress) else None
+        faces = np.asarray(low.faces)
+        self.scene, self.rays, self.rasteriser = scene, rays, rasteriser
+        self.groups, self.scenes = groups or ungrouped(len(faces)), getattr(groups, "scenes", None) or [scene]
+        # AO and thickness rays meet the whole high unless --ao-occluders group.
+        self.occluders = self.scenes if settings.ao_occluders == "group" else [scene] * len(self.scenes)
+        self.settings, self.acc, self.timer = settings, acc, timer
+        self.prepared = prepared or {}
+        # After the split every vertex of a (non-degenerate) face has the face's handedness.
+        self.face_w = np.where(frames[faces, 3].sum(axis=1) < 0, -1.0, 1.0).astype(np.float32)
+        self.specs = [MAPS[m] for m in settings.maps if MAPS[m].sample is not None]
+        self.needs = set().union(*(spec.needs for spec in self.specs))
+        self.counts = {"rays": 0, "second_try": 0, "hits": 0, "samples": 0, "overlap": 0, "map_rays": {},
+                       "groups": {}}
+        self._lock = threading.Lock()  # bands finish on several threads; += is not atomic
+
+    def run(self, band):
+        row0, row1 = band
+        t0 = time.perf_counter()
+        rec = self.rasteriser.band(row0, row1)
+        t1 = time.perf_counter()
+        texels, hits, values, cast_s = [], [], [], 0.0
+        for g, idx in self.groups.split(rec.face):  # one part of the band per bake group
+            if g < 0:
+                continue  # a low part left as background: not covered
+            pick = (lambda x: x) if idx is None else (lambda x, i=idx: x[..., i])
+            texel, hit, vals, dt = self._run_group(g, rec, pick)
+            hits.append(hit + sum(len(t) for t in texels))
+            texels.append(texel)
+            values.append(vals)
+            cast_s += dt
+        texel = texels[0] if len(texels) == 1 else np.concatenate(texels or [rec.texel[:0]])
+        hit = hits[0] if len(hits) == 1 else np.concatenate(hits or [np.zeros(0, np.int64)])
+        merged = values[0] if len(values) == 1 else {
+            k: np.concatenate([v[k] for v in values if k in v], axis=-1) for k in set().union(*values)}
+        self.acc.add(row0, row1, texel, hit, merged)
+        t3 = time.perf_counter()
+        with self._lock:
+            self.timer.add("rasterise", t1 - t0)
+            self.timer.add("cast", cast_s)
+            self.timer.add("encode", t3 - t1 - cast_s)
+            self.counts["samples"] += len(rec)
+            self.counts["overlap"] += rec.stats.get("overlapping_samples", 0)
+            if self.progress is not None:
+                self.progress(len(rec))
+
+    def _run_group(self, g, rec, pick):
+        """(texels, indices of hit samples, {map: values}, seconds casting) of one group's samples."""
+        t1 = time.perf_counter()
+        scene, keep = self.scenes[g], self.settings.keep_backfaces
+        low_face = pick(rec.face)
+        a = self.rays.rays(low_face, pick(rec.bary.T).T)
+        p, n, origins, directions = a["p"], a["n"], a["origin"], a["direction"]
+        hits = scene.intersect(origins.T, directions.T, a["tmax"], keep_backfaces=keep, threads=1)
+        face, bary = hits.face, hits.bary
+        want_height = "height" in self.needs
+        h = heights(p, n, origins, directions, hits.t) if want_height else None
+        miss = np.flatnonzero(face < 0)
+        if len(miss):
+            f2, b2, h2 = self.rays.second_try(scene, p[:, miss], n[:, miss], keep, threads=1)
+            face, bary = face.copy(), np.array(bary)
+            face[miss], bary[miss] = f2, b2
+            if want_height:
+                h[miss] = h2
+        t2 = time.perf_counter()
+        hit = np.flatnonzero(face >= 0)
+        every = len(hit) == len(face)  # the common case: skip the gathers
+        take = (lambda x: x) if every else (lambda x: x[..., hit])
+        frame = (take(a["N"]), take(a["T"]), take(self.face_w[low_face])) if "frame" in self.needs else None
+        texel = pick(rec.texel)
+        s = Samples(self.scene, self.settings, take(texel), take(pick(rec.stratum)), take(face),
+                    bary if every else bary[hit],  # (N, 3): samples on axis 0
+                    None if h is None else take(h), frame, occluders=self.occluders[g],
+                    prepared=self.prepared)
+        values = {spec.name: spec.sample(s) for spec in self.specs} if len(hit) else {}
+        with self._lock:
+            c = self.counts
+            c["rays"] += len(texel) + 2 * len(miss)
+            c["second_try"] += len(miss)
+            c["hits"] += len(hit)
+            group = c["groups"].setdefault(g, {"rays": 0, "samples": 0, "hits": 0})
+            group["rays"] += len(texel) + 2 * len(miss)
+            group["samples"] += len(texel)
+            group["hits"] += len(hit)
+            for name, cast in s.counts.items():
+                c["map_rays"][name] = c["map_rays"].get(name, 0) + cast
+        return texel, hit, values, t2 - t1

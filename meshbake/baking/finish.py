@@ -1,0 +1,128 @@
+"""From per-texel sums to finished maps and the bake report.
+
+Contract
+- A texel's value combines its samples whose rays hit, as its map declares
+  (``MapSpec.combine``: the mean, the normalised mean of vectors, or the
+  majority label chosen per band in the pipeline); a chart
+  texel (covered by a UV triangle) whose rays all missed is a miss, filled
+  from the nearest hit texel; texels outside the charts are padded from the
+  nearest hit texel up to ``padding`` texels away; the rest is the map's
+  background ((0, 0, 1) for the tangent-space map, (0, 0, 0) (mid grey) for
+  object space, height 0, ...).
+- The report's keys: settings, timings_s (per stage and total), rays,
+  hit_fraction (hit samples / covered samples), coverage (chart texels /
+  all texels), misses (chart texels with no hit), ray_distance (and its
+  source), map_rays (rays the maps cast themselves, per map), maps (per map
+  its file once saved, and its own entry: min/max for height, ...),
+  mesh counts and warnings.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from meshbake.core.errors import MeshbakeError
+from meshbake.maps import MAPS
+
+from .pad import apply_padding, padding_plan
+
+_BAND = 1 << 20  # texels combined per step: contiguous rows, small temporaries at 8192^2
+
+
+def _combined(spec, sums, hits):
+    """(texels, channels) values of one map: its samples combined on hit texels, background elsewhere.
+
+    Band by band over contiguous texels, row-major, no masks: a texel without hits has zero sums,
+    so its combined value is 0 and the background is added where the divisor says "none".
+    """
+    out = np.empty(sums.shape, dtype=sums.dtype)
+    background = np.broadcast_to(np.asarray(spec.background, dtype=sums.dtype), sums.shape[1:])
+    for s in range(0, len(sums), _BAND):
+        sl = slice(s, s + _BAND)
+        x = sums[sl]
+        if spec.combine == "normalised":
+            length = np.sqrt(np.einsum("ij,ij->i", x, x))
+            empty = ~(length > 1e-30)  # no hit (or vectors that cancel): the background
+            np.divide(x, np.where(empty, 1.0, length)[:, None], out=out[sl])
+        elif spec.combine == "majority":  # the winning label, chosen per band (background where none)
+            out[sl], empty = x, False
+        else:  # mean
+            empty = hits[sl] == 0
+            np.divide(x, np.maximum(hits[sl], 1)[:, None], out=out[sl])
+        for c in np.flatnonzero(background):
+            out[sl, c] += background[c] * empty
+    return out
+
+
+def _maps(acc, width, height, plan, names):
+    out = {}
+    for name in names:
+        spec = MAPS[name]
+        if spec.combine == "mask":  # the misses map: chart texels with no hit, not padded
+            out[name] = ((acc.covered > 0) & (acc.hits == 0)).reshape(height, width).astype(np.float32)
+            continue
+        values = _combined(spec, acc.sums[name], acc.hits)
+        shape = (height, width) if spec.channels == 1 else (height, width, spec.channels)
+        out[name] = apply_padding(values.reshape(shape), plan, in_place=True)
+    return out
+
+
+def _warnings(warn, counts, rasteriser, miss_texels, chart_texels):
+    if rasteriser.degenerate_faces:
+        warn.append(f"{rasteriser.degenerate_faces} low faces have zero UV area and were not baked")
+    if counts["overlap"]:
+        warn.append(f"overlapping UVs: {counts['overlap']} samples are covered by more than one face "
+                    "(the later face wins)")
+    if miss_texels:
+        pct = 100.0 * miss_texels / max(chart_texels, 1)
+        warn.append(f"{miss_texels} chart texels ({pct:.2f}%) had no ray hit and were filled from "
+                    "their neighbours; check the ray distance or use a cage (write the 'misses' map to see them)")
+    return warn
+
+
+def finish(acc, baker, rasteriser, settings, low, frames, timer, warn, start, *, distance,
+           distance_source, high_mesh, prepared=None):
+    from .result import BakeResult
+
+    width, height = settings.size
+    counts = baker.counts
+    if counts["samples"] == 0:
+        raise MeshbakeError("the low mesh's UVs cover no texel of the map (are the UVs inside [0, 1]?)")
+    if counts["hits"] == 0:
+        raise MeshbakeError(f"no ray hit the high mesh (0% of {counts['rays']} rays): the meshes do not "
+                            "overlap; check their scale, units and placement, or give --ray-distance/--cage")
+    t0 = time.perf_counter()
+    covered = (acc.covered > 0).reshape(height, width)
+    hit = (acc.hits > 0).reshape(height, width)
+    plan = padding_plan(hit, settings.padding, fill_inside=covered)
+    maps = _maps(acc, width, height, plan, settings.maps)
+    timer.add("pad", time.perf_counter() - t0)
+    miss_texels = int((covered & ~hit).sum())
+    timings = {k: round(v, 4) for k, v in timer.t.items()}
+    timings["total"] = round(time.perf_counter() - start, 4)
+    report = {
+        "settings": settings.as_dict(),
+        "timings_s": timings,
+        "rays": int(counts["rays"]),
+        "second_try_rays": int(2 * counts["second_try"]),
+        "samples": int(counts["samples"]),
+        "hit_fraction": counts["hits"] / counts["samples"],
+        "coverage": float(covered.mean()),
+        "misses": miss_texels,
+        "ray_distance": distance,
+        "ray_distance_source": distance_source,
+        "map_rays": {k: int(v) for k, v in counts.get("map_rays", {}).items()},
+        "high": {"vertices": len(high_mesh.vertices), "faces": len(high_mesh.faces)},
+        "low": {"vertices": len(low.vertices), "faces": len(low.faces),
+                "unwrapped": "unwrap_vmapping" in low.metadata},
+        "maps": {},
+        "warnings": _warnings(warn, counts, rasteriser, miss_texels, int(covered.sum())),
+    }
+    for name, values in maps.items():
+        spec = MAPS[name]
+        if spec.report is not None:
+            state = () if spec.prepare is None else ((prepared or {}).get(name),)
+            report["maps"][name] = spec.report(values, plan[2], *state)
+    return BakeResult(maps=maps, low=low, tangents=frames, report=report, valid=plan[2], settings=settings)

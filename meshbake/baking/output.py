@@ -1,0 +1,172 @@
+"""Write a bake's files: maps as linear PNGs, the low as GLB, and the report.
+
+Contract
+- Files in ``out_dir``: one PNG per baked map, ``{stem}`` + the map's suffix
+  (``{stem}_normal.png``, ``{stem}_normal_object.png``, ``{stem}_height.png``,
+  ``{stem}_misses.png``, ...; see :data:`meshbake.maps.MAPS`), ``{stem}.glb``
+  and ``{stem}_report.json``. Each goes to a temporary name first and is
+  renamed into place, so an interrupted run leaves no half-written file.
+- PNGs are linear data: no gamma, sRGB or ICC chunk. Each map's module says
+  how it is written (channels, bit depth, value range and text chunks):
+  normal maps are RGB at the chosen bit depth; the height map is 16-bit
+  grayscale normalised to [0, 1] with ``meshbake:height_min`` /
+  ``meshbake:height_max`` text chunks in object units; the misses map is
+  8-bit grayscale (white = no hit).
+- The GLB's material textures are the maps with a glTF slot: its
+  normalTexture is the tangent-space map in glTF's own (OpenGL, green = +B)
+  convention, whatever convention the PNG was asked in.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from meshbake.core.atomic import ensure_folder, write_bytes, write_text
+from meshbake.core.paths import check_outputs, output_stem
+from meshbake.io.gltf import write_glb
+from meshbake.io.png import quantise
+from meshbake.io.png import encode_png
+from meshbake.maps import MAPS
+from meshbake.maps.spec import range_image
+
+FILE_SUFFIX = {name: spec.suffix for name, spec in MAPS.items()}
+
+
+def stem_of(path, suffix: str = "_low") -> str:
+    """LOW's file name without extension and without a trailing ``_low`` (or ``suffix``: "_high" for HIGH)."""
+    stem = Path(str(path)).stem
+    n = len(suffix)
+    return stem[:-n] if stem.lower().endswith(suffix) and len(stem) > n else stem
+
+
+def output_files(out_dir, stem: str, maps, file_format: str = "png") -> dict:
+    """{name: path} of every file ``save_result`` writes for these maps (checked before any work)."""
+    out = Path(out_dir)
+    stem = output_stem(stem)
+    files = {name: out / f"{stem}{map_suffix(name, file_format)}" for name in maps}
+    files["glb"] = out / f"{stem}.glb"
+    files["report"] = out / f"{stem}_report.json"
+    return files
+
+
+def map_suffix(name: str, file_format: str = "png") -> str:
+    """The map's file suffix: ``.exr`` for maps with float values under ``--format exr``, else its PNG's."""
+    if file_format == "exr" and MAPS[name].exr is not None:
+        return MAPS[name].suffix[:-len(".png")] + ".exr"
+    return MAPS[name].suffix
+
+
+_BAND_TEXELS = 1 << 20  # texels turned into PNG samples per step
+
+
+def map_image(result, name: str, convention: str | None = None) -> tuple:
+    """(PNG samples as uint8 / uint16, bit depth, text chunks) of one map as it is written.
+
+    The map's image function runs on a band of rows at a time and each band is quantised at
+    once: no full-size float temporaries (at 8192^2 three of them were 2.4 GB per vector map).
+    """
+    m, image = result.maps[name], MAPS[name].image
+    rows = max(1, _BAND_TEXELS // max(1, m.shape[1]))
+    out = bits = text = None
+    for y in range(0, m.shape[0], rows):
+        img, bits, text = image(result, m[y:y + rows], convention)
+        samples = quantise(img, bits)
+        if out is None:
+            out = np.empty(m.shape[:2] + samples.shape[2:], dtype=samples.dtype)
+        out[y:y + rows] = samples
+    return out, bits, text
+
+
+def height_image(height: np.ndarray, lo: float, hi: float) -> tuple:
+    """Heights -> ([0, 1] image over [lo, hi], the meshbake:height_min/max text chunks)."""
+    return range_image(height, lo, hi, "height")
+
+
+def _encoded_maps(result) -> dict:
+    """({name: PNG bytes}, {glTF slot: PNG bytes}); a slot shares the map's bytes when they are the same."""
+    out, slots = {}, {}
+    exr = getattr(result.settings, "format", "png") == "exr"
+    for name in result.maps:
+        spec = MAPS[name]
+        if exr and spec.exr is not None:  # raw float values; the GLB still gets a PNG
+            from meshbake.io.exr import encode_exr
+
+            out[name] = encode_exr(spec.exr(result, result.maps[name], None))
+            if spec.gltf_slot is None:
+                continue
+        img, bits, text = map_image(result, name)
+        png = encode_png(img, bit_depth=bits, text=text, srgb=spec.srgb)
+        out.setdefault(name, png)
+        slot = spec.gltf_slot
+        if slot is not None:
+            # glTF's normal maps are OpenGL's (green = +B); other maps ignore the convention.
+            if result.settings.normal_convention == "opengl":
+                slots[slot] = png
+            else:
+                gl_img, gl_bits, _ = map_image(result, name, "opengl")
+                same = gl_bits == bits and np.array_equal(gl_img, img)
+                slots[slot] = png if same else encode_png(gl_img, bit_depth=gl_bits)
+    return out, slots
+
+
+def save_result(result, out_dir, stem: str = "bake") -> dict:
+    planned = output_files(out_dir, stem, result.maps, getattr(result.settings, "format", "png"))
+    tiles = sorted(result.tiles)
+    if tiles:  # UDIM: {stem}_normal.1001.png, ... (meshbake.udim)
+        from meshbake.mesh.udim import tile_path
+
+        for name in result.maps:
+            base = planned.pop(name)
+            planned.update({f"{name}.{t}": tile_path(base, t) for t in tiles})
+    check_outputs(planned.values(), result.inputs)
+    ensure_folder(out_dir)
+    t0 = time.perf_counter()
+    files, textures = {}, None
+    for tile in tiles or [None]:
+        r = result if tile is None else result.tiles[tile]
+        encoded, slots = _encoded_maps(r)
+        textures = slots if textures is None else textures  # the GLB shows the first tile
+        for name in r.maps:
+            key = name if tile is None else f"{name}.{tile}"
+            files[key] = path = write_bytes(planned[key], encoded[name])
+            entry = result.report["maps"] if tile is None else result.report["udim"]["per_tile"][str(tile)]["maps"]
+            entry.setdefault(name, {})["file"] = path.name
+    if tiles:
+        for name in result.maps:
+            result.report["maps"].setdefault(name, {})["file"] = files[f"{name}.{tiles[0]}"].name
+    low = result.low
+    glb = write_glb(planned["glb"], low.vertices, low.vertex_normals, low.visual.uv,
+                    result.tangents, low.faces, textures=textures, name=stem, parts=_glb_parts(low))
+    files["glb"] = glb
+    result.report["glb"] = glb.name
+    result.report["timings_s"]["write"] = round(time.perf_counter() - t0, 4)
+    report_path = planned["report"]
+    write_text(report_path, json.dumps(result.report, indent=2, default=jsonable) + "\n")
+    files["report"] = report_path
+    return files
+
+
+def jsonable(obj):
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (np.floating,)):
+        return float(obj)
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(type(obj).__name__)
+
+
+def _glb_parts(low):
+    """[(part name, its faces)] of a low with several named parts, else None (one node)."""
+    from .groups import face_parts
+
+    labels, names = face_parts(low)
+    if len(names) < 2:
+        return None
+    return [(n or "unnamed", np.flatnonzero(labels == i)) for i, n in enumerate(names) if (labels == i).any()]

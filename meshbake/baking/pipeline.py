@@ -1,0 +1,324 @@
+"""The bake pipeline: load -> unwrap -> tangents -> rasterise -> cast -> encode -> pad.
+
+Contract
+- ``bake(high, low, ...) -> BakeResult``; ``high``, ``low`` and ``cage`` are
+  paths or trimesh meshes. Nothing is written until ``BakeResult.save``.
+- Maps (``maps=``): the names in :data:`meshbake.maps.MAPS` ("normal"
+  (tangent space), "object_normal", "height", "misses" (a debug mask of
+  chart texels whose rays all missed), ...); each map's module says what it
+  holds. ``BakeResult.maps`` holds them as float arrays, row 0 = top of the
+  image: normal and object_normal (H, W, 3) unit vectors (normal in the
+  OpenGL convention, +y = +B), height (H, W) in object units, misses (H, W)
+  0/1. Options only some maps use (``**map_options``, e.g. ``ao_rays``) are
+  declared by those maps; one given without its map is a warning.
+- Tangents (``tangents=``): "mikktspace" (default; what Blender, Unity and
+  Unreal recompute, so the map decodes right there) or "lengyel"; the low is
+  split where a vertex needs two frames (``tangent_space.split_tangent_space``).
+  The tangent-space map is encoded in the frame viewers rebuild per pixel:
+  N and T interpolated (not normalised), B = w * cross(N, T).
+- Each band builds a :class:`meshbake.maps.samples.Samples` record of its hit
+  samples and every requested map turns it into per-sample values, summed
+  per texel here and finished in :mod:`meshbake.baking.finish`.
+- The map is processed in bands of texel rows over a thread pool (one band
+  per thread, each band's rays cast on that thread), so memory stays flat
+  for large maps and numpy and Embree both keep every core busy.
+- ``high`` may also be a prepared :class:`meshbake.baking.raycast.HighScene`
+  (``meshbake.prepare_high``): its scene is reused, not rebuilt.
+- ``bake(high, None, decimate=N)``: the low is ``high`` decimated to N
+  triangles (``meshbake.remesh.decimate``) and unwrapped with xatlas;
+  ``BakeResult.save`` then also writes it, with its UVs, as
+  ``{stem}_low.obj`` (stem: HIGH's name without a trailing ``_high``).
+- Stages in their own modules: options in :mod:`meshbake.baking.settings`, the
+  memory budget in :mod:`meshbake.baking.budget`, the per-band work in
+  :mod:`meshbake.baking.bands`; this module orchestrates them.
+- Errors: ``UsageError`` for invalid options, ``InputError`` for bad files,
+  ``MeshbakeError`` when the bake cannot succeed (for example no ray hits).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+import warnings
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from meshbake.core import memory, validate
+from meshbake.core.errors import InputError, MeshbakeError, UsageError
+from meshbake.core.threads import default_threads
+from meshbake.io.load import load_mesh
+from meshbake.maps import MAPS
+from meshbake.mesh.normals import ray_normals as low_ray_normals
+from meshbake.mesh.tangent_space import split_tangent_space
+from meshbake.mesh.uv_unwrap import has_uvs, needs_unwrap, unwrap
+
+from .bands import Accumulator, BandBaker, Timer
+from .budget import check_memory, estimate_bytes
+from .raster import UVRasteriser
+from .raycast import HighScene
+from .rays import RaySetup, auto_ray_distance
+from .result import BakeResult
+from .settings import make_settings
+
+_BAND_SAMPLES = 1 << 17
+
+
+def _prepare_low(low, settings, timer):
+    if needs_unwrap(low, settings.unwrap):
+        with timer.stage("unwrap"):
+            try:
+                low = unwrap(low, size=settings.size, padding=settings.padding, timeout=settings.unwrap_timeout)
+            except MeshbakeError as exc:  # name the file: xatlas's own message cannot
+                raise type(exc)(f"{low.metadata.get('name', 'low mesh')}: {exc}") from None
+    elif not has_uvs(low):
+        name = low.metadata.get("name", "low mesh")
+        raise InputError(f"{name}: has no UVs and unwrap is 'never' (add UVs, or use --unwrap auto)")
+    else:
+        _check_partial_uvs(low)
+    timer.t.setdefault("unwrap", 0.0)
+    with timer.stage("tangents"):
+        return split_tangent_space(low, settings.tangents)
+
+
+def _check_partial_uvs(low) -> None:
+    """A low baked in its own UVs needs them on every face: name the parts (or faces) without."""
+    missing = low.metadata.get("uv_missing")
+    if missing is None or not np.any(missing):
+        return
+    from .groups import face_parts
+
+    labels, names = face_parts(low)
+    named = [names[i] or "(unnamed)" for i in np.unique(labels[missing]) if i >= 0]
+    faces = np.flatnonzero(missing)
+    where = (f"part{'s' * (len(named) > 1)} {', '.join(repr(n) for n in named[:5])}" if named
+             else f"faces {faces[0]}-{faces[-1]}")
+    raise InputError(f"{low.metadata.get('name', 'low mesh')}: {len(faces):,} faces have no UVs ({where}); "
+                     "add UVs there, or use --unwrap always")
+
+
+def _load_high(high, bar):
+    if isinstance(high, (list, tuple)):  # several files: their parts are the high's parts
+        from .groups import load_many
+
+        return load_many(high, "high", bar)
+    return load_mesh(high, "high", bar)
+
+
+def _load_inputs(high, low, cage, timer, warn, progress=None):
+    with timer.stage("load"), warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        bar = None if progress is None else progress is True  # a loading bar only with the cast's bar
+        high_mesh = high.mesh if isinstance(high, HighScene) else _load_high(high, bar)
+        low_mesh = load_mesh(low, "low") if low is not None else None  # None: decimated from high
+        cage_mesh = load_mesh(cage, "cage") if cage is not None else None
+    warn.extend(str(w.message) for w in caught)
+    if cage_mesh is not None and (cage_mesh.faces.shape != low_mesh.faces.shape
+                                  or not np.array_equal(cage_mesh.faces, low_mesh.faces)):
+        raise UsageError("cage must have the same topology as the low mesh (same vertices and faces)")
+    return high_mesh, low_mesh, cage_mesh
+
+
+def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_distance=None, cage=None,
+         padding=16, normal_convention="opengl", bit_depth=8, unwrap="auto", threads=None,
+         ray_normals="averaged", keep_backfaces=False, progress=None, unwrap_timeout=300.0,
+         tangents="mikktspace", decimate=None, match="auto", ao_occluders="all", udim="auto", format="png",
+         **map_options) -> BakeResult:
+    """Bake maps from ``high`` onto ``low`` (or onto ``high`` decimated); see the module contract."""
+    for h in high if isinstance(high, (list, tuple)) and high else [high]:
+        validate.mesh_source("high", h, extra=(HighScene,))
+    if low is not None:
+        validate.mesh_source("low", low)
+    if cage is not None:
+        validate.mesh_source("cage", cage)
+    _check_low_source(low, decimate, cage, unwrap)
+    settings = make_settings(size=size, samples=samples, maps=maps, ray_distance=ray_distance, padding=padding,
+                             normal_convention=normal_convention, bit_depth=bit_depth, unwrap=unwrap,
+                             threads=threads, ray_normals=ray_normals, keep_backfaces=keep_backfaces,
+                             unwrap_timeout=unwrap_timeout, tangents=tangents, match=match,
+                             ao_occluders=ao_occluders, udim=udim, format=format, **map_options)
+    check_memory(settings, high)
+    start = time.perf_counter()
+    timer, warn = Timer(), settings.unused_options()
+    high_mesh, low_mesh, cage_mesh = _load_inputs(high, low, cage, timer, warn, progress)
+    if low_mesh is None:
+        from meshbake.remesh.decimate import decimate as decimate_mesh
+
+        with timer.stage("decimate"):
+            low_mesh = decimate_mesh(high_mesh, faces=decimate)
+        decimated = low_mesh.metadata["decimate"]
+    low_mesh, vertex_map, frames = _prepare_low(low_mesh, settings, timer)
+    tiles = _plan_tiles(settings, low_mesh, warn)  # before the scene: a refusal costs no casting
+    if cage_mesh is not None:
+        cage_mesh = _remap_cage(cage_mesh, low_mesh, vertex_map)
+    prepared = {m: MAPS[m].prepare(high_mesh, settings, warn) for m in settings.maps if MAPS[m].prepare}
+    threads = settings.threads or default_threads()
+    with timer.stage("scene"):
+        scene = high if isinstance(high, HighScene) else HighScene.from_mesh(high_mesh)
+        groups = _plan_groups(settings, scene, low_mesh, high_mesh, warn)
+        if _needs_whole_scene(settings, groups):
+            scene.commit()  # BVH now; otherwise built only if something casts into it
+    normals = low_ray_normals(low_mesh, settings.ray_normals)
+    with timer.stage("ray_distance"):
+        face_distance = _group_distances(settings, groups, cage_mesh, low_mesh, normals, threads)
+        if face_distance is None:
+            distance, source = _ray_distance(settings, scene, low_mesh, normals, cage_mesh, threads)
+        else:
+            distance, source = float(max(groups.distances)), "auto"
+    extra = None
+    if any("frame" in MAPS[m].needs for m in settings.maps):
+        # When the ray normals are the vertex normals (smooth meshes), interpolate them once.
+        same = np.array_equal(normals, np.asarray(low_mesh.vertex_normals))
+        extra = {"T": frames[:, :3]} if same else {"N": low_mesh.vertex_normals, "T": frames[:, :3]}
+    rays = RaySetup(low_mesh, normals, distance if face_distance is None else face_distance, cage_mesh, extra)
+    result = _bake_tiles(tiles, scene, low_mesh, frames, rays, settings, timer, progress, groups, threads,
+                         dict(warn=warn, start=start, distance=distance, distance_source=source, high_mesh=high_mesh,
+                              prepared=prepared))
+    highs = list(high) if isinstance(high, (list, tuple)) else [getattr(high, "path", high)]
+    result.report["low"]["stem"] = _stem(low) if low is not None else _stem(highs[0], "_high")
+    if low is None:
+        result.report["low"]["decimated"] = decimated
+    result.inputs = tuple(p for p in (*highs, low, cage) if isinstance(p, (str, os.PathLike)))
+    return result
+
+
+def _bake_tiles(tiles, scene, low_mesh, frames, rays, settings, timer, progress, groups, threads, info):
+    """The finished BakeResult: one map set, or one per UDIM tile (its UVs moved into the unit square)."""
+    from meshbake.mesh.udim import combine, offset
+
+    from .finish import finish
+
+    uv = np.asarray(low_mesh.visual.uv, dtype=np.float64)
+    results, group_counts = {}, {}
+    for tile in tiles or [None]:
+        tile_uv = uv if tile is None else uv - np.asarray(offset(tile), dtype=np.float64)
+        rasteriser, baker = _cast_map(tile_uv, scene, low_mesh, frames, rays, settings, timer, progress, groups,
+                                      threads, info["prepared"])
+        results[tile] = finish(baker.acc, baker, rasteriser, settings, low_mesh, frames, timer, list(info["warn"]),
+                               info["start"], distance=info["distance"], distance_source=info["distance_source"],
+                               high_mesh=info["high_mesh"], prepared=info["prepared"])
+        for g, c in baker.counts["groups"].items():
+            total = group_counts.setdefault(g, dict.fromkeys(c, 0))
+            total.update({k: total[k] + v for k, v in c.items()})
+    result = combine(results) if tiles else results[None]
+    if groups.grouped:
+        from .groups import report_groups
+
+        result.report["groups"] = report_groups(groups, group_counts, info["distance"])
+    return result
+
+
+def _cast_map(uv, scene, low_mesh, frames, rays, settings, timer, progress, groups, threads, prepared=None):
+    """Rasterise ``uv`` and cast every band of the map over the thread pool: (rasteriser, baker)."""
+    width, height = settings.size
+    rasteriser = UVRasteriser(uv, low_mesh.faces, width, height, settings.samples)
+    acc = Accumulator(width, height, settings.maps)
+    baker = BandBaker(scene, low_mesh, frames, rays, rasteriser, settings, acc, timer, progress, groups, prepared)
+    bands = rasteriser.band_rows(_band_samples(settings))
+    bar = _progress_bar(progress, rasteriser)
+    if bar is not None:
+        baker.progress = bar.update
+    pool = ThreadPoolExecutor(max_workers=threads)
+    try:
+        list(pool.map(baker.run, bands))
+    finally:  # on Ctrl-C / SIGTERM, bands not yet started are dropped, not run to the end
+        pool.shutdown(wait=True, cancel_futures=True)
+        if bar is not None:
+            bar.close()
+    return rasteriser, baker
+
+
+def _plan_tiles(settings, low_mesh, warn) -> list:
+    """The UDIM tiles the low's UVs touch ([] for one map in [0, 1]); refuses what cannot fit in memory."""
+    from meshbake.mesh import udim
+
+    tiles, notes = udim.plan_tiles(low_mesh.visual.uv, low_mesh.faces, settings.udim,
+                                   low_mesh.metadata.get("name", "low mesh"))
+    warn.extend(notes)
+    if len(tiles) > 1:
+        w, h = settings.size
+        finished = w * h * sum(4 * MAPS[m].channels + 2 for m in settings.maps)  # float maps + encoding
+        udim.check_memory(finished, tiles, settings.size, memory.available_bytes() - estimate_bytes(settings))
+    return tiles
+
+
+def _band_samples(settings) -> int:
+    """Samples per band: fewer when maps cast rays of their own, so bands stay short and balance the threads."""
+    own = sum(MAPS[m].rays(settings) for m in settings.maps if MAPS[m].rays is not None) / settings.samples
+    return max(1024, int(_BAND_SAMPLES / (1 + own / 8)))
+
+
+def _stem(source, suffix="_low"):
+    from .output import stem_of
+
+    return stem_of(source, suffix) if isinstance(source, (str, bytes)) or hasattr(source, "__fspath__") else None
+
+
+def _check_low_source(low, decimate, cage, unwrap):
+    """Exactly one of a low mesh and ``decimate=N``; a decimated low has no cage and is always unwrapped."""
+    if (low is None) == (decimate is None):
+        raise UsageError("give a low mesh or decimate=N (a triangle count for a low made from the high), "
+                         "not both or neither")
+    if decimate is None:
+        return
+    validate.integer("decimate (the low's triangle count)", decimate, lo=4)
+    if cage is not None:
+        raise UsageError("a cage needs a given low mesh (same topology); it cannot go with decimate")
+    if unwrap == "never":
+        raise UsageError("a decimated low has no UVs: unwrap cannot be 'never' with decimate")
+
+
+def _progress_bar(progress, rasteriser):
+    """A tqdm bar on stderr when ``progress`` is True (callables are used as they are)."""
+    if progress is not True:
+        return None
+    from tqdm import tqdm
+
+    total = rasteriser.estimated_samples()
+    return tqdm(total=total, unit="ray", unit_scale=True, desc="casting rays", leave=False,
+                dynamic_ncols=True)
+
+
+def _remap_cage(cage_mesh, low_mesh, vertex_map):
+    import trimesh
+
+    vertices = np.asarray(cage_mesh.vertices)
+    if "unwrap_vmapping" in low_mesh.metadata:
+        vertices = vertices[low_mesh.metadata["unwrap_vmapping"]]
+    return trimesh.Trimesh(vertices=vertices[vertex_map], faces=low_mesh.faces, process=False)
+
+
+def _plan_groups(settings, scene, low_mesh, high_mesh, warn):
+    """The bake groups, each with its scene (meshbake.groups)."""
+    from .groups import group_scenes, plan_groups
+
+    groups, notes = plan_groups(low_mesh, high_mesh, settings.match)
+    warn.extend(notes)
+    groups.scenes = group_scenes(scene, groups)
+    return groups
+
+
+def _needs_whole_scene(settings, groups) -> bool:
+    own_rays = any(MAPS[m].rays is not None for m in settings.maps)
+    whole = any(f is None for f in groups.high_faces)
+    return whole or not groups.grouped or (own_rays and settings.ao_occluders == "all")
+
+
+def _group_distances(settings, groups, cage_mesh, low_mesh, normals, threads):
+    """Per-low-face auto ray distance, each group's own (None when one distance serves all)."""
+    if not groups.grouped or cage_mesh is not None or settings.ray_distance is not None:
+        return None
+    from .groups import group_distances
+
+    per_face, groups.distances = group_distances(groups, groups.scenes, low_mesh, normals, threads)
+    return per_face
+
+
+def _ray_distance(settings, scene, low_mesh, normals, cage_mesh, threads):
+    if cage_mesh is not None:
+        span = np.linalg.norm(np.asarray(cage_mesh.vertices) - np.asarray(low_mesh.vertices), axis=1)
+        return float(max(span.max(), 1e-9)), "cage"
+    if settings.ray_distance is not None:
+        return float(settings.ray_distance), "user"
+    d, _ = auto_ray_distance(scene, low_mesh, normals, threads=threads)
+    return d, "auto"

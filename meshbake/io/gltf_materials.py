@@ -1,0 +1,154 @@
+"""The base colour of glTF primitives, for :mod:`meshbake.io.gltf_read`.
+
+Contract
+- ``Materials(path, gltf, accessors)``: ``get(index)`` -> :class:`meshbake.io.surface.Material`
+  of ``materials[index]`` (one object per index): its name (or "material{i}"),
+  ``pbrMetallicRoughness.baseColorFactor`` (linear RGBA, default 1) and
+  ``baseColorTexture`` (its texture's image and sampler wrap modes: 10497
+  repeat (the default), 33071 clamp, 33648 mirror). A primitive without a
+  material gets "default", white.
+- Images: a ``bufferView`` (GLB-embedded), a ``data:`` URI, or a relative URI
+  to a regular file beside the glTF (the same rule as buffers; ``image_files``
+  lists those for :func:`meshbake.io.gltf_read.resources`). Decoded when a bake
+  first needs them (:class:`meshbake.io.surface.Texture`).
+- ``vertex_colors(acc, attrs, n)`` -> (n, 4) float32 linear RGBA of ``COLOR_0``
+  (VEC3 or VEC4, float or normalised integers), or None.
+- A baseColorTexture naming a texture or image that does not exist (or one
+  only an extension describes), or an image URI that is absolute or remote,
+  is an ``InputError`` naming the material, raised when a bake reads the
+  texture (a normal-map bake of the file does not need it).
+"""
+
+from __future__ import annotations
+
+import base64
+
+import numpy as np
+
+from meshbake.core.errors import InputError
+from meshbake.core.paths import uri_file
+
+from .surface import DEFAULT_NAME, Material, Texture
+
+_WRAP = {10497: "repeat", 33071: "clamp", 33648: "mirror"}
+
+
+class MaterialError(Exception):
+    """Internal: what is wrong; gltf_read adds the file name."""
+
+
+def image_files(path, gltf) -> list:
+    """The image files beside the glTF that a base-colour texture reads."""
+    out = []
+    images = gltf.get("images") or []
+    for i in _texture_images(gltf):
+        uri = images[i].get("uri") if 0 <= i < len(images) and isinstance(images[i], dict) else None
+        if isinstance(uri, str) and not uri.startswith("data:"):
+            try:
+                out.append(_image_path(path, uri, f"image {i}"))
+            except MaterialError:
+                pass  # never read: the bake that needs it fails on it
+    return out
+
+
+def _texture_images(gltf) -> list:
+    textures = gltf.get("textures") or []
+    out = []
+    for m in gltf.get("materials") or []:
+        ref = ((m or {}).get("pbrMetallicRoughness") or {}).get("baseColorTexture")
+        t = ref.get("index") if isinstance(ref, dict) else None
+        if isinstance(t, int) and 0 <= t < len(textures) and isinstance(textures[t].get("source"), int):
+            out.append(textures[t]["source"])
+    return list(dict.fromkeys(out))
+
+
+def _image_path(path, uri: str, what: str):
+    file = uri_file(path.parent, uri)
+    if file is None:
+        raise MaterialError(f"{what} URI {uri[:80]!r} is not a relative file path "
+                            "(only files beside the glTF are read)")
+    return file
+
+
+class Materials:
+    def __init__(self, path, gltf, acc):
+        self.path, self.gltf, self.acc = path, gltf, acc
+        self.cache = {}
+
+    def get(self, index) -> Material:
+        if index is None:
+            return Material(DEFAULT_NAME)
+        if index not in self.cache:
+            self.cache[index] = self._material(index)
+        return self.cache[index]
+
+    def _material(self, index) -> Material:
+        materials = self.gltf.get("materials") or []
+        if not isinstance(index, int) or not 0 <= index < len(materials):
+            raise MaterialError(f"material {index!r} does not exist")
+        m = materials[index]
+        name = m.get("name") or f"material{index}"
+        pbr = m.get("pbrMetallicRoughness") or {}
+        color = np.asarray(pbr.get("baseColorFactor", (1, 1, 1, 1)), dtype=np.float64)
+        if color.shape != (4,) or not np.isfinite(color).all():
+            raise MaterialError(f"material {name!r}: baseColorFactor must be 4 numbers")
+        material = Material(name, np.clip(color, 0.0, 1.0))
+        ref = pbr.get("baseColorTexture")
+        if isinstance(ref, dict):
+            try:
+                material.texture_source, material.wrap = self._texture(ref.get("index"))
+            except MaterialError as exc:
+                material.texture_source = Texture(str(self.path), _raiser(f"{self.path}: {exc}"))
+        return material
+
+    def _texture(self, t):
+        textures, images = self.gltf.get("textures") or [], self.gltf.get("images") or []
+        if not isinstance(t, int) or not 0 <= t < len(textures):
+            raise MaterialError(f"baseColorTexture names a missing texture {t!r}")
+        tex = textures[t]
+        i = tex.get("source")
+        if not isinstance(i, int) or not 0 <= i < len(images):
+            raise MaterialError(f"texture {t} names no image meshbake can read (source {i!r})")
+        wrap = ("repeat", "repeat")
+        samplers = self.gltf.get("samplers") or []
+        s = tex.get("sampler")
+        if isinstance(s, int) and 0 <= s < len(samplers):
+            wrap = (_WRAP.get(samplers[s].get("wrapS", 10497), "repeat"),
+                    _WRAP.get(samplers[s].get("wrapT", 10497), "repeat"))
+        return self._image(i, images[i]), wrap
+
+    def _image(self, i, image) -> Texture:
+        uri = image.get("uri")
+        if isinstance(uri, str) and uri.startswith("data:"):
+            return Texture(f"image {i} (data URI)", lambda: base64.b64decode(uri.split(",", 1)[-1]))
+        if isinstance(uri, str):
+            file = _image_path(self.path, uri, f"image {i}")
+
+            def read():
+                from meshbake.core.paths import regular_file
+
+                return regular_file(file, "image file").read_bytes()
+
+            return Texture(str(file), read)
+        view = image.get("bufferView")
+        if not isinstance(view, int) or not 0 <= view < len(self.acc.views):
+            raise MaterialError(f"image {i} has neither a URI nor a valid bufferView")
+        return Texture(f"{self.path.name} image {i}", lambda: bytes(self.acc._view(view)[0]))
+
+
+def _raiser(message):
+    def read():
+        raise InputError(message)
+
+    return read
+
+
+def vertex_colors(acc, attrs, n):
+    if "COLOR_0" not in attrs:
+        return None
+    c = np.asarray(acc.get(attrs["COLOR_0"]), dtype=np.float64)
+    if c.shape not in ((n, 3), (n, 4)) or not np.isfinite(c).all():
+        return None
+    out = np.ones((n, 4), dtype=np.float32)
+    out[:, :c.shape[1]] = np.clip(c, 0.0, 1.0)
+    return out

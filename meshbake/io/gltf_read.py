@@ -1,0 +1,359 @@
+"""Read the triangle geometry of a glTF 2.0 file (.gltf or .glb), strictly.
+
+Contract
+- ``read_gltf(path) -> list[Part]``: one ``Part`` per triangle primitive of
+  every mesh instance reachable from the default scene (or every root node
+  when there is no scene), in world space: ``vertices`` (N, 3) float64,
+  ``faces`` (M, 3) int64, ``uv`` (N, 2) or None in the OBJ convention (v up:
+  v = 1 - glTF's t), ``normals`` (N, 3) or None, ``name`` (node or mesh),
+  ``surface``: its material and ``COLOR_0`` (:mod:`meshbake.io.gltf_materials`).
+  UVs are kept whether or not the primitive has a material.
+- Accessors are decoded as the specification says: every component type,
+  ``normalized`` integers, ``byteStride``, and **sparse** substitution.
+  Triangle strips and fans are converted; points and lines are skipped.
+- The files read are exactly ``resources(path)``: the GLB or .gltf itself
+  and its buffers (a ``data:`` URI, the GLB's BIN chunk, or a relative URI
+  to a regular file), and the image files of base-colour textures (read only
+  when a bake needs them, by the same rules).
+- Errors (``InputError``, one line naming the file): not JSON / not glTF 2,
+  a required extension meshbake cannot decode (Draco, meshopt, ...), a
+  buffer URI that is absolute, remote or not a regular file, an accessor or
+  buffer view that reads past its buffer, a node cycle, bad indices.
+- Nothing is allocated from a declared size before that size is checked
+  against the bytes actually present.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import struct
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from meshbake.core.errors import InputError
+from meshbake.core.paths import regular_file, uri_file
+
+from .gltf_materials import MaterialError, Materials, image_files, vertex_colors
+from .surface import Surface
+
+_COMPONENT = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}
+_WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
+# Required extensions that do not change geometry (materials, textures, lights) or that plain
+# accessor decoding already handles (quantization).
+_HARMLESS_PREFIXES = ("KHR_materials_", "KHR_texture_", "EXT_texture_", "KHR_lights_", "KHR_mesh_quantization",
+                      "KHR_xmp", "KHR_animation_pointer")
+_GLB_MAGIC, _JSON, _BIN = 0x46546C67, 0x4E4F534A, 0x004E4942
+
+
+@dataclass
+class Part:
+    name: str
+    vertices: np.ndarray
+    faces: np.ndarray
+    uv: np.ndarray | None
+    normals: np.ndarray | None
+    surface: object = None
+
+
+class GltfError(Exception):
+    """Internal: what is wrong; read_gltf adds the file name."""
+
+
+def _split_glb(data: bytes):
+    if len(data) < 20:
+        raise GltfError("truncated GLB header")
+    magic, version, length = struct.unpack_from("<III", data, 0)
+    if magic != _GLB_MAGIC or version != 2:
+        raise GltfError("not a glTF 2.0 binary (bad GLB header)")
+    if length > len(data):
+        raise GltfError(f"truncated GLB (header says {length} bytes, file has {len(data)})")
+    pos, doc, binary = 12, None, None
+    while pos + 8 <= length:
+        size, kind = struct.unpack_from("<II", data, pos)
+        body = data[pos + 8:pos + 8 + size]
+        if len(body) < size:
+            raise GltfError("truncated GLB chunk")
+        if kind == _JSON and doc is None:
+            doc = body
+        elif kind == _BIN and binary is None:
+            binary = body
+        pos += 8 + size + (-size % 4)
+    if doc is None:
+        raise GltfError("GLB has no JSON chunk")
+    return doc, binary
+
+
+def read_document(path: Path):
+    data = path.read_bytes()
+    doc, binary = _split_glb(data) if data[:4] == b"glTF" else (data, None)
+    try:
+        gltf = json.loads(doc.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise GltfError(f"not valid glTF JSON ({exc})") from None
+    if not isinstance(gltf, dict) or not str(gltf.get("asset", {}).get("version", "")).startswith("2"):
+        raise GltfError("not a glTF 2.0 document (asset.version must be 2.x)")
+    return gltf, binary
+
+
+def _buffer_uri(path: Path, uri: str) -> Path:
+    file = uri_file(path.parent, uri)
+    if file is None:
+        raise GltfError(f"buffer URI {uri[:80]!r} is not a relative file path (only files beside the glTF are read)")
+    return file
+
+
+def resources(path) -> list:
+    """The external buffer files ``read_gltf`` reads for ``path`` (empty for a self-contained file)."""
+    path = Path(path)
+    try:
+        gltf, _ = read_document(path)
+        return [_buffer_uri(path, b["uri"]) for b in _list(gltf, "buffers")
+                if isinstance(b.get("uri"), str) and not b["uri"].startswith("data:")] + image_files(path, gltf)
+    except (GltfError, MaterialError, OSError, AttributeError, TypeError):
+        return []
+
+
+def _list(gltf, key):
+    items = gltf.get(key, [])
+    if not isinstance(items, list) or not all(isinstance(x, dict) for x in items):
+        raise GltfError(f"'{key}' must be a list of objects")
+    return items
+
+
+def read_buffers(path: Path, gltf, binary) -> list:
+    out = []
+    for i, b in enumerate(_list(gltf, "buffers")):
+        uri, length = b.get("uri"), int(b.get("byteLength", 0))
+        if uri is None:
+            if binary is None or i != 0:
+                raise GltfError(f"buffer {i} has no URI and no GLB BIN chunk")
+            data = binary
+        elif uri.startswith("data:"):
+            try:
+                data = base64.b64decode(uri.split(",", 1)[1], validate=False)
+            except (IndexError, ValueError):
+                raise GltfError(f"buffer {i}: malformed data URI") from None
+        else:
+            file = _buffer_uri(path, uri)
+            try:
+                data = regular_file(file, "buffer file").read_bytes()
+            except InputError as exc:
+                raise GltfError(f"buffer {i}: {exc}") from None
+        if len(data) < length:
+            raise GltfError(f"buffer {i} is truncated ({len(data)} of {length} bytes)")
+        out.append(memoryview(data)[:length] if length else memoryview(data))
+    return out
+
+
+def check_extensions(gltf) -> None:
+    for ext in gltf.get("extensionsRequired", []) or []:
+        if not str(ext).startswith(_HARMLESS_PREFIXES):
+            raise GltfError(f"uses the required extension {ext}, which meshbake cannot decode "
+                       "(export the mesh without compression)")
+
+
+class Accessors:
+    def __init__(self, gltf, buffers):
+        self.gltf, self.buffers = gltf, buffers
+        self.views, self.items = _list(gltf, "bufferViews"), _list(gltf, "accessors")
+
+    def _view(self, index):
+        if not isinstance(index, int) or not 0 <= index < len(self.views):
+            raise GltfError(f"buffer view {index!r} does not exist")
+        v = self.views[index]
+        if "EXT_meshopt_compression" in (v.get("extensions") or {}):
+            raise GltfError("uses EXT_meshopt_compression, which meshbake cannot decode "
+                       "(export the mesh without compression)")
+        b = v.get("buffer")
+        if not isinstance(b, int) or not 0 <= b < len(self.buffers):
+            raise GltfError(f"buffer view {index} names a missing buffer")
+        start, length = int(v.get("byteOffset", 0)), int(v.get("byteLength", 0))
+        if start < 0 or length < 0 or start + length > len(self.buffers[b]):
+            raise GltfError(f"buffer view {index} reads past the end of buffer {b}")
+        return self.buffers[b][start:start + length], int(v.get("byteStride", 0) or 0)
+
+    def _read(self, view_index, offset, count, dtype, width, stride=None):
+        view, view_stride = self._view(view_index)
+        item = np.dtype(dtype).itemsize * width
+        stride = stride if stride is not None else (view_stride or item)
+        if count < 0 or offset < 0 or stride < item:
+            raise GltfError("accessor with a negative count or offset, or a stride smaller than its element")
+        if count and offset + stride * (count - 1) + item > len(view):
+            raise GltfError(f"accessor reads past its buffer view ({count} elements)")
+        if count == 0:
+            return np.zeros((0, width), dtype)
+        raw = np.frombuffer(view, np.uint8, stride * (count - 1) + item, offset)
+        rows = np.lib.stride_tricks.as_strided(raw, (count, item), (stride, 1))
+        return np.ascontiguousarray(rows).view(dtype).reshape(count, width)
+
+    def get(self, index) -> np.ndarray:
+        if not isinstance(index, int) or not 0 <= index < len(self.items):
+            raise GltfError(f"accessor {index!r} does not exist")
+        a = self.items[index]
+        dtype, width = _COMPONENT.get(a.get("componentType")), _WIDTH.get(a.get("type"))
+        count = a.get("count")
+        if dtype is None or width is None or not isinstance(count, int):
+            raise GltfError(f"accessor {index} has an unknown component type, type or count")
+        if "bufferView" in a:
+            values = self._read(a["bufferView"], int(a.get("byteOffset", 0)), count, dtype, width)
+        else:
+            values = np.zeros((count, width), dtype) if 0 <= count <= 1 << 24 else None
+            if values is None:
+                raise GltfError(f"accessor {index} declares {count} elements without data")
+        if "sparse" in a:
+            values = self._sparse(values.copy(), a["sparse"], dtype, width, index)
+        if a.get("normalized") and dtype != np.float32:
+            values = _unnormalise(values, dtype)
+        return values.astype(np.float64) if dtype == np.float32 or a.get("normalized") else values
+
+    def _sparse(self, values, sparse, dtype, width, index):
+        n = sparse.get("count", 0)
+        ind, val = sparse.get("indices", {}), sparse.get("values", {})
+        idt = _COMPONENT.get(ind.get("componentType"))
+        if not isinstance(n, int) or n < 1 or idt not in (np.uint8, np.uint16, np.uint32):
+            raise GltfError(f"accessor {index} has a malformed sparse block")
+        at = self._read(ind.get("bufferView"), int(ind.get("byteOffset", 0)), n, idt, 1, np.dtype(idt).itemsize)
+        new = self._read(val.get("bufferView"), int(val.get("byteOffset", 0)), n, dtype, width,
+                         np.dtype(dtype).itemsize * width)
+        at = at[:, 0].astype(np.int64)
+        if at.size and (at.min() < 0 or at.max() >= len(values)):
+            raise GltfError(f"accessor {index}: sparse indices out of range")
+        values[at] = new
+        return values
+
+
+def _unnormalise(values, dtype):
+    info = np.iinfo(dtype)
+    out = values.astype(np.float64) / info.max
+    return np.maximum(out, -1.0) if info.min < 0 else out
+
+
+def local_matrix(node) -> np.ndarray:
+    if "matrix" in node:
+        m = np.asarray(node["matrix"], dtype=np.float64)
+        if m.shape != (16,):
+            raise GltfError("node matrix must have 16 numbers")
+        return m.reshape(4, 4).T  # glTF stores column-major
+    t = np.asarray(node.get("translation", (0, 0, 0)), dtype=np.float64)
+    x, y, z, w = np.asarray(node.get("rotation", (0, 0, 0, 1)), dtype=np.float64)
+    s = np.asarray(node.get("scale", (1, 1, 1)), dtype=np.float64)
+    r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    m = np.eye(4)
+    m[:3, :3] = r * s
+    m[:3, 3] = t
+    return m
+
+
+def _instances(gltf):
+    """(node index, world matrix) of every node, walking from the scene roots; cycles are errors."""
+    nodes = _list(gltf, "nodes")
+    scenes = _list(gltf, "scenes")
+    if scenes:
+        scene = gltf.get("scene", 0)
+        if not isinstance(scene, int) or not 0 <= scene < len(scenes):
+            raise GltfError(f"scene {scene!r} does not exist")
+        roots = scenes[scene].get("nodes", [])
+    else:
+        children = {c for n in nodes for c in n.get("children", [])}
+        roots = [i for i in range(len(nodes)) if i not in children]
+    stack = [(r, np.eye(4), ()) for r in roots]
+    seen = 0
+    while stack:
+        index, parent, path = stack.pop()
+        if not isinstance(index, int) or not 0 <= index < len(nodes):
+            raise GltfError(f"node {index!r} does not exist")
+        if index in path:
+            raise GltfError(f"node {index} is its own ancestor (a cycle in the node hierarchy)")
+        seen += 1
+        if seen > 4 * len(nodes) + 16:  # a node with many parents can multiply instances without bound
+            raise GltfError("node hierarchy shares nodes between parents (not a tree)")
+        world = parent @ local_matrix(nodes[index])
+        yield index, world
+        stack.extend((c, world, path + (index,)) for c in nodes[index].get("children", []))
+
+
+def _triangles(prim, acc, n_vertices):
+    mode = prim.get("mode", 4)
+    idx = acc.get(prim["indices"])[:, 0].astype(np.int64) if "indices" in prim else np.arange(n_vertices)
+    if mode == 4:
+        return idx[:len(idx) - len(idx) % 3].reshape(-1, 3)
+    if mode == 5:  # strip: alternate winding
+        k = np.arange(max(len(idx) - 2, 0))
+        tri = np.stack([idx[k], idx[k + 1], idx[k + 2]], axis=1)
+        tri[1::2] = tri[1::2][:, [1, 0, 2]]
+        return tri
+    if mode == 6:
+        k = np.arange(1, max(len(idx) - 1, 1))
+        return np.stack([np.full(len(k), idx[0]), idx[k], idx[k + 1]], axis=1) if len(idx) >= 3 else None
+    return None  # points and lines have no faces
+
+
+def _parts(gltf, acc, materials) -> list:
+    meshes, nodes = _list(gltf, "meshes"), _list(gltf, "nodes")
+    out = []
+    for index, world in _instances(gltf):
+        node = nodes[index]
+        if "mesh" not in node:
+            continue
+        m = node["mesh"]
+        if not isinstance(m, int) or not 0 <= m < len(meshes):
+            raise GltfError(f"node {index} names a missing mesh {m!r}")
+        name = node.get("name") or meshes[m].get("name") or f"node{index}"
+        for prim in meshes[m].get("primitives", []):
+            part = _primitive(prim, acc, world, name)
+            if part is not None:
+                part.surface = Surface([materials.get(prim.get("material"))],
+                                       np.zeros(len(part.faces), np.int32),
+                                       vertex_colors(acc, prim.get("attributes", {}), len(part.vertices)))
+                out.append(part)
+    return out
+
+
+def _primitive(prim, acc, world, name):
+    attrs = prim.get("attributes", {})
+    if "POSITION" not in attrs:
+        return None
+    if "KHR_draco_mesh_compression" in (prim.get("extensions") or {}) and \
+            "bufferView" not in acc.items[attrs["POSITION"]]:
+        raise GltfError("uses KHR_draco_mesh_compression, which meshbake cannot decode "
+                   "(export the mesh without compression)")
+    v = acc.get(attrs["POSITION"]).astype(np.float64)
+    if v.shape[1] != 3:
+        raise GltfError("POSITION must be VEC3")
+    faces = _triangles(prim, acc, len(v))
+    if faces is None or len(faces) == 0:
+        return None
+    if faces.min() < 0 or faces.max() >= len(v):
+        raise GltfError(f"{name}: vertex indices out of range")
+    uv = acc.get(attrs["TEXCOORD_0"]).astype(np.float64) if "TEXCOORD_0" in attrs else None
+    nrm = acc.get(attrs["NORMAL"]).astype(np.float64) if "NORMAL" in attrs else None
+    if uv is not None:
+        uv = np.stack([uv[:, 0], 1.0 - uv[:, 1]], axis=1) if uv.shape == (len(v), 2) else None
+    if nrm is not None and nrm.shape != (len(v), 3):
+        nrm = None
+    lin = world[:3, :3]
+    vertices = v @ lin.T + world[:3, 3]
+    if nrm is not None:
+        with np.errstate(all="ignore"):
+            nrm = nrm @ np.linalg.pinv(lin)  # inverse transpose, row vectors
+    if np.linalg.det(lin) < 0:
+        faces = faces[:, ::-1]  # a mirroring transform flips the winding
+    return Part(name, vertices, np.ascontiguousarray(faces), uv, nrm)
+
+
+def read_gltf(path) -> list:
+    path = Path(path)
+    try:
+        gltf, binary = read_document(path)
+        check_extensions(gltf)
+        acc = Accessors(gltf, read_buffers(path, gltf, binary))
+        return _parts(gltf, acc, Materials(path, gltf, acc))
+    except (GltfError, MaterialError) as exc:
+        raise InputError(f"{path}: {exc}") from None
+    except (KeyError, IndexError, TypeError, ValueError, AttributeError, OverflowError) as exc:
+        raise InputError(f"{path}: malformed glTF ({type(exc).__name__}: {exc})") from None

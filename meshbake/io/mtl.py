@@ -1,0 +1,141 @@
+"""Wavefront MTL materials for an OBJ's ``usemtl`` runs.
+
+Contract
+- ``obj_surface(obj_path, runs, face_count, colors)`` -> :class:`meshbake.io.surface.Surface`
+  or None (no ``usemtl`` and no vertex colours): one material per ``usemtl``
+  name, in order of first use, from the ``mtllib`` files (paths relative to
+  the OBJ): ``Kd`` r g b (linear) and ``d`` (alpha) as the colour factor,
+  ``map_Kd`` (the last word of the line, after any options, relative to the
+  MTL) as the base-colour texture. A name no MTL defines is white. Triangles
+  before the first ``usemtl`` get the name "default".
+- ``obj_resources(obj_path)``: the MTL files an OBJ names and the texture
+  files they name, for the batch hasher (what a base-colour bake reads).
+- A ``mtllib`` line may name several files (separated by spaces). A
+  ``mtllib`` file that is missing is noted in ``Surface.problems`` (the
+  names are kept; the base-colour map warns of it, a normal bake does not); a
+  ``map_Kd`` that does not resolve to a regular file is an ``InputError``
+  naming the material and the path when a bake reads it (texture files are
+  read when first used, so a normal-map bake does not need them).
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+from meshbake.core.errors import InputError
+
+from .surface import DEFAULT_NAME, Material, Surface, Texture
+
+
+def obj_surface(obj_path, runs: dict, face_count: int, colors) -> Surface | None:
+    from .obj_runs import face_labels
+
+    if "material" not in runs and colors is None:  # most sculpts: nothing to keep
+        return None
+    labels, names = face_labels(runs, "material", face_count)
+    defined, problems = {}, []
+    for lib in (name for line in runs.get("mtllib", ((), []))[1] for name in line.split()):
+        defined.update(_read_mtl(Path(obj_path).parent / lib, Path(obj_path).name, problems))
+    if (labels < 0).any() or not names:
+        names = names + [DEFAULT_NAME]
+        labels = np.where(labels < 0, len(names) - 1, labels).astype(np.int32)
+    materials = [defined.get(n) or Material(n) for n in names]
+    return Surface(materials, labels, colors, problems)
+
+
+_MTLLIB = re.compile(rb"(?m)^[ \t]*mtllib[ \t]+([^\r\n]*)")
+
+
+class MtllibScanner:
+    """The ``mtllib`` names of an OBJ whose bytes are fed in chunks (so one read can also hash it)."""
+
+    def __init__(self):
+        self.libs, self.tail = [], b""
+
+    def feed(self, chunk: bytes) -> None:
+        data = self.tail + chunk  # whole lines per step: a line never straddles two
+        cut = data.rfind(b"\n") + 1
+        self._scan(data[:cut])
+        self.tail = data[cut:]
+
+    def names(self) -> list:
+        self._scan(self.tail)
+        self.tail = b""
+        return list(dict.fromkeys(self.libs))
+
+    def _scan(self, text: bytes) -> None:
+        self.libs += [n for m in _MTLLIB.finditer(text) for n in m.group(1).decode("utf-8", "replace").split()]
+
+
+def obj_resources(obj_path, libs=None) -> list:
+    """The MTL files an OBJ names and their map_Kd textures; ``libs``: the names, if already scanned."""
+    from meshbake.core.paths import is_regular
+
+    path = Path(obj_path)
+    if libs is None:
+        scanner = MtllibScanner()
+        try:
+            with open(path, "rb") as fh:
+                while chunk := fh.read(1 << 20):
+                    scanner.feed(chunk)
+        except OSError:
+            return []
+        libs = scanner.names()
+    out = []
+    for lib in libs:
+        mtl = path.parent / lib
+        out.append(mtl)
+        if is_regular(mtl):
+            for raw in mtl.read_text(encoding="utf-8", errors="replace").splitlines():
+                words = raw.split()
+                if len(words) >= 2 and words[0] == "map_Kd":
+                    out.append(mtl.parent / words[-1].replace("\\", "/"))
+    return out
+
+
+def _read_mtl(path: Path, obj_name: str, problems: list) -> dict:
+    if not path.is_file():
+        problems.append(f"{obj_name}: material library {path.name} not found; its materials are white")
+        return {}
+    out, current = {}, None
+    for raw in path.read_text(encoding="utf-8", errors="replace").splitlines():
+        words = raw.strip().split()
+        if not words or words[0].startswith("#"):
+            continue
+        key = words[0]
+        if key == "newmtl":
+            current = Material(" ".join(words[1:]))
+            out[current.name] = current
+        elif current is None:
+            continue
+        elif key == "Kd" and len(words) >= 4:
+            current.color[:3] = _numbers(words[1:4], path)
+        elif key == "d" and len(words) >= 2:
+            current.color[3] = _numbers(words[1:2], path)[0]
+        elif key == "map_Kd" and len(words) >= 2:
+            current.texture_source = _texture(path, current.name, words[-1])
+    return out
+
+
+def _numbers(words, path):
+    try:
+        values = np.array([float(w) for w in words])
+    except ValueError:
+        raise InputError(f"{path}: malformed number in {' '.join(words)!r}") from None
+    if not np.isfinite(values).all():
+        raise InputError(f"{path}: non-finite colour {' '.join(words)!r}")
+    return np.clip(values, 0.0, 1.0)
+
+
+def _texture(mtl: Path, material: str, name: str) -> Texture:
+    file = mtl.parent / name.replace("\\", "/")
+
+    def read():
+        from meshbake.core.paths import regular_file
+
+        return regular_file(file, "texture file").read_bytes()
+
+    return Texture(str(file), read)

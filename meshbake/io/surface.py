@@ -1,0 +1,181 @@
+"""What a high carries besides its shape: vertex colours, materials per face, textures.
+
+Contract
+- ``Material(name, color, texture_source=None, wrap=("repeat", "repeat"))``:
+  ``color`` (4,) linear RGBA factor (glTF ``baseColorFactor``, MTL ``Kd`` and
+  ``d``); ``texture_source`` a :class:`Texture` or None; ``wrap`` the
+  sampler's (s, t) modes: "repeat", "clamp" or "mirror".
+- ``Texture(label, read)``: ``read()`` -> encoded image bytes (PNG, JPEG...);
+  ``label`` names it in errors (the path, or "GLB image 0"). Decoded on first
+  use by ``Material.texture()``: (H, W, 4) float32 linear RGBA, row 0 = the
+  top of the image (v = 1), through :func:`meshbake.io.png_read.read_png_bytes`
+  (which checks the decoded size); a texture that cannot be read is an
+  ``InputError`` naming the material and the path.
+- ``Surface(materials, face_material, colors, problems)``: ``face_material`` (F,) int32
+  index into ``materials``; ``colors`` (V, 4) float32 linear RGBA, or None;
+  ``problems``: what could not be read (a missing MTL), for the maps that
+  use colour to warn of.
+  ``mesh.metadata["surface"]`` holds it (set by :mod:`meshbake.io.load`);
+  ``surface_of(mesh)`` gives it, or one default white material.
+- ``concatenate(parts)``: the surface of meshes joined in order (a flattened
+  scene keeps every part's materials, the same name once).
+- ``from_trimesh(mesh)``: what trimesh kept of a PLY's colours (or a mesh
+  passed in memory): vertex colours and its material.
+- Colour encoding: texture texels and PLY / OBJ vertex colours are stored
+  sRGB-encoded and converted here; glTF ``COLOR_0`` and colour factors are
+  linear.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from meshbake.core.errors import InputError
+
+WRAPS = ("repeat", "clamp", "mirror")
+DEFAULT_NAME = "default"
+
+
+def srgb_to_linear(c):
+    c = np.asarray(c, dtype=np.float64)
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+def linear_to_srgb(c):
+    c = np.clip(np.asarray(c, dtype=np.float64), 0.0, 1.0)
+    return np.where(c <= 0.0031308, c * 12.92, 1.055 * c ** (1 / 2.4) - 0.055)
+
+
+@dataclass
+class Texture:
+    label: str
+    read: object  # () -> bytes
+
+
+@dataclass
+class Material:
+    name: str
+    color: np.ndarray = field(default_factory=lambda: np.ones(4))
+    texture_source: Texture | None = None
+    wrap: tuple = ("repeat", "repeat")
+    _decoded: np.ndarray | None = field(default=None, repr=False)
+
+    def texture(self) -> np.ndarray | None:
+        """(H, W, 4) float32 linear RGBA of the base-colour texture, or None."""
+        if self.texture_source is None:
+            return None
+        if self._decoded is None:
+            self._decoded = _decode(self.texture_source, self.name)
+        return self._decoded
+
+
+def _decode(tex: Texture, material: str) -> np.ndarray:
+    from .png_read import read_png_bytes
+
+    try:
+        data = tex.read()
+        img, _ = read_png_bytes(data, tex.label)
+    except InputError as exc:
+        raise InputError(f"material {material!r}: texture {exc}") from None
+    except (OSError, ValueError) as exc:  # ValueError: a malformed data: URI
+        raise InputError(f"material {material!r}: texture {tex.label}: cannot read ({exc})") from None
+    img = np.asarray(img, dtype=np.float64)
+    if img.ndim == 2:
+        img = img[..., None]
+    if img.shape[2] in (1, 2):  # gray (+ alpha)
+        img = np.concatenate([np.repeat(img[..., :1], 3, axis=2), img[..., 1:]], axis=2)
+    rgba = np.ones(img.shape[:2] + (4,), dtype=np.float32)
+    rgba[..., :3] = srgb_to_linear(img[..., :3])
+    if img.shape[2] == 4:
+        rgba[..., 3] = img[..., 3]
+    return rgba
+
+
+@dataclass
+class Surface:
+    materials: list
+    face_material: np.ndarray
+    colors: np.ndarray | None = None
+    problems: list = field(default_factory=list)
+
+    def names(self) -> list:
+        return [m.name for m in self.materials]
+
+
+def default_surface(face_count: int, colors=None) -> Surface:
+    return Surface([Material(DEFAULT_NAME)], np.zeros(face_count, dtype=np.int32), colors)
+
+
+def surface_of(mesh) -> Surface:
+    s = mesh.metadata.get("surface")
+    return s if s is not None and len(s.face_material) == len(mesh.faces) else default_surface(len(mesh.faces))
+
+
+def concatenate(parts) -> Surface:
+    """``parts``: [(Surface, vertex count)] of meshes joined in this order."""
+    names, materials, faces, colors, problems = {}, [], [], [], []
+    any_colors = any(s.colors is not None for s, _ in parts)
+    for s, n_vertices in parts:
+        remap = np.empty(len(s.materials), dtype=np.int32)
+        for i, m in enumerate(s.materials):
+            if m.name not in names:  # the same name is one material (and one colour in the ID map)
+                names[m.name] = len(materials)
+                materials.append(m)
+            remap[i] = names[m.name]
+        faces.append(remap[s.face_material])
+        problems += s.problems
+        if any_colors:
+            colors.append(s.colors if s.colors is not None else np.ones((n_vertices, 4), np.float32))
+    return Surface(materials, np.concatenate(faces), np.concatenate(colors) if any_colors else None, problems)
+
+
+def from_trimesh(mesh) -> Surface | None:
+    """Vertex colours (stored sRGB, as PLY files hold them) and the material trimesh kept, or None."""
+    visual = getattr(mesh, "visual", None)
+    colors = None
+    if getattr(visual, "kind", None) == "vertex":
+        vc = np.asarray(visual.vertex_colors)
+        if vc.shape == (len(mesh.vertices), 4):
+            colors = np.empty(vc.shape, dtype=np.float32)
+            colors[:, :3] = srgb_to_linear(vc[:, :3] / 255.0)
+            colors[:, 3] = vc[:, 3] / 255.0
+    material = _trimesh_material(getattr(visual, "material", None))
+    if colors is None and material is None:
+        return None
+    s = default_surface(len(mesh.faces), colors)
+    if material is not None:
+        s.materials = [material]
+    return s
+
+
+def _placeholder(mat) -> bool:
+    """trimesh's stand-in for "no material": grey diffuse, no image or a tiny one."""
+    image = getattr(mat, "image", None)
+    diffuse = getattr(mat, "diffuse", None)
+    return (diffuse is not None and np.array_equal(np.asarray(diffuse).reshape(-1)[:4], [102, 102, 102, 255])
+            and (image is None or max(image.size) <= 2))
+
+
+def _trimesh_material(mat):
+    if mat is None or _placeholder(mat):
+        return None
+    factor = getattr(mat, "baseColorFactor", None)
+    if factor is None:
+        factor = getattr(mat, "diffuse", None)
+    color = np.ones(4) if factor is None else np.asarray(factor, dtype=np.float64).reshape(-1)[:4] / 255.0
+    if color.size == 3:
+        color = np.append(color, 1.0)
+    image = getattr(mat, "baseColorTexture", None) or getattr(mat, "image", None)
+    tex = None
+    if image is not None:
+        import io
+
+        def read(image=image):
+            buf = io.BytesIO()
+            image.save(buf, format="PNG")
+            return buf.getvalue()
+
+        tex = Texture("in-memory image", read)
+    return Material(getattr(mat, "name", None) or DEFAULT_NAME, color, tex)
