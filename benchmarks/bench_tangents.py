@@ -4,7 +4,7 @@
 
 The mesh is a wavy grid (410 x 410 vertices: 334,562 triangles, 1,003,686 corners) with smooth
 normals and UVs. Timed, best of 5 (wall and CPU seconds):
-- ``corner_tangents``: meshbake.mikktspace on the per-corner arrays (the algorithm);
+- ``corner_tangents``: meshbake.mesh.mikktspace on the per-corner arrays (the algorithm);
 - ``split_tangent_space``: the bake's whole tangent stage (corners gathered from the mesh,
   MikkTSpace, the vertex split);
 - ``lengyel``: the old per-vertex method, for comparison;

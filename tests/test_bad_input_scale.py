@@ -120,7 +120,7 @@ def test_memory_estimate_counts_the_high_before_reading_it(tmp_path, monkeypatch
     assert high_triangles(sphere(2)) == 320
     settings = make_settings(size=64)
     assert estimate_bytes(settings, 1000) - estimate_bytes(settings) == 1000 * HIGH_BYTES_PER_TRIANGLE
-    monkeypatch.setattr(meshbake.memory, "available_bytes", lambda: 16 << 30)
+    monkeypatch.setattr(meshbake.core.memory, "available_bytes", lambda: 16 << 30)
     t0 = time.perf_counter()
     with pytest.raises(meshbake.UsageError, match="GiB"):
         meshbake.bake(path, sphere(1), size=64)

@@ -142,6 +142,6 @@ def test_bake_too_big_for_memory_is_refused_up_front(pair, monkeypatch):
     import meshbake
     import meshbake.core.memory
 
-    monkeypatch.setattr(meshbake.memory, "available_bytes", lambda: 4 << 30)
+    monkeypatch.setattr(meshbake.core.memory, "available_bytes", lambda: 4 << 30)
     with pytest.raises(meshbake.UsageError, match="GiB.*--size"):
         meshbake.bake(*pair, size=8192, maps=("normal", "object_normal", "height"))

@@ -1,4 +1,4 @@
-"""Tests for meshbake.gltf: Khronos validation, round trip, trimesh interop, sample-file reading."""
+"""Tests for meshbake.io.gltf: Khronos validation, round trip, trimesh interop, sample-file reading."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Bake groups (meshbake.groups): a bolt through a plate, each part's high overlapping the other's low.
+"""Bake groups (meshbake.baking.groups): a bolt through a plate, each part's high overlapping the other's low.
 
 Ground truth: each part baked alone (its own low, its own high), and closed-form normals (the
 plate's high is flat, the bolt head's cap is the tilted plane z = 0.1 + TILT x).

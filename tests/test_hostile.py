@@ -203,7 +203,7 @@ def test_gltf_buffer_uris_that_are_not_plain_files_fail_and_are_not_hashed(tmp_p
     (tmp_path / "zero.bin").symlink_to("/dev/zero")
     path = _gltf_with_buffer(tmp_path, uri)
     code = ("import sys; from pathlib import Path; from meshbake.batch.state import file_digest; "
-            "from meshbake.gltf import read_glb; from meshbake.errors import InputError\n"
+            "from meshbake.io.gltf import read_glb; from meshbake.core.errors import InputError\n"
             "print(file_digest(Path(sys.argv[1])))\n"
             "try: read_glb(sys.argv[1])\n"
             "except InputError as e: print('refused', e)")  # the preview's reader follows the same rules

@@ -76,7 +76,7 @@ def test_glb_scene_is_merged_keeping_its_parts(tmp_path):
     scene.export(path)
     mesh = meshbake.load_mesh(path)
     assert len(mesh.faces) == len(a.faces) + len(b.faces)
-    parts = mesh.metadata["parts"]  # the nodes, for bake groups (meshbake.groups)
+    parts = mesh.metadata["parts"]  # the nodes, for bake groups (meshbake.baking.groups)
     assert sorted(parts["names"]) == ["a", "b"]
     b_faces = parts["labels"] == parts["names"].index("b")
     assert b_faces.sum() == len(b.faces) and mesh.vertices[mesh.faces[b_faces]][..., 0].min() >= 2.0

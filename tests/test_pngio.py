@@ -1,4 +1,4 @@
-"""Tests for meshbake.pngio.
+"""Tests for meshbake.io.png.
 
 Ground truth never comes from the code under test: expected integers are
 computed here with numpy, files are decoded by Pillow (an independent

@@ -1,4 +1,4 @@
-"""UDIM tiles (meshbake.udim): a sphere whose UVs cover tiles 1001, 1002, 1011 and 1012.
+"""UDIM tiles (meshbake.mesh.udim): a sphere whose UVs cover tiles 1001, 1002, 1011 and 1012.
 
 Ground truth: the high is a fine sphere with exact radial normals; each tile's map is decoded
 through the written GLB's own tangents (tests/analytic.py, not meshbake's rasteriser).

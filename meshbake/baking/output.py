@@ -116,7 +116,7 @@ def _encoded_maps(result) -> dict:
 def save_result(result, out_dir, stem: str = "bake") -> dict:
     planned = output_files(out_dir, stem, result.maps, getattr(result.settings, "format", "png"))
     tiles = sorted(result.tiles)
-    if tiles:  # UDIM: {stem}_normal.1001.png, ... (meshbake.udim)
+    if tiles:  # UDIM: {stem}_normal.1001.png, ... (meshbake.mesh.udim)
         from meshbake.mesh.udim import tile_path
 
         for name in result.maps:

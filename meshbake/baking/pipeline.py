@@ -289,7 +289,7 @@ def _remap_cage(cage_mesh, low_mesh, vertex_map):
 
 
 def _plan_groups(settings, scene, low_mesh, high_mesh, warn):
-    """The bake groups, each with its scene (meshbake.groups)."""
+    """The bake groups, each with its scene (meshbake.baking.groups)."""
     from .groups import group_scenes, plan_groups
 
     groups, notes = plan_groups(low_mesh, high_mesh, settings.match)

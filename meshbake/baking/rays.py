@@ -80,7 +80,7 @@ class RaySetup:
         self.table = CornerTable(low.faces, p=low.vertices, n=normals,
                                  c=None if cage is None else cage.vertices, **(extra or {}))
         self.has_cage = cage is not None
-        # One distance, or one per low face (each bake group its own: meshbake.groups).
+        # One distance, or one per low face (each bake group its own: meshbake.baking.groups).
         self.face_distance = None if np.ndim(distance) == 0 else np.asarray(distance, dtype=np.float64)
         self.distance = float(np.max(distance))
         # The second try reaches past the ray distance: misses are where d was too short.

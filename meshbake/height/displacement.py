@@ -92,7 +92,7 @@ def _distance(values, scale, midlevel, height_range):
 
 
 def _read_maps(height, height_range):
-    """({tile or None: (image, height range)}, notes): UDIM tiles by their names (meshbake.udim)."""
+    """({tile or None: (image, height range)}, notes): UDIM tiles by their names (meshbake.mesh.udim)."""
     from meshbake.mesh.udim import resolve
 
     tiles = resolve(height) if isinstance(height, (str, bytes)) or hasattr(height, "__fspath__") else {}

@@ -40,7 +40,7 @@ def encode_exr(values, text: dict | None = None) -> bytes:
     header = {"compression": exr.ZIP_COMPRESSION, "type": exr.scanlineimage, **(text or {})}
     name = "Y" if a.ndim == 2 else ("RGB" if a.shape[2] == 3 else "RGBA")
     # The bindings write to a path only: through a private temporary file, then
-    # meshbake.atomic puts the bytes in place.
+    # meshbake.core.atomic puts the bytes in place.
     with tempfile.TemporaryDirectory(prefix="meshbake-exr-") as tmp:
         path = os.path.join(tmp, "map.exr")
         with exr.File(header, {name: a}) as f:

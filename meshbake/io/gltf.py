@@ -217,7 +217,7 @@ def write_glb(path: str | os.PathLike, positions, normals, uvs, tangents, faces,
 
 
 # ----------------------------------------------------------------------------- reading
-# The strict reader (meshbake.gltf_read) decodes documents, buffers and accessors, with its URI
+# The strict reader (meshbake.io.gltf_read) decodes documents, buffers and accessors, with its URI
 # rules; this reader only picks what the preview needs from the first mesh.
 
 def _attribute(acc, index) -> np.ndarray:

@@ -116,7 +116,7 @@ def _gltf_scene(path: Path):
 
 def _with_parts(mesh, meshes, names):
     """``mesh`` (the concatenation of ``meshes``) with its parts in ``metadata["parts"]``:
-    part names (same name, same part) and each face's part index (see meshbake.groups)."""
+    part names (same name, same part) and each face's part index (see meshbake.baking.groups)."""
     unique = list(dict.fromkeys(names))
     index = np.array([unique.index(n) for n in names], dtype=np.int32)
     labels = np.repeat(index, [len(m.faces) for m in meshes])

@@ -194,7 +194,7 @@ def _run_worker(header: dict, payload: bytes, timeout: float, n_faces: int):
 def unwrap(mesh, size=(1024, 1024), padding: int = 16, timeout: float = 120.0,
            _crash_for_test: bool = False):
     """UV-unwrap ``mesh`` with xatlas in a child process; see the module docstring."""
-    import trimesh  # lazy: keeps `import meshbake.uv_unwrap` cheap for the CLI
+    import trimesh  # lazy: keeps `import meshbake.mesh.uv_unwrap` cheap for the CLI
 
     from meshbake.core import validate
 

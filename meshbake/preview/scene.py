@@ -58,7 +58,7 @@ class Map:
     bits: int  # 8 or 16: how to upload without losing precision (0 = float)
     name: str
     text: dict = field(default_factory=dict)  # the PNG's text chunks
-    tiles: tuple | None = None  # UDIM: (columns, rows) of tiles in this mosaic (meshbake.udim)
+    tiles: tuple | None = None  # UDIM: (columns, rows) of tiles in this mosaic (meshbake.mesh.udim)
 
 
 @dataclass
