@@ -15,10 +15,14 @@ COMMANDS = (bake_cmd, decimate_cmd, displace_cmd, height_cmd, batch_cmd, preview
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse with one-line usage errors (exit 2) instead of usage + message."""
+    """argparse with one-line usage errors (exit 2) instead of usage + message.
+
+    ``_fail`` prints the "meshbake: error: " prefix; a sub-command's errors name it once ("bake: ...").
+    """
 
     def error(self, message):
-        raise UsageError(f"{self.prog}: {message}")
+        command = self.prog.split(" ", 1)[1] if " " in self.prog else ""
+        raise UsageError(f"{command}: {message}" if command else message)
 
 
 def build_parser() -> argparse.ArgumentParser:

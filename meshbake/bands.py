@@ -95,7 +95,8 @@ class BandBaker:
         self.face_w = np.where(frames[faces, 3].sum(axis=1) < 0, -1.0, 1.0).astype(np.float32)
         self.specs = [MAPS[m] for m in settings.maps if MAPS[m].sample is not None]
         self.needs = set().union(*(spec.needs for spec in self.specs))
-        self.counts = {"rays": 0, "second_try": 0, "hits": 0, "samples": 0, "overlap": 0, "map_rays": {},
+        self.counts = {"rays": 0, "second_try": 0, "hits": 0, "samples": 0, "overlap": 0, "overlap_texels": 0,
+                       "overlap_faces": [], "map_rays": {},
                        "groups": {}}
         self._lock = threading.Lock()  # bands finish on several threads; += is not atomic
 
@@ -125,9 +126,15 @@ class BandBaker:
             self.timer.add("cast", cast_s)
             self.timer.add("encode", t3 - t1 - cast_s)
             self.counts["samples"] += len(rec)
-            self.counts["overlap"] += rec.stats.get("overlapping_samples", 0)
+            self._count_overlap(rec.stats)
             if self.progress is not None:
                 self.progress(len(rec))
+
+    def _count_overlap(self, stats):
+        c = self.counts
+        c["overlap"] += stats.get("overlapping_samples", 0)
+        c["overlap_texels"] += stats.get("overlapping_texels", 0)  # bands hold disjoint texels
+        c["overlap_faces"] = sorted(set(c["overlap_faces"]) | set(stats.get("overlapping_faces", ())))[:8]
 
     def _run_group(self, g, rec, pick):
         """(texels, indices of hit samples, {map: values}, seconds casting) of one group's samples."""

@@ -69,12 +69,21 @@ def _maps(acc, width, height, plan, names):
     return out
 
 
-def _warnings(warn, counts, rasteriser, miss_texels, chart_texels):
+LOW_COVERAGE = 0.10  # below this fraction of the map's texels inside charts, the bake warns
+
+
+def _warnings(warn, counts, rasteriser, miss_texels, chart_texels, all_texels):
+    if chart_texels < LOW_COVERAGE * all_texels:
+        warn.append(f"low UV coverage: the charts cover {100.0 * chart_texels / all_texels:.1f}% of the map's "
+                    f"texels ({chart_texels} of {all_texels}); most of the map is padding or background "
+                    "(scale the UVs up, or bake a smaller --size)")
     if rasteriser.degenerate_faces:
         warn.append(f"{rasteriser.degenerate_faces} low faces have zero UV area and were not baked")
     if counts["overlap"]:
-        warn.append(f"overlapping UVs: {counts['overlap']} samples are covered by more than one face "
-                    "(the later face wins)")
+        faces = ", ".join(map(str, counts["overlap_faces"]))
+        warn.append(f"overlapping UVs: {counts['overlap']} of {counts['samples']} samples "
+                    f"({counts['overlap_texels']} texels) are covered by more than one face (the later face "
+                    f"wins); faces involved include {faces}")
     if miss_texels:
         pct = 100.0 * miss_texels / max(chart_texels, 1)
         warn.append(f"{miss_texels} chart texels ({pct:.2f}%) had no ray hit and were filled from "
@@ -118,7 +127,7 @@ def finish(acc, baker, rasteriser, settings, low, frames, timer, warn, start, *,
         "low": {"vertices": len(low.vertices), "faces": len(low.faces),
                 "unwrapped": "unwrap_vmapping" in low.metadata},
         "maps": {},
-        "warnings": _warnings(warn, counts, rasteriser, miss_texels, int(covered.sum())),
+        "warnings": _warnings(warn, counts, rasteriser, miss_texels, int(covered.sum()), covered.size),
     }
     for name, values in maps.items():
         spec = MAPS[name]

@@ -108,14 +108,14 @@ class UVRasteriser:
         s_tri = np.repeat(pair_tri, widths)
         s_j = np.repeat(pair_j, widths)
         s_i = np.repeat(i_start, widths) + k
-        keep, overlapped = self._owners(s_i, s_j, j0, j1)
+        keep, multi = self._owners(s_i, s_j, j0, j1)
         texel = (s_j // n) * self.width + (s_i // n)
         stratum = (s_j % n) * n + (s_i % n)
         face = self.faces_used[s_tri]
+        stats = _overlap_stats(multi, keep, texel, face)
         if keep is not None:
             texel, face, bary, stratum = texel[keep], face[keep], bary[:, keep], stratum[keep]
-        return TexelSamples(texel=texel, face=face, bary=bary.T,
-                            stats={"overlapping_samples": overlapped}, stratum=stratum)
+        return TexelSamples(texel=texel, face=face, bary=bary.T, stats=stats, stratum=stratum)
 
     def _spans(self, tri, yc):
         """Half-open column span [i_start, i_end) of each (triangle, sample row) pair."""
@@ -137,16 +137,19 @@ class UVRasteriser:
         return i_start, np.where(valid, i_end, i_start)
 
     def _owners(self, s_i, s_j, j0, j1):
-        """Where UV triangles overlap, the last writer wins (an O(N) scatter, no sort)."""
+        """Where UV triangles overlap, the last writer wins (an O(N) scatter, no sort):
+        (the samples kept, or None for all; the samples whose position more than one face covers, or None)."""
         if len(s_i) == 0:
-            return None, 0
+            return None, None
         sid = (s_j - j0) * self.sample_cols + s_i
         owner = np.full((j1 - j0) * self.sample_cols, -1, dtype=np.int64)
         order = np.arange(len(sid))
         owner[sid] = order
         keep = owner[sid] == order
-        overlapped = int(len(sid) - np.count_nonzero(keep))
-        return (keep if overlapped else None), overlapped
+        if keep.all():
+            return None, None
+        multi = np.bincount(sid, minlength=len(owner))[sid] > 1
+        return keep, multi
 
     def estimated_samples(self) -> int:
         """Sample count from the UV area (exact up to edge effects and overlaps)."""
@@ -158,6 +161,16 @@ class UVRasteriser:
         """(row0, row1) texel-row ranges covering the map, each of at most ~max_samples samples."""
         rows = max(1, max_samples // max(1, self.sample_cols * self.n))
         return [(row0, min(self.height, row0 + rows)) for row0 in range(0, self.height, rows)]
+
+
+def _overlap_stats(multi, keep, texel, face, first: int = 8) -> dict:
+    """Overlapping UVs in a band: sample positions covered by more than one face (each counted once),
+    the texels holding them and the first few faces involved."""
+    if multi is None:
+        return {"overlapping_samples": 0, "overlapping_texels": 0, "overlapping_faces": []}
+    return {"overlapping_samples": int(np.count_nonzero(multi & keep)),
+            "overlapping_texels": int(len(np.unique(texel[multi]))),
+            "overlapping_faces": np.unique(face[multi])[:first].tolist()}
 
 
 def _ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
