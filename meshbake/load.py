@@ -111,7 +111,15 @@ def _gltf_scene(path: Path):
     for mesh, part in zip(meshes, parts):
         if part.surface is not None:
             mesh.metadata["surface"] = part.surface
-    return _with_parts(_concatenate(meshes), meshes, [p.name for p in parts])
+    return _merged(_with_parts(_concatenate(meshes), meshes, [p.name for p in parts]), path.name)
+
+
+def _merged(mesh, name: str):
+    """Warn (once per file) when a scene of 2+ mesh nodes became one mesh."""
+    count = len(mesh.metadata["parts"]["names"])
+    if count > 1:
+        warnings.warn(f"{name}: {count} nodes merged into one mesh (bake groups: --match)", stacklevel=3)
+    return mesh
 
 
 def _with_parts(mesh, meshes, names):
@@ -153,7 +161,7 @@ def _flatten(obj, name: str) -> trimesh.Trimesh:
         geoms = _scene_meshes(obj)
         if not geoms:
             raise InputError(f"{name}: mesh has no faces")
-        return _with_parts(_concatenate(geoms), geoms, [g.metadata["part_name"] for g in geoms])
+        return _merged(_with_parts(_concatenate(geoms), geoms, [g.metadata["part_name"] for g in geoms]), name)
     if isinstance(obj, trimesh.Trimesh):
         mesh = _copy(obj)
         mesh.metadata.update({k: obj.metadata[k] for k in ("obj_runs", "parts") if k in obj.metadata})

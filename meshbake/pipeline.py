@@ -128,7 +128,7 @@ def _load_inputs(high, low, cage, timer, warn, progress=None):
         high_mesh = high.mesh if isinstance(high, HighScene) else _load_high(high, bar)
         low_mesh = load_mesh(low, "low") if low is not None else None  # None: decimated from high
         cage_mesh = load_mesh(cage, "cage") if cage is not None else None
-    warn.extend(str(w.message) for w in caught)
+    warn.extend(dict.fromkeys(str(w.message) for w in caught))  # a file loaded twice warns once
     if cage_mesh is not None and (cage_mesh.faces.shape != low_mesh.faces.shape
                                   or not np.array_equal(cage_mesh.faces, low_mesh.faces)):
         raise UsageError("cage must have the same topology as the low mesh (same vertices and faces)")

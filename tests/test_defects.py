@@ -77,3 +77,59 @@ def test_sub_command_error_names_the_command_once(capsys):
     err = capsys.readouterr().err.strip()
     assert err.startswith("meshbake: error: bake: argument --samples")
     assert err.count("meshbake") == 1
+
+
+# 6. a glTF scene of several mesh nodes merged into one mesh warns once
+
+def _glb(path, nodes):
+    """A GLB of ``nodes`` mesh nodes, each a unit-square quad at height z, x shifted by its index."""
+    import json
+    import struct
+
+    pos = np.array([[0, 0, 0], [0.5, 0, 0], [0.5, 1, 0], [0, 1, 0]], "<f4")
+    idx = np.array([0, 1, 2, 0, 2, 3], "<u2")
+    binary = pos.tobytes() + idx.tobytes() + b"\0\0\0\0"
+    doc = {"asset": {"version": "2.0"}, "buffers": [{"byteLength": len(binary)}],
+           "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 48},
+                           {"buffer": 0, "byteOffset": 48, "byteLength": 12}],
+           "accessors": [{"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
+                          "min": [0, 0, 0], "max": [0.5, 1, 0]},
+                         {"bufferView": 1, "componentType": 5123, "count": 6, "type": "SCALAR"}],
+           "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
+           "nodes": [{"mesh": 0, "name": f"part{i}", "translation": [0.5 * i, 0, 0.02]} for i in range(nodes)],
+           "scenes": [{"nodes": list(range(nodes))}], "scene": 0}
+    js = json.dumps(doc).encode()
+    js += b" " * (-len(js) % 4)
+    path.write_bytes(struct.pack("<4sII", b"glTF", 2, 28 + len(js) + len(binary))
+                     + struct.pack("<II", len(js), 0x4E4F534A) + js
+                     + struct.pack("<II", len(binary), 0x004E4942) + binary)
+    return path
+
+
+def test_two_node_glb_warns_once_in_cli_and_report(tmp_path, capsys):
+    import json
+
+    from meshbake_cli.main import main
+
+    high = _glb(tmp_path / "two_high.glb", 2)
+    low = tmp_path / "two_low.obj"
+    flat_grid(3).export(low)
+    out = tmp_path / "out"
+    assert main(["bake", str(high), str(low), "-o", str(out), "--size", "16", "--samples", "1",
+                 "--maps", "normal", "--padding", "1", "--threads", "1"]) == 0
+    err = capsys.readouterr().err
+    expected = "two_high.glb: 2 nodes merged into one mesh (bake groups: --match)"
+    assert err.count(expected) == 1, err
+    report = json.loads((out / "two_report.json").read_text())
+    assert report["warnings"].count(expected) == 1
+
+
+def test_one_node_glb_does_not_warn(tmp_path):
+    import warnings
+
+    from meshbake.load import load_mesh
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        mesh = load_mesh(_glb(tmp_path / "one.glb", 1))
+    assert len(mesh.faces) == 2
