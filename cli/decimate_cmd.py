@@ -35,6 +35,8 @@ def run(args) -> int:
                    keep_boundary=args.keep_boundary, keep_topology=args.keep_topology)
     write_mesh(out, low)
     d = low.metadata["decimate"]
+    for w in d.get("warnings", []):
+        info(args, f"warning: {w}")
     info(args, f"wrote {out}: {d['faces_in']:,} -> {d['faces_out']:,} triangles ({d['decimator']}, "
                f"{d['topology_out']}) in {d['seconds']:.2f} s")
     return 0

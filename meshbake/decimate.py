@@ -11,7 +11,9 @@ Contract
   dropped (a decimated mesh is unwrapped again). The result is a new mesh
   (``process=False``) with welded vertices and smooth, area-weighted vertex
   normals; ``metadata["decimate"]`` holds the decimator, triangle counts, the
-  input's and the output's topology and the seconds taken.
+  input's and the output's topology, the seconds taken and ``warnings`` (a list:
+  the decimator stopped more than 5% above the target, and what held it back:
+  separate parts, border and non-manifold edges).
 - Decimators: "fast" (default) is fast-simplification (MIT, a dependency);
   "meshlab" is pymeshlab's quadric edge collapse (GPL-3.0, the optional
   extra ``meshbake[meshlab]``, used through ``meshbake.meshlab`` only).
@@ -86,7 +88,23 @@ def decimate(mesh, faces: int | None = None, ratio: float | None = None, decimat
                             f"--decimator {'meshlab' if decimator == 'fast' else 'fast'}")
     return _result(out_v, out_f, loaded, dict(
         decimator=decimator, faces_in=len(tris), faces_target=target, faces_out=len(out_f), attempts=attempt + 1,
-        topology_in=before.summary(), topology_out=after.summary(), seconds=time.perf_counter() - start))
+        topology_in=before.summary(), topology_out=after.summary(), seconds=time.perf_counter() - start,
+        warnings=short_of_target(name, target, len(out_f), after)))
+
+
+SHORT_OF_TARGET = 0.05  # a result more than this fraction above the target count is a warning
+
+
+def short_of_target(name: str, target: int, reached: int, topology) -> list:
+    """[a warning] when the decimator stopped well above ``target`` triangles, saying what held it back."""
+    if reached <= max(target * (1 + SHORT_OF_TARGET), target + 2):
+        return []
+    why = [f"{n:,} {what}" for n, what in ((topology.components, "separate parts"),
+                                           (topology.boundary_edges, "border edges"),
+                                           (topology.nonmanifold_edges, "non-manifold edges")) if n]
+    return [f"{name}: decimation stopped at {reached:,} triangles, short of the {target:,} asked: "
+            f"the mesh's topology ({', '.join(why)}) limits what can collapse (each closed part keeps at least "
+            f"{MIN_FACES} triangles)"]
 
 
 def weld(vertices: np.ndarray, faces: np.ndarray) -> tuple:

@@ -98,11 +98,16 @@ class BakeResult:
         return {"low": write_mesh(low_path, self.low), **files}
 
 
+DECIMATED_UNWRAP_HINT = ("for a decimated low, a larger --size or a smaller --padding gives xatlas room to "
+                         "pack its charts")
+
+
 def _prepare_low(low, settings, timer):
     if needs_unwrap(low, settings.unwrap):
         with timer.stage("unwrap"):
             try:
-                low = unwrap(low, size=settings.size, padding=settings.padding, timeout=settings.unwrap_timeout)
+                low = unwrap(low, size=settings.size, padding=settings.padding, timeout=settings.unwrap_timeout,
+                             hint=DECIMATED_UNWRAP_HINT if "decimate" in low.metadata else None)
             except MeshbakeError as exc:  # name the file: xatlas's own message cannot
                 raise type(exc)(f"{low.metadata.get('name', 'low mesh')}: {exc}") from None
     elif not has_uvs(low):
@@ -163,6 +168,7 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
         with timer.stage("decimate"):
             low_mesh = decimate_mesh(high_mesh, faces=decimate)
         decimated = low_mesh.metadata["decimate"]
+        warn.extend(decimated.get("warnings", []))
     low_mesh, vertex_map, frames = _prepare_low(low_mesh, settings, timer)
     tiles = _plan_tiles(settings, low_mesh, warn)  # before the scene: a refusal costs no casting
     if cage_mesh is not None:

@@ -20,6 +20,8 @@ API
 
     ``size`` is the texture size as (width, height) in texels.
 
+``hint``: the advice a failure ends with (default: supply UVs and use ``--unwrap never``).
+
 ``needs_unwrap(mesh, mode) -> bool`` with mode "auto" (unwrap only when the mesh has no
 usable UVs), "always" or "never".  ``has_uvs(mesh) -> bool``.
 
@@ -158,9 +160,11 @@ def _signal_name(num: int) -> str:
         return str(num)
 
 
-def _run_worker(header: dict, payload: bytes, timeout: float, n_faces: int):
-    """Run the worker; return (reply header, reply bytes) or raise MeshbakeError."""
-    hint = "supply a low-poly mesh with UVs and use --unwrap never"
+DEFAULT_HINT = "supply a low-poly mesh with UVs and use --unwrap never"
+
+
+def _run_worker(header: dict, payload: bytes, timeout: float, n_faces: int, hint: str = DEFAULT_HINT):
+    """Run the worker; return (reply header, reply bytes) or raise MeshbakeError (ending in ``hint``)."""
     proc = subprocess.Popen(
         [sys.executable, "-c", _WORKER],
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -192,7 +196,7 @@ def _run_worker(header: dict, payload: bytes, timeout: float, n_faces: int):
 
 
 def unwrap(mesh, size=(1024, 1024), padding: int = 16, timeout: float = 120.0,
-           _crash_for_test: bool = False):
+           _crash_for_test: bool = False, hint: str | None = None):
     """UV-unwrap ``mesh`` with xatlas in a child process; see the module docstring."""
     import trimesh  # lazy: keeps `import meshbake.uv_unwrap` cheap for the CLI
 
@@ -218,7 +222,7 @@ def unwrap(mesh, size=(1024, 1024), padding: int = 16, timeout: float = 120.0,
     payload = (np.ascontiguousarray(verts, np.float32).tobytes()
                + np.ascontiguousarray(faces, np.uint32).tobytes())
     t0 = time.perf_counter()
-    head, body = _run_worker(header, payload, timeout, len(faces))
+    head, body = _run_worker(header, payload, timeout, len(faces), hint or DEFAULT_HINT)
     seconds = time.perf_counter() - t0
 
     nv, nf = head["nv"], head["nf"]

@@ -133,3 +133,40 @@ def test_one_node_glb_does_not_warn(tmp_path):
         warnings.simplefilter("error")
         mesh = load_mesh(_glb(tmp_path / "one.glb", 1))
     assert len(mesh.faces) == 2
+
+
+# 4. --decimate short of its target warns; an unwrap failure after it gives advice that applies
+
+def _tetrahedra(n=500):
+    """``n`` disjoint small tetrahedra: closed parts of 4 triangles each, so at least 4 n triangles remain."""
+    base = np.column_stack([np.arange(n) % 25, np.arange(n) // 25, np.zeros(n)]).astype(float)
+    t = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1.0]]) * 0.3
+    f = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+    return trimesh.Trimesh((base[:, None] + t[None]).reshape(-1, 3),
+                           (f[None] + 4 * np.arange(n)[:, None, None]).reshape(-1, 3), process=False)
+
+
+def test_decimate_short_of_target_warns_with_both_counts():
+    from meshbake.decimate import decimate
+
+    d = decimate(_tetrahedra(), faces=500).metadata["decimate"]
+    assert d["faces_out"] == 2000  # 500 closed parts of 4 triangles: nothing can collapse
+    (w,) = d["warnings"]
+    assert "2,000 triangles" in w and "500 asked" in w and "500 separate parts" in w
+
+
+def test_decimate_reaching_target_does_not_warn():
+    from meshbake.decimate import decimate
+
+    d = decimate(trimesh.creation.icosphere(3), faces=200).metadata["decimate"]
+    assert d["faces_out"] <= 210 and d["warnings"] == []
+
+
+def test_unwrap_failure_of_a_decimated_low_suggests_size_and_padding(monkeypatch):
+    from meshbake.errors import MeshbakeError
+
+    monkeypatch.setenv("MESHBAKE_TEST_XATLAS_CRASH", "1")
+    with pytest.raises(MeshbakeError) as exc:
+        meshbake.bake(trimesh.creation.icosphere(2), None, decimate=100, size=32, maps=("normal",))
+    msg = str(exc.value)
+    assert "--size" in msg and "--padding" in msg and "--unwrap never" not in msg
