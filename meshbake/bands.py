@@ -9,7 +9,12 @@ Contract
   ``Accumulator``. ``counts`` holds rays, hits, samples and per-group figures.
 - ``Accumulator``: per-texel sums (or majority labels) of every sampling map,
   plus ``covered`` (samples) and ``hits`` per texel.
-- ``Timer``: seconds per stage, summed over threads.
+- ``Timer``: wall seconds per stage, so the stages add up to the total. The
+  bands run concurrently: each band's thread seconds per stage (rasterise,
+  cast, map_rays: the rays ao / bent-normal / thickness cast themselves,
+  encode: the rest of the band) share out the pool's wall time in proportion
+  (``Timer.parallel``); ``Timer.report`` adds ``other`` (whatever no stage
+  covers) and ``total``.
 """
 
 from __future__ import annotations
@@ -63,11 +68,41 @@ class Accumulator:
 
 
 class Timer:
+    """Wall seconds per stage; see the module contract."""
+
     def __init__(self):
         self.t = {}
+        self._thread = {}  # thread seconds per stage inside the current parallel() block
+        self._lock = threading.Lock()
 
     def add(self, name, seconds):
         self.t[name] = self.t.get(name, 0.0) + seconds
+
+    def add_thread(self, name, seconds):
+        """Thread seconds of a stage run on a pool thread (inside ``parallel``)."""
+        with self._lock:
+            self._thread[name] = self._thread.get(name, 0.0) + seconds
+
+    @contextlib.contextmanager
+    def parallel(self):
+        """Share the block's wall time among the stages its threads ran, by their thread seconds."""
+        self._thread = {}
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            wall = time.perf_counter() - start
+            spent = sum(self._thread.values())
+            for name, seconds in (self._thread.items() if spent > 0 else [("other", 1.0)]):
+                self.add(name, wall * seconds / (spent or 1.0))
+
+    def report(self, start) -> dict:
+        """{stage: wall seconds, "other": the rest, "total": seconds since ``start``}, rounded."""
+        total = time.perf_counter() - start
+        out = {k: round(v, 4) for k, v in self.t.items() if k != "other"}
+        out["other"] = round(max(total - sum(v for k, v in self.t.items() if k != "other"), 0.0), 4)
+        out["total"] = round(total, 4)
+        return out
 
     @contextlib.contextmanager
     def stage(self, name):
@@ -105,16 +140,16 @@ class BandBaker:
         t0 = time.perf_counter()
         rec = self.rasteriser.band(row0, row1)
         t1 = time.perf_counter()
-        texels, hits, values, cast_s = [], [], [], 0.0
+        texels, hits, values, cast_s, map_s = [], [], [], 0.0, 0.0
         for g, idx in self.groups.split(rec.face):  # one part of the band per bake group
             if g < 0:
                 continue  # a low part left as background: not covered
             pick = (lambda x: x) if idx is None else (lambda x, i=idx: x[..., i])
-            texel, hit, vals, dt = self._run_group(g, rec, pick)
+            texel, hit, vals, dt, dm = self._run_group(g, rec, pick)
             hits.append(hit + sum(len(t) for t in texels))
             texels.append(texel)
             values.append(vals)
-            cast_s += dt
+            cast_s, map_s = cast_s + dt, map_s + dm
         texel = texels[0] if len(texels) == 1 else np.concatenate(texels or [rec.texel[:0]])
         hit = hits[0] if len(hits) == 1 else np.concatenate(hits or [np.zeros(0, np.int64)])
         merged = values[0] if len(values) == 1 else {
@@ -122,9 +157,11 @@ class BandBaker:
         self.acc.add(row0, row1, texel, hit, merged)
         t3 = time.perf_counter()
         with self._lock:
-            self.timer.add("rasterise", t1 - t0)
-            self.timer.add("cast", cast_s)
-            self.timer.add("encode", t3 - t1 - cast_s)
+            self.timer.add_thread("rasterise", t1 - t0)
+            self.timer.add_thread("cast", cast_s)
+            if map_s:
+                self.timer.add_thread("map_rays", map_s)
+            self.timer.add_thread("encode", t3 - t1 - cast_s - map_s)
             self.counts["samples"] += len(rec)
             self._count_overlap(rec.stats)
             if self.progress is not None:
@@ -137,7 +174,8 @@ class BandBaker:
         c["overlap_faces"] = sorted(set(c["overlap_faces"]) | set(stats.get("overlapping_faces", ())))[:8]
 
     def _run_group(self, g, rec, pick):
-        """(texels, indices of hit samples, {map: values}, seconds casting) of one group's samples."""
+        """(texels, indices of hit samples, {map: values}, seconds casting, seconds of the maps' own rays)
+        of one group's samples."""
         t1 = time.perf_counter()
         scene, keep = self.scenes[g], self.settings.keep_backfaces
         low_face = pick(rec.face)
@@ -164,7 +202,12 @@ class BandBaker:
                     bary if every else bary[hit],  # (N, 3): samples on axis 0
                     None if h is None else take(h), frame, occluders=self.occluders[g],
                     prepared=self.prepared)
-        values = {spec.name: spec.sample(s) for spec in self.specs} if len(hit) else {}
+        values, map_s = {}, 0.0
+        for spec in self.specs if len(hit) else ():
+            t = time.perf_counter()
+            values[spec.name] = spec.sample(s)
+            if spec.rays is not None:  # ao, bent normal, thickness: their rays are a stage of their own
+                map_s += time.perf_counter() - t
         with self._lock:
             c = self.counts
             c["rays"] += len(texel) + 2 * len(miss)
@@ -176,4 +219,4 @@ class BandBaker:
             group["hits"] += len(hit)
             for name, cast in s.counts.items():
                 c["map_rays"][name] = c["map_rays"].get(name, 0) + cast
-        return texel, hit, values, t2 - t1
+        return texel, hit, values, t2 - t1, map_s

@@ -109,8 +109,7 @@ def finish(acc, baker, rasteriser, settings, low, frames, timer, warn, start, *,
     maps = _maps(acc, width, height, plan, settings.maps)
     timer.add("pad", time.perf_counter() - t0)
     miss_texels = int((covered & ~hit).sum())
-    timings = {k: round(v, 4) for k, v in timer.t.items()}
-    timings["total"] = round(time.perf_counter() - start, 4)
+    timings = timer.report(start)
     report = {
         "settings": settings.as_dict(),
         "timings_s": timings,

@@ -143,7 +143,9 @@ def save_result(result, out_dir, stem: str = "bake") -> dict:
                     result.tangents, low.faces, textures=textures, name=stem, parts=_glb_parts(low))
     files["glb"] = glb
     result.report["glb"] = glb.name
-    result.report["timings_s"]["write"] = round(time.perf_counter() - t0, 4)
+    timings, write = result.report["timings_s"], round(time.perf_counter() - t0, 4)
+    timings["total"] = round(timings["total"] - timings.get("write", 0.0) + write, 4)  # saved again: replaced
+    timings["write"] = write
     report_path = planned["report"]
     write_text(report_path, json.dumps(result.report, indent=2, default=_jsonable) + "\n")
     files["report"] = report_path

@@ -226,6 +226,7 @@ def _bake_tiles(tiles, scene, low_mesh, frames, rays, settings, timer, progress,
         from .groups import report_groups
 
         result.report["groups"] = report_groups(groups, group_counts, info["distance"])
+    result.report["timings_s"] = timer.report(info["start"])  # every tile's stages, up to now
     return result
 
 
@@ -241,7 +242,8 @@ def _cast_map(uv, scene, low_mesh, frames, rays, settings, timer, progress, grou
         baker.progress = bar.update
     pool = ThreadPoolExecutor(max_workers=threads)
     try:
-        list(pool.map(baker.run, bands))
+        with timer.parallel():  # the bands' wall time, shared among their stages
+            list(pool.map(baker.run, bands))
     finally:  # on Ctrl-C / SIGTERM, bands not yet started are dropped, not run to the end
         pool.shutdown(wait=True, cancel_futures=True)
         if bar is not None:

@@ -170,3 +170,53 @@ def test_unwrap_failure_of_a_decimated_low_suggests_size_and_padding(monkeypatch
         meshbake.bake(trimesh.creation.icosphere(2), None, decimate=100, size=32, maps=("normal",))
     msg = str(exc.value)
     assert "--size" in msg and "--padding" in msg and "--unwrap never" not in msg
+
+
+# 1. timings_s: wall time per stage, adding up to the total
+
+def _check_timings(t):
+    stages = {k: v for k, v in t.items() if k != "total"}
+    assert all(v >= 0 for v in stages.values()), t
+    assert max(stages.values()) <= t["total"], t
+    assert abs(sum(stages.values()) - t["total"]) <= 0.05 * t["total"], t
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_ao_bake_stages_add_up_to_total(plate, threads):
+    r = meshbake.bake(plate, flat_grid(3), size=64, samples=1, maps=("normal", "ao"), ao_rays=8, padding=2,
+                      threads=threads)
+    t = r.report["timings_s"]
+    assert {"load", "rasterise", "cast", "map_rays", "encode", "pad", "other"} <= set(t)
+    _check_timings(t)
+
+
+def test_concurrent_bands_are_not_double_counted():
+    """Two threads each 0.2 s in one stage at the same time: 0.2 s of wall time, not 0.4."""
+    import threading
+    import time
+
+    from meshbake.bands import Timer
+
+    timer, start = Timer(), time.perf_counter()
+
+    def band():
+        time.sleep(0.2)
+        timer.add_thread("cast", 0.2)
+
+    with timer.parallel():
+        workers = [threading.Thread(target=band) for _ in range(2)]
+        [w.start() for w in workers]
+        [w.join() for w in workers]
+    t = timer.report(start)
+    assert 0.19 <= t["cast"] <= t["total"] < 0.35
+    _check_timings(t)
+
+
+def test_saved_report_total_covers_the_write(plate, tmp_path):
+    import json
+
+    r = meshbake.bake(plate, flat_grid(3), size=32, samples=1, maps=("normal",), padding=2, threads=1)
+    r.save(tmp_path, "plate")
+    r.save(tmp_path / "again" if (tmp_path / "again").mkdir() is None else tmp_path, "plate")
+    t = json.loads((tmp_path / "again" / "plate_report.json").read_text())["timings_s"]
+    _check_timings(t)
