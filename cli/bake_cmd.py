@@ -42,9 +42,11 @@ def add_bake_options(p) -> None:
                         "the whole high); auto (default) = by-name when the names of both sides match")
     p.add_argument("--ao-occluders", choices=("all", "group"), default="all",
                    help="what ao and thickness rays meet: the whole high (default) or the sample's bake group")
-    p.add_argument("--udim", choices=("auto", "off"), default="auto",
+    p.add_argument("--udim", choices=("auto", "on", "off"), default="auto",
                    help="UDIM tiles: one map set per tile the UVs touch, {stem}_normal.1001.png ... (auto, "
-                        "default: when UVs leave [0, 1]); off bakes [0, 1] only")
+                        "default: when UVs are laid out as tiles: not glTF, each chart in one tile, no overlap "
+                        "once wrapped; else one map, UVs wrapped); on: whenever UVs leave [0, 1]; off bakes "
+                        "[0, 1] only")
     p.add_argument("--format", choices=("png", "exr"), default="png",
                    help="png (default) or exr: float maps as 32-bit OpenEXR with raw values (needs meshbake[exr])")
     for o in OPTIONS.values():  # the maps' own options; checked by the library

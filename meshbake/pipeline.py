@@ -209,19 +209,25 @@ def _bake_tiles(tiles, scene, low_mesh, frames, rays, settings, timer, progress,
     from .finish import finish
     from .udim import combine, offset
 
-    uv = np.asarray(low_mesh.visual.uv, dtype=np.float64)
+    uv, faces = np.asarray(low_mesh.visual.uv, dtype=np.float64), low_mesh.faces
+    if tiles.wrap:  # UVs that repeat: each face wrapped into [0, 1]
+        from .udim import wrapped
+
+        uv, faces = wrapped(uv, faces)
     results, group_counts = {}, {}
-    for tile in tiles or [None]:
+    for tile in tiles.tiles or [None]:
         tile_uv = uv if tile is None else uv - np.asarray(offset(tile), dtype=np.float64)
-        rasteriser, baker = _cast_map(tile_uv, scene, low_mesh, frames, rays, settings, timer, progress, groups,
-                                      threads, info["prepared"])
+        rasteriser, baker = _cast_map((tile_uv, faces), scene, low_mesh, frames, rays, settings, timer, progress,
+                                      groups, threads, info["prepared"])
         results[tile] = finish(baker.acc, baker, rasteriser, settings, low_mesh, frames, timer, list(info["warn"]),
                                info["start"], distance=info["distance"], distance_source=info["distance_source"],
                                high_mesh=info["high_mesh"], prepared=info["prepared"])
         for g, c in baker.counts["groups"].items():
             total = group_counts.setdefault(g, dict.fromkeys(c, 0))
             total.update({k: total[k] + v for k, v in c.items()})
-    result = combine(results) if tiles else results[None]
+    result = combine(results) if tiles.tiles else results[None]
+    if tiles.tiles:
+        result.report["udim"]["reason"] = tiles.reason
     if groups.grouped:
         from .groups import report_groups
 
@@ -231,9 +237,10 @@ def _bake_tiles(tiles, scene, low_mesh, frames, rays, settings, timer, progress,
 
 
 def _cast_map(uv, scene, low_mesh, frames, rays, settings, timer, progress, groups, threads, prepared=None):
-    """Rasterise ``uv`` and cast every band of the map over the thread pool: (rasteriser, baker)."""
+    """Rasterise ``uv`` ((uv, faces) of the low's faces) and cast every band of the map over the thread pool:
+    (rasteriser, baker)."""
     width, height = settings.size
-    rasteriser = UVRasteriser(uv, low_mesh.faces, width, height, settings.samples)
+    rasteriser = UVRasteriser(*uv, width, height, settings.samples)
     acc = Accumulator(width, height, settings.maps)
     baker = BandBaker(scene, low_mesh, frames, rays, rasteriser, settings, acc, timer, progress, groups, prepared)
     bands = rasteriser.band_rows(_band_samples(settings))
@@ -251,18 +258,18 @@ def _cast_map(uv, scene, low_mesh, frames, rays, settings, timer, progress, grou
     return rasteriser, baker
 
 
-def _plan_tiles(settings, low_mesh, warn) -> list:
-    """The UDIM tiles the low's UVs touch ([] for one map in [0, 1]); refuses what cannot fit in memory."""
+def _plan_tiles(settings, low_mesh, warn):
+    """The udim.Plan of the low's UVs (tiles [] for one map); refuses what cannot fit in memory."""
     from . import udim
 
-    tiles, notes = udim.plan_tiles(low_mesh.visual.uv, low_mesh.faces, settings.udim,
-                                   low_mesh.metadata.get("name", "low mesh"))
-    warn.extend(notes)
+    plan = udim.plan(low_mesh.visual.uv, low_mesh.faces, settings.udim, low_mesh.metadata.get("name", "low mesh"))
+    warn.extend(plan.warnings)
+    tiles = plan.tiles
     if len(tiles) > 1:
         w, h = settings.size
         finished = w * h * sum(4 * MAPS[m].channels + 2 for m in settings.maps)  # float maps + encoding
         udim.check_memory(finished, tiles, settings.size, memory.available_bytes() - estimate_bytes(settings))
-    return tiles
+    return plan
 
 
 def _band_samples(settings) -> int:

@@ -46,7 +46,7 @@ class BakeSettings:
     unwrap_timeout: float = 300.0
     match: str = "auto"  # bake groups: auto, by-name, off, fallback-all (meshbake.groups)
     ao_occluders: str = "all"  # what ao/thickness rays meet: the whole high or the sample's group
-    udim: str = "auto"  # UDIM tiles: auto (when UVs leave [0, 1]) or off (meshbake.udim)
+    udim: str = "auto"  # UDIM tiles: auto (when UVs are laid out as tiles), on or off (meshbake.udim)
     tangents: str = "mikktspace"
     format: str = "png"  # "exr": float maps as 32-bit OpenEXR (meshbake.exr)
     map_options: dict = field(default_factory=dict)  # {option: value} given for the maps' own options

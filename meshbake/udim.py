@@ -3,9 +3,18 @@
 Contract
 - Tile numbering (Mari's): u in [k, k + 1], v in [j, j + 1] is tile
   ``1001 + k + 10 j`` with 0 <= k <= 9 and 0 <= j <= 99 (so 1001 to 1999).
-- ``plan_tiles(uv, faces, mode) -> (tiles, warnings)``: ``mode`` "off" (no
-  tiles: ``[]``; UVs outside [0, 1] are simply not baked) or "auto" (tiles
-  when any UV lies outside [0, 1] by more than ``EPS``). ``tiles`` is the
+- ``plan(uv, faces, mode, name) -> Plan(tiles, warnings, wrap, reason)``;
+  ``plan_tiles(...) -> (tiles, warnings)`` is its short form. ``mode`` "off" (no
+  tiles: ``[]``; UVs outside [0, 1] are simply not baked), "on" (tiles
+  whenever UVs lie outside [0, 1] by more than ``EPS``) or "auto" (default):
+  tiles only where the UVs are laid out as tiles: not a glTF / GLB low (``name``
+  ending .gltf / .glb: there UVs outside [0, 1] wrap, the sampler repeats), every
+  chart (faces joined by shared UV vertices) inside one tile, and no two tiles'
+  charts overlapping once wrapped into [0, 1] (more than ``OVERLAP`` of the
+  texels they cover, rasterised at ``OVERLAP_RES``^2). Otherwise one map is
+  baked with each face's UVs wrapped into [0, 1] by its tile (``wrap``), with a
+  warning saying why; ``reason`` says why tiles were (or were not) made and is
+  the report's ``udim.reason``. ``tiles`` is the
   sorted list of tiles the faces touch (a face belongs to the tile of its UV
   centroid). A face whose UVs straddle a tile border (by more than ``EPS``) is
   a warning: each tile bakes the part of it inside the tile. Faces whose
@@ -24,6 +33,7 @@ Contract
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +42,16 @@ from .errors import InputError, UsageError
 
 EPS = 1e-4  # UV units: rounding error allowed outside [0, 1] and across a tile border
 FIRST, LAST = 1001, 1999
-UDIM_MODES = ("auto", "off")
+UDIM_MODES = ("auto", "on", "off")
+OVERLAP, OVERLAP_RES = 0.005, 128  # auto: wrapped charts of two tiles sharing more texels than this repeat
+
+
+@dataclass
+class Plan:
+    tiles: list = field(default_factory=list)
+    warnings: list = field(default_factory=list)
+    wrap: bool = False  # bake one map with each face's UVs wrapped into [0, 1]
+    reason: str = ""
 
 
 def tile_number(k, j):
@@ -44,14 +63,32 @@ def offset(tile: int) -> tuple:
 
 
 def plan_tiles(uv, faces, mode: str = "auto", name: str = "low mesh") -> tuple:
-    """(sorted tiles touched, warnings); [] when the UVs stay in [0, 1] or mode is "off"."""
+    """(sorted tiles touched, warnings); [] when the UVs stay in [0, 1], mode is "off" or auto declines."""
+    p = plan(uv, faces, mode, name)
+    return p.tiles, p.warnings
+
+
+def plan(uv, faces, mode: str = "auto", name: str = "low mesh") -> Plan:
+    """Whether (and which) UDIM tiles to bake; see the module contract."""
     if mode not in UDIM_MODES:
         raise UsageError(f"udim must be one of {', '.join(UDIM_MODES)}, got {mode!r}")
     uv = np.asarray(uv, dtype=np.float64)
     if mode == "off" or uv.size == 0 or (uv.min() >= -EPS and uv.max() <= 1 + EPS):
-        return [], []
+        return Plan()
     corners = uv[np.asarray(faces)]  # (F, 3, 2)
     cell = np.floor(corners.mean(axis=1)).astype(np.int64)  # (F, 2): k, j of each face
+    if (cell == 0).all():
+        return Plan()  # one map in [0, 1], as without UDIM (slivers outside it are not baked)
+    if mode == "auto":
+        why = _not_tiles(name, uv, np.asarray(faces), cell)
+        if why:
+            return Plan(warnings=[f"{name}: UVs reach past [0, 1] but {why}: baked as one map with the UVs "
+                                  "wrapped into [0, 1], not as UDIM tiles (--udim on splits them anyway)"],
+                        wrap=True, reason=why)
+    return _tiles(name, corners, cell, "UVs laid out as tiles" if mode == "auto" else "--udim on")
+
+
+def _tiles(name, corners, cell, reason) -> Plan:
     below = (cell < 0).any(axis=1)
     beyond = ~below & ((cell[:, 0] > 9) | (cell[:, 1] > 99))
     if beyond.any():
@@ -60,7 +97,7 @@ def plan_tiles(uv, faces, mode: str = "auto", name: str = "low mesh") -> tuple:
                          f"v {j}..{j + 1}): UDIM has 10 tiles across (u < 10) and ends at 1999")
     tiles = sorted(int(t) for t in np.unique(tile_number(cell[~below, 0], cell[~below, 1])))
     if tiles in ([], [FIRST]):
-        return [], []  # one map in [0, 1], as without UDIM (slivers outside it are not baked)
+        return Plan()  # one map in [0, 1], as without UDIM (slivers outside it are not baked)
     lo, hi = corners.min(axis=1), corners.max(axis=1)
     straddle = ~below & ((lo < cell - EPS) | (hi > cell + 1 + EPS)).any(axis=1)
     warn = []
@@ -69,7 +106,54 @@ def plan_tiles(uv, faces, mode: str = "auto", name: str = "low mesh") -> tuple:
     if straddle.any():
         warn.append(f"{name}: {int(straddle.sum())} faces straddle a UDIM tile border; each tile bakes "
                     "the part inside it (split the UVs at tile borders for clean tiles)")
-    return tiles, warn
+    return Plan(tiles, warn, reason=reason)
+
+
+def _not_tiles(name, uv, faces, cell) -> str:
+    """Why UVs outside [0, 1] are not a UDIM layout ("" when they are one)."""
+    if Path(str(name)).suffix.lower() in (".gltf", ".glb"):
+        return "in glTF UVs outside [0, 1] repeat the texture (wrapping)"
+    tile = (cell[:, 0] - cell[:, 0].min()) + (cell[:, 1] - cell[:, 1].min()) * (np.ptp(cell[:, 0]) + 1)
+    if len(np.unique(tile)) < 2:
+        return "all faces lie in one tile"
+    chart = _charts(len(uv), faces)
+    pairs = np.unique(chart * (tile.max() + 1) + tile)
+    if len(pairs) > len(np.unique(chart)):
+        return "a UV chart runs across a tile border (UVs laid out to repeat, not as tiles)"
+    shared = _wrapped_overlap(wrapped(uv, faces, cell)[0], tile)
+    if shared > OVERLAP:
+        return f"charts of different tiles overlap once wrapped into [0, 1] ({100 * shared:.0f}% of their texels)"
+    return ""
+
+
+def _charts(n_vertices, faces) -> np.ndarray:
+    """The UV chart of each face: faces joined by shared (UV) vertices."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    a, b = faces[:, [0, 1]].reshape(-1), faces[:, [1, 2]].reshape(-1)
+    graph = coo_matrix((np.ones(len(a)), (a, b)), shape=(n_vertices, n_vertices))
+    return connected_components(graph, directed=False)[1][faces[:, 0]]
+
+
+def wrapped(uv, faces, cell=None) -> tuple:
+    """(corner UVs (3F, 2), faces (F, 3) into them): each face's UVs moved into [0, 1] by its tile."""
+    corners = np.asarray(uv, dtype=np.float64)[np.asarray(faces)]
+    cell = np.floor(corners.mean(axis=1)) if cell is None else cell
+    return (corners - cell[:, None, :]).reshape(-1, 2), np.arange(corners.shape[0] * 3).reshape(-1, 3)
+
+
+def _wrapped_overlap(corner_uv, tile) -> float:
+    """Fraction of the texels the wrapped faces cover that faces of more than one tile cover."""
+    from .raster import UVRasteriser
+
+    faces = np.arange(len(corner_uv)).reshape(-1, 3)
+    seen = np.zeros((len(np.unique(tile)), OVERLAP_RES * OVERLAP_RES), dtype=bool)
+    for i, t in enumerate(np.unique(tile)):
+        rec = UVRasteriser(corner_uv, faces[tile == t], OVERLAP_RES, OVERLAP_RES).band(0, OVERLAP_RES)
+        seen[i, rec.texel] = True
+    count = seen.sum(axis=0)
+    return float((count > 1).sum() / max((count > 0).sum(), 1))
 
 
 def tile_path(path, tile: int) -> Path:

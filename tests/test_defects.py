@@ -220,3 +220,54 @@ def test_saved_report_total_covers_the_write(plate, tmp_path):
     r.save(tmp_path / "again" if (tmp_path / "again").mkdir() is None else tmp_path, "plate")
     t = json.loads((tmp_path / "again" / "plate_report.json").read_text())["timings_s"]
     _check_timings(t)
+
+
+# 2. UVs past 1 are UDIM tiles only when laid out as tiles
+
+def _strips(uv_of):
+    """The unit plate at z = 0 cut into 6 strips along x, each its own chart; ``uv_of(k, x, y)``."""
+    v, f, uv = [], [], []
+    for k in range(6):
+        x0, x1 = k / 6, (k + 1) / 6
+        quad = np.array([[x0, 0, 0], [x1, 0, 0], [x1, 1, 0], [x0, 1, 0]])
+        f += [[4 * k, 4 * k + 1, 4 * k + 2], [4 * k, 4 * k + 2, 4 * k + 3]]
+        v += quad.tolist()
+        uv += [uv_of(k, x, y) for x, y, _ in quad]
+    return _low(v, f, uv)
+
+
+def test_repeating_box_layout_bakes_one_map(plate):
+    # BoxTextured's layout: strip k fills u in [k, k + 1] (u from 0 to 6); wrapped, all strips coincide.
+    low = _strips(lambda k, x, y: [k + (x * 6 - k), y])
+    r = meshbake.bake(plate, low, size=32, samples=1, maps=("normal",), padding=2, threads=1)
+    assert "udim" not in r.report and not r.tiles
+    (w,) = [w for w in r.report["warnings"] if "not as UDIM tiles" in w]
+    assert "overlap once wrapped" in w and "100%" in w
+    assert r.report["coverage"] > 0.95  # every strip baked, wrapped into [0, 1]
+
+
+def test_gltf_low_never_splits():
+    from meshbake.udim import plan
+
+    low = _strips(lambda k, x, y: [x + (k >= 3), y])  # a proper two-tile layout ...
+    p = plan(low.visual.uv, low.faces, "auto", "box.glb")  # ... but from a glTF file: UVs wrap
+    assert p.tiles == [] and p.wrap and "glTF" in p.warnings[0]
+
+
+def test_chart_across_tiles_is_not_udim():
+    from meshbake.udim import plan
+
+    floor = flat_grid(4, uv=flat_grid(4).visual.uv * 3)  # one chart, u and v 0..3: a tiling floor
+    p = plan(floor.visual.uv, floor.faces, "auto", "floor.obj")
+    assert p.tiles == [] and "across a tile border" in p.reason
+    assert plan(floor.visual.uv, floor.faces, "on", "floor.obj").tiles == [1001, 1002, 1003, 1011, 1012, 1013,
+                                                                          1021, 1022, 1023]
+
+
+def test_proper_two_tile_layout_still_splits(plate):
+    # Strips 0-2 in tile 1001 at u 0..0.5, strips 3-5 in tile 1002 at local u 0.5..1: no overlap wrapped.
+    low = _strips(lambda k, x, y: [x + (k >= 3), y])
+    r = meshbake.bake(plate, low, size=32, samples=1, maps=("normal",), padding=2, threads=1)
+    assert r.report["udim"]["tiles"] == [1001, 1002]
+    assert r.report["udim"]["reason"] == "UVs laid out as tiles"
+    assert not any("not as UDIM tiles" in w for w in r.report["warnings"])

@@ -38,17 +38,20 @@ def tiled_sphere(n_lon=24, n_lat=10):
 @pytest.fixture(scope="module")
 def baked(tmp_path_factory):
     out = tmp_path_factory.mktemp("udim")
-    r = meshbake.bake(smooth_sphere(5), tiled_sphere(), size=SIZE, maps=("normal",), padding=4)
+    r = meshbake.bake(smooth_sphere(5), tiled_sphere(), size=SIZE, maps=("normal",), padding=4, udim="on")
     return r, r.save(out, "sphere"), out
 
 
 def test_plan_tiles():
     low = tiled_sphere()
-    assert plan_tiles(low.visual.uv, low.faces)[0] == [1001, 1002, 1011, 1012]
+    assert plan_tiles(low.visual.uv, low.faces, "on")[0] == [1001, 1002, 1011, 1012]
+    # auto: the band is one chart across the tile borders, so its UVs may as well repeat: one map
+    tiles, notes = plan_tiles(low.visual.uv, low.faces)
+    assert tiles == [] and "across a tile border" in notes[0] and "--udim on" in notes[0]
     assert plan_tiles(low.visual.uv, low.faces, "off")[0] == []
     assert plan_tiles(low.visual.uv / 2, low.faces)[0] == []  # inside [0, 1]: one map
     uv = low.visual.uv + [0.04, 0]  # every vertical tile border crossed mid-face
-    assert "straddle" in plan_tiles(uv, low.faces)[1][0]
+    assert "straddle" in plan_tiles(uv, low.faces, "on")[1][0]
 
 
 def test_one_map_per_tile_decodes_to_the_sphere(baked):
@@ -75,14 +78,14 @@ def test_tiles_beyond_1999_and_memory(monkeypatch):
     far = trimesh.Trimesh(low.vertices, low.faces, visual=trimesh.visual.TextureVisuals(
         uv=low.visual.uv + [0, 99]), process=False)
     with pytest.raises(InputError, match="beyond tile 1999"):
-        meshbake.bake(smooth_sphere(2), far, size=SIZE, maps=("normal",))
+        meshbake.bake(smooth_sphere(2), far, size=SIZE, maps=("normal",), udim="on")
     from meshbake import memory, pipeline
 
     settings = pipeline.make_settings(size=4096, maps=("normal",))
     # room for one 4096^2 map set, not for four tiles of finished maps
     monkeypatch.setattr(memory, "available_bytes", lambda: int(pipeline.estimate_bytes(settings) / 0.9) + (300 << 20))
     with pytest.raises(UsageError, match=r"4 UDIM tiles \(1001\.\.1012\) at 4096x4096"):
-        meshbake.bake(smooth_sphere(2), low, size=4096, maps=("normal",))
+        meshbake.bake(smooth_sphere(2), low, size=4096, maps=("normal",), udim="on")
 
 
 def test_displace_reads_the_tiles_back(tmp_path):
@@ -91,7 +94,7 @@ def test_displace_reads_the_tiles_back(tmp_path):
     high = smooth_sphere(5, radius=1.05)
     high = trimesh.Trimesh(high.vertices + centre, high.faces, vertex_normals=high.vertex_normals, process=False)
     low = tiled_sphere()
-    r = meshbake.bake(high, low, size=SIZE, maps=("height",), padding=4)
+    r = meshbake.bake(high, low, size=SIZE, maps=("height",), padding=4, udim="on")
     r.save(tmp_path, "s")
     assert sorted(tiled_files(tmp_path / "s_height.png")) == [1001, 1002, 1011, 1012]
     for name in ("s_height.png", "s_height.<UDIM>.png", "s_height.1002.png"):
@@ -129,7 +132,7 @@ def test_cli_udim_names_and_off(tmp_path):
     low.export(tmp_path / "ball_low.obj")
     smooth_sphere(3).export(tmp_path / "ball_high.ply")
     args = ("bake", tmp_path / "ball_high.ply", tmp_path / "ball_low.obj", "--size", 32, "--maps", "normal")
-    proc = run_cli(*args, "-o", tmp_path / "tiles")
+    proc = run_cli(*args, "-o", tmp_path / "tiles", "--udim", "on")
     assert proc.returncode == 0, proc.stderr
     assert sorted(p.name for p in (tmp_path / "tiles").glob("ball_normal*.png")) == \
         [f"ball_normal.{t}.png" for t in (1001, 1002, 1011, 1012)]
