@@ -9,7 +9,7 @@ Contract
   nearest hit texel up to ``padding`` texels away; the rest is the map's
   background ((0, 0, 1) for the tangent-space map, (0, 0, 0) (mid grey) for
   object space, height 0, ...).
-- The report's keys: settings, timings_s (per stage and total), rays,
+- The report's keys: settings, timings_s (wall seconds per stage, adding up to total; bands.Timer), rays,
   hit_fraction (hit samples / covered samples), coverage (chart texels /
   all texels), misses (chart texels with no hit), ray_distance (and its
   source), map_rays (rays the maps cast themselves, per map), maps (per map
