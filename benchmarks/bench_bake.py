@@ -24,11 +24,11 @@ import numpy as np
 import trimesh
 
 import meshbake
-from meshbake.baking.raster import UVRasteriser
 from meshbake.baking.raycast import HighScene
 from meshbake.baking.rays import RaySetup, auto_ray_distance
 from meshbake.core.threads import default_threads
 from meshbake.mesh.normals import ray_normals
+from meshbake.mesh.raster import UVRasteriser
 
 
 def make_case():

@@ -52,9 +52,9 @@ def whole_process(high: Path, low: Path, size: int, samples: int, maps: str):
 def primary_rays(size: int, samples: int, ray_distance: float):
     """The bake's primary rays (same low unwrap, same ray distance), built outside any timing."""
     import meshbake
-    from meshbake.baking.raster import UVRasteriser
     from meshbake.baking.rays import RaySetup
     from meshbake.mesh.normals import ray_normals
+    from meshbake.mesh.raster import UVRasteriser
 
     low = meshbake.unwrap(meshbake.load_mesh(low_file(), "low"), size=(size, size), padding=16)
     normals = ray_normals(low)
@@ -137,7 +137,7 @@ def bench_pad(size: int = 8192):
     """The padding plan against scipy's dense chessboard transform with indices."""
     import meshbake
     from meshbake.baking.pad import nearest_valid, padding_plan
-    from meshbake.baking.raster import UVRasteriser
+    from meshbake.mesh.raster import UVRasteriser
 
     low = meshbake.unwrap(meshbake.load_mesh(low_file(), "low"), size=(size, size))
     rec = UVRasteriser(low.visual.uv, low.faces, size, size, 1).band(0, size)

@@ -64,7 +64,7 @@ def test_cage_bake_matches_sphere_normals():
     assert result.report["hit_fraction"] > 0.999
     # Rays run from the cage toward the low point; on a sphere that is radial, so the hit's
     # normal is the direction of the low point itself.
-    from meshbake.baking.raster import rasterise
+    from meshbake.mesh.raster import rasterise
 
     low_out = result.low
     rec = rasterise(low_out.visual.uv, low_out.faces, 256, 256, 1)

@@ -305,7 +305,7 @@ def test_cage_follows_the_split_low():
     baked = meshbake.bake(heightfield_mesh(120), low, cage=cage, size=64, samples=1,
                           maps=("object_normal", "height"), padding=0)
     assert len(baked.low.vertices) == 30 and baked.report["ray_distance_source"] == "cage"
-    from meshbake.baking.raster import rasterise
+    from meshbake.mesh.raster import rasterise
 
     rec = rasterise(baked.low.visual.uv, baked.low.faces, 64, 64, 1)
     p = np.einsum("nk,nkc->nc", rec.bary, baked.low.vertices[baked.low.faces[rec.face]])

@@ -3,7 +3,7 @@
 import numpy as np
 
 from meshbake.baking.pad import pad
-from meshbake.baking.raster import UVRasteriser, rasterise
+from meshbake.mesh.raster import UVRasteriser, rasterise
 
 
 def test_full_square_covers_each_sample_exactly_once():

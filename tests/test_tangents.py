@@ -112,8 +112,8 @@ def test_khronos_normal_tangent_test_decodes_as_domes(tmp_path):
     # world space; a flipped bitangent would tilt half of them inward.
     from scipy import ndimage
 
-    from meshbake.baking.raster import rasterise
     from meshbake.io.png import read_png
+    from meshbake.mesh.raster import rasterise
 
     g = read_glb(DATA / "NormalTangentTest.glb")
     uv = g["TEXCOORD_0"].astype(np.float64).copy()

@@ -9,7 +9,7 @@ Contract
   nearest hit texel up to ``padding`` texels away; the rest is the map's
   background ((0, 0, 1) for the tangent-space map, (0, 0, 0) (mid grey) for
   object space, height 0, ...).
-- The report's keys: settings, timings_s (per stage and total), rays,
+- The report's keys: settings, timings_s (wall seconds per stage, adding up to total; bands.Timer), rays,
   hit_fraction (hit samples / covered samples), coverage (chart texels /
   all texels), misses (chart texels with no hit), ray_distance (and its
   source), map_rays (rays the maps cast themselves, per map), maps (per map
@@ -69,12 +69,21 @@ def _maps(acc, width, height, plan, names):
     return out
 
 
-def _warnings(warn, counts, rasteriser, miss_texels, chart_texels):
+LOW_COVERAGE = 0.10  # below this fraction of the map's texels inside charts, the bake warns
+
+
+def _warnings(warn, counts, rasteriser, miss_texels, chart_texels, all_texels):
+    if chart_texels < LOW_COVERAGE * all_texels:
+        warn.append(f"low UV coverage: the charts cover {100.0 * chart_texels / all_texels:.1f}% of the map's "
+                    f"texels ({chart_texels} of {all_texels}); most of the map is padding or background "
+                    "(scale the UVs up, or bake a smaller --size)")
     if rasteriser.degenerate_faces:
         warn.append(f"{rasteriser.degenerate_faces} low faces have zero UV area and were not baked")
     if counts["overlap"]:
-        warn.append(f"overlapping UVs: {counts['overlap']} samples are covered by more than one face "
-                    "(the later face wins)")
+        faces = ", ".join(map(str, counts["overlap_faces"]))
+        warn.append(f"overlapping UVs: {counts['overlap']} of {counts['samples']} samples "
+                    f"({counts['overlap_texels']} texels) are covered by more than one face (the later face "
+                    f"wins); faces involved include {faces}")
     if miss_texels:
         pct = 100.0 * miss_texels / max(chart_texels, 1)
         warn.append(f"{miss_texels} chart texels ({pct:.2f}%) had no ray hit and were filled from "
@@ -100,8 +109,7 @@ def finish(acc, baker, rasteriser, settings, low, frames, timer, warn, start, *,
     maps = _maps(acc, width, height, plan, settings.maps)
     timer.add("pad", time.perf_counter() - t0)
     miss_texels = int((covered & ~hit).sum())
-    timings = {k: round(v, 4) for k, v in timer.t.items()}
-    timings["total"] = round(time.perf_counter() - start, 4)
+    timings = timer.report(start)
     report = {
         "settings": settings.as_dict(),
         "timings_s": timings,
@@ -118,7 +126,7 @@ def finish(acc, baker, rasteriser, settings, low, frames, timer, warn, start, *,
         "low": {"vertices": len(low.vertices), "faces": len(low.faces),
                 "unwrapped": "unwrap_vmapping" in low.metadata},
         "maps": {},
-        "warnings": _warnings(warn, counts, rasteriser, miss_texels, int(covered.sum())),
+        "warnings": _warnings(warn, counts, rasteriser, miss_texels, int(covered.sum()), covered.size),
     }
     for name, values in maps.items():
         spec = MAPS[name]

@@ -28,8 +28,7 @@ import numpy as np
 from meshbake.core.atomic import ensure_folder, write_bytes, write_text
 from meshbake.core.paths import check_outputs, output_stem
 from meshbake.io.gltf import write_glb
-from meshbake.io.png import quantise
-from meshbake.io.png import encode_png
+from meshbake.io.png import encode_png, quantise
 from meshbake.maps import MAPS
 from meshbake.maps.spec import range_image
 
@@ -143,7 +142,9 @@ def save_result(result, out_dir, stem: str = "bake") -> dict:
                     result.tangents, low.faces, textures=textures, name=stem, parts=_glb_parts(low))
     files["glb"] = glb
     result.report["glb"] = glb.name
-    result.report["timings_s"]["write"] = round(time.perf_counter() - t0, 4)
+    timings, write = result.report["timings_s"], round(time.perf_counter() - t0, 4)
+    timings["total"] = round(timings["total"] - timings.get("write", 0.0) + write, 4)  # saved again: replaced
+    timings["write"] = write
     report_path = planned["report"]
     write_text(report_path, json.dumps(result.report, indent=2, default=jsonable) + "\n")
     files["report"] = report_path

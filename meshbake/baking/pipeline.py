@@ -50,12 +50,12 @@ from meshbake.core.threads import default_threads
 from meshbake.io.load import load_mesh
 from meshbake.maps import MAPS
 from meshbake.mesh.normals import ray_normals as low_ray_normals
+from meshbake.mesh.raster import UVRasteriser
 from meshbake.mesh.tangent_space import split_tangent_space
 from meshbake.mesh.uv_unwrap import has_uvs, needs_unwrap, unwrap
 
 from .bands import Accumulator, BandBaker, Timer
 from .budget import check_memory, estimate_bytes
-from .raster import UVRasteriser
 from .raycast import HighScene
 from .rays import RaySetup, auto_ray_distance
 from .result import BakeResult
@@ -64,11 +64,16 @@ from .settings import make_settings
 _BAND_SAMPLES = 1 << 17
 
 
+DECIMATED_UNWRAP_HINT = ("for a decimated low, a larger --size or a smaller --padding gives xatlas room to "
+                         "pack its charts")
+
+
 def _prepare_low(low, settings, timer):
     if needs_unwrap(low, settings.unwrap):
         with timer.stage("unwrap"):
             try:
-                low = unwrap(low, size=settings.size, padding=settings.padding, timeout=settings.unwrap_timeout)
+                low = unwrap(low, size=settings.size, padding=settings.padding, timeout=settings.unwrap_timeout,
+                             hint=DECIMATED_UNWRAP_HINT if "decimate" in low.metadata else None)
             except MeshbakeError as exc:  # name the file: xatlas's own message cannot
                 raise type(exc)(f"{low.metadata.get('name', 'low mesh')}: {exc}") from None
     elif not has_uvs(low):
@@ -112,7 +117,7 @@ def _load_inputs(high, low, cage, timer, warn, progress=None):
         high_mesh = high.mesh if isinstance(high, HighScene) else _load_high(high, bar)
         low_mesh = load_mesh(low, "low") if low is not None else None  # None: decimated from high
         cage_mesh = load_mesh(cage, "cage") if cage is not None else None
-    warn.extend(str(w.message) for w in caught)
+    warn.extend(dict.fromkeys(str(w.message) for w in caught))  # a file loaded twice warns once
     if cage_mesh is not None and (cage_mesh.faces.shape != low_mesh.faces.shape
                                   or not np.array_equal(cage_mesh.faces, low_mesh.faces)):
         raise UsageError("cage must have the same topology as the low mesh (same vertices and faces)")
@@ -147,6 +152,7 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
         with timer.stage("decimate"):
             low_mesh = decimate_mesh(high_mesh, faces=decimate)
         decimated = low_mesh.metadata["decimate"]
+        warn.extend(decimated.get("warnings", []))
     low_mesh, vertex_map, frames = _prepare_low(low_mesh, settings, timer)
     tiles = _plan_tiles(settings, low_mesh, warn)  # before the scene: a refusal costs no casting
     if cage_mesh is not None:
@@ -188,30 +194,38 @@ def _bake_tiles(tiles, scene, low_mesh, frames, rays, settings, timer, progress,
 
     from .finish import finish
 
-    uv = np.asarray(low_mesh.visual.uv, dtype=np.float64)
+    uv, faces = np.asarray(low_mesh.visual.uv, dtype=np.float64), low_mesh.faces
+    if tiles.wrap:  # UVs that repeat: each face wrapped into [0, 1]
+        from meshbake.mesh.udim import wrapped
+
+        uv, faces = wrapped(uv, faces)
     results, group_counts = {}, {}
-    for tile in tiles or [None]:
+    for tile in tiles.tiles or [None]:
         tile_uv = uv if tile is None else uv - np.asarray(offset(tile), dtype=np.float64)
-        rasteriser, baker = _cast_map(tile_uv, scene, low_mesh, frames, rays, settings, timer, progress, groups,
-                                      threads, info["prepared"])
+        rasteriser, baker = _cast_map((tile_uv, faces), scene, low_mesh, frames, rays, settings, timer, progress,
+                                      groups, threads, info["prepared"])
         results[tile] = finish(baker.acc, baker, rasteriser, settings, low_mesh, frames, timer, list(info["warn"]),
                                info["start"], distance=info["distance"], distance_source=info["distance_source"],
                                high_mesh=info["high_mesh"], prepared=info["prepared"])
         for g, c in baker.counts["groups"].items():
             total = group_counts.setdefault(g, dict.fromkeys(c, 0))
             total.update({k: total[k] + v for k, v in c.items()})
-    result = combine(results) if tiles else results[None]
+    result = combine(results) if tiles.tiles else results[None]
+    if tiles.tiles:
+        result.report["udim"]["reason"] = tiles.reason
     if groups.grouped:
         from .groups import report_groups
 
         result.report["groups"] = report_groups(groups, group_counts, info["distance"])
+    result.report["timings_s"] = timer.report(info["start"])  # every tile's stages, up to now
     return result
 
 
 def _cast_map(uv, scene, low_mesh, frames, rays, settings, timer, progress, groups, threads, prepared=None):
-    """Rasterise ``uv`` and cast every band of the map over the thread pool: (rasteriser, baker)."""
+    """Rasterise ``uv`` ((uv, faces) of the low's faces) and cast every band of the map over the thread pool:
+    (rasteriser, baker)."""
     width, height = settings.size
-    rasteriser = UVRasteriser(uv, low_mesh.faces, width, height, settings.samples)
+    rasteriser = UVRasteriser(*uv, width, height, settings.samples)
     acc = Accumulator(width, height, settings.maps)
     baker = BandBaker(scene, low_mesh, frames, rays, rasteriser, settings, acc, timer, progress, groups, prepared)
     bands = rasteriser.band_rows(_band_samples(settings))
@@ -220,7 +234,8 @@ def _cast_map(uv, scene, low_mesh, frames, rays, settings, timer, progress, grou
         baker.progress = bar.update
     pool = ThreadPoolExecutor(max_workers=threads)
     try:
-        list(pool.map(baker.run, bands))
+        with timer.parallel():  # the bands' wall time, shared among their stages
+            list(pool.map(baker.run, bands))
     finally:  # on Ctrl-C / SIGTERM, bands not yet started are dropped, not run to the end
         pool.shutdown(wait=True, cancel_futures=True)
         if bar is not None:
@@ -228,18 +243,18 @@ def _cast_map(uv, scene, low_mesh, frames, rays, settings, timer, progress, grou
     return rasteriser, baker
 
 
-def _plan_tiles(settings, low_mesh, warn) -> list:
-    """The UDIM tiles the low's UVs touch ([] for one map in [0, 1]); refuses what cannot fit in memory."""
+def _plan_tiles(settings, low_mesh, warn):
+    """The udim.Plan of the low's UVs (tiles [] for one map); refuses what cannot fit in memory."""
     from meshbake.mesh import udim
 
-    tiles, notes = udim.plan_tiles(low_mesh.visual.uv, low_mesh.faces, settings.udim,
-                                   low_mesh.metadata.get("name", "low mesh"))
-    warn.extend(notes)
+    plan = udim.plan(low_mesh.visual.uv, low_mesh.faces, settings.udim, low_mesh.metadata.get("name", "low mesh"))
+    warn.extend(plan.warnings)
+    tiles = plan.tiles
     if len(tiles) > 1:
         w, h = settings.size
         finished = w * h * sum(4 * MAPS[m].channels + 2 for m in settings.maps)  # float maps + encoding
         udim.check_memory(finished, tiles, settings.size, memory.available_bytes() - estimate_bytes(settings))
-    return tiles
+    return plan
 
 
 def _band_samples(settings) -> int:

@@ -19,12 +19,12 @@ from meshbake.core.validate import parse_size
 from meshbake.maps import MAPS, OPTIONS, option_maps
 from meshbake.mesh.encode import check_convention
 from meshbake.mesh.normals import RAY_NORMAL_MODES
+from meshbake.mesh.raster import VALID_SAMPLES
 from meshbake.mesh.tangent_space import METHODS as TANGENT_METHODS
 from meshbake.mesh.udim import UDIM_MODES
 from meshbake.mesh.uv_unwrap import UNWRAP_MODES
 
 from .groups import MATCH_MODES, OCCLUDER_MODES
-from .raster import VALID_SAMPLES
 
 MAP_NAMES = tuple(MAPS)  # kept for callers; the registry itself is meshbake.maps.MAPS
 
@@ -45,7 +45,7 @@ class BakeSettings:
     unwrap_timeout: float = 300.0
     match: str = "auto"  # bake groups: auto, by-name, off, fallback-all (meshbake.baking.groups)
     ao_occluders: str = "all"  # what ao/thickness rays meet: the whole high or the sample's group
-    udim: str = "auto"  # UDIM tiles: auto (when UVs leave [0, 1]) or off (meshbake.mesh.udim)
+    udim: str = "auto"  # UDIM tiles: auto (when UVs are laid out as tiles), on or off (meshbake.mesh.udim)
     tangents: str = "mikktspace"
     format: str = "png"  # "exr": float maps as 32-bit OpenEXR (meshbake.io.exr)
     map_options: dict = field(default_factory=dict)  # {option: value} given for the maps' own options

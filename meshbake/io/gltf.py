@@ -227,7 +227,7 @@ def _attribute(acc, index) -> np.ndarray:
 
 
 def _parse(path: Path) -> dict:
-    from .gltf_read import Accessors, read_buffers, check_extensions, read_document, local_matrix
+    from .gltf_read import Accessors, check_extensions, local_matrix, read_buffers, read_document
 
     doc, binary = read_document(path)
     check_extensions(doc)  # Draco / meshopt: a clear error, not zeros
