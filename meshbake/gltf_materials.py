@@ -7,6 +7,23 @@ Contract
   ``baseColorTexture`` (its texture's image and sampler wrap modes: 10497
   repeat (the default), 33071 clamp, 33648 mirror). A primitive without a
   material gets "default", white.
+- Texture references (``textureInfo``): ``texCoord`` and ``KHR_texture_transform``
+  (offset, rotation, scale, and its own ``texCoord``, which overrides) become
+  ``Material.texcoord`` and ``Material.uv_matrix`` (:mod:`meshbake.uv_transform`).
+  ``texture_ref(info)`` reads one, for any slot.
+- ``uv_sets(index)``: the UV sets (>= 1) a material's textures read (the reader
+  keeps only those). ``restore(index)``: the matrix that turns a quantized
+  TEXCOORD_0 of a primitive with that material into the UVs a renderer shows:
+  the transform of the baseColorTexture, else of the first of
+  metallicRoughness, normal, occlusion, emissive textures, when it reads
+  set 0 (None: none).
+- Material extensions: ``KHR_texture_transform`` is read; ``KNOWN_HARMLESS``
+  ones do not change the base colour; every other ``KHR_materials_*``
+  (``MEANING`` lists the known ones: spec-gloss, transmission, volume, ...)
+  on a used material is a warning naming the material (``problems(index)``).
+  ``required_errors()``: one-line errors for required material or texture
+  extensions meshbake does not implement (raised only by the maps that read
+  materials, :func:`meshbake.surface.check_required`).
 - Images: a ``bufferView`` (GLB-embedded), a ``data:`` URI, or a relative URI
   to a regular file beside the glTF (the same rule as buffers; ``image_files``
   lists those for :func:`meshbake.gltf_read.resources`). Decoded when a bake
@@ -28,8 +45,18 @@ import numpy as np
 from .errors import InputError
 from .paths import uri_file
 from .surface import DEFAULT_NAME, Material, Texture
+from .uv_transform import khr_matrix, to_meshbake
 
 _WRAP = {10497: "repeat", 33071: "clamp", 33648: "mirror"}
+IMPLEMENTED = ("KHR_texture_transform", "KHR_mesh_quantization")
+KNOWN_HARMLESS = ("KHR_materials_emissive_strength", "KHR_materials_unlit", "KHR_materials_variants")
+MEANING = ("KHR_materials_pbrSpecularGlossiness", "KHR_materials_transmission", "KHR_materials_volume",
+           "KHR_materials_specular", "KHR_materials_ior", "KHR_materials_clearcoat", "KHR_materials_sheen",
+           "KHR_materials_iridescence", "KHR_materials_anisotropy", "KHR_materials_dispersion",
+           "KHR_materials_diffuse_transmission")
+_MATERIAL_PREFIXES = ("KHR_materials_", "KHR_texture_", "EXT_texture_", "EXT_materials_")
+_SLOTS = (("pbrMetallicRoughness", "baseColorTexture"), ("pbrMetallicRoughness", "metallicRoughnessTexture"),
+          (None, "normalTexture"), (None, "occlusionTexture"), (None, "emissiveTexture"))
 
 
 class MaterialError(Exception):
@@ -69,10 +96,88 @@ def _image_path(path, uri: str, what: str):
     return file
 
 
+def texture_ref(info) -> tuple:
+    """(texCoord, uv matrix in meshbake's convention or None) of a glTF ``textureInfo``."""
+    texcoord = info.get("texCoord", 0)
+    ext = (info.get("extensions") or {}).get("KHR_texture_transform")
+    matrix = None
+    if isinstance(ext, dict):
+        offset, scale = ext.get("offset", (0.0, 0.0)), ext.get("scale", (1.0, 1.0))
+        rotation = ext.get("rotation", 0.0)
+        numbers = np.asarray([*offset, rotation, *scale], dtype=np.float64)
+        if numbers.shape != (5,) or not np.isfinite(numbers).all():
+            raise MaterialError("KHR_texture_transform needs offset [2], rotation and scale [2] numbers")
+        matrix = to_meshbake(khr_matrix(offset, rotation, scale))
+        texcoord = ext.get("texCoord", texcoord)
+    if not isinstance(texcoord, int) or isinstance(texcoord, bool) or not 0 <= texcoord < 64:
+        raise MaterialError(f"texCoord {texcoord!r} is not a UV set index")
+    return texcoord, matrix
+
+
+def _slot(m, group, key):
+    holder = (m.get(group) or {}) if group else m
+    ref = holder.get(key) if isinstance(holder, dict) else None
+    return ref if isinstance(ref, dict) else None
+
+
+def required_errors(path, gltf) -> list:
+    """One-line errors for the required material/texture extensions meshbake does not implement."""
+    out = []
+    for ext in gltf.get("extensionsRequired", []) or []:
+        ext = str(ext)
+        if ext.startswith(_MATERIAL_PREFIXES) and ext not in IMPLEMENTED + KNOWN_HARMLESS:
+            out.append(f"{path}: requires the extension {ext}, which meshbake does not implement "
+                       "(it changes the materials: bake maps that do not read them, such as normal)")
+    return out
+
+
 class Materials:
     def __init__(self, path, gltf, acc):
         self.path, self.gltf, self.acc = path, gltf, acc
         self.cache = {}
+
+    def _raw(self, index):
+        materials = self.gltf.get("materials") or []
+        ok = isinstance(index, int) and 0 <= index < len(materials) and isinstance(materials[index], dict)
+        return materials[index] if ok else None
+
+    def uv_sets(self, index) -> set:
+        m = self._raw(index)
+        out = set()
+        for group, key in _SLOTS if m else ():
+            ref = _slot(m, group, key)
+            try:
+                k = texture_ref(ref)[0] if ref else 0
+            except MaterialError:
+                k = 0
+            if k:
+                out.add(k)
+        return out
+
+    def restore(self, index):
+        m = self._raw(index)
+        refs = [r for r in (_slot(m, g, k) for g, k in _SLOTS) if r] if m else []
+        if not refs:
+            return None
+        try:
+            texcoord, matrix = texture_ref(refs[0])
+        except MaterialError:
+            return None
+        return matrix if texcoord == 0 else None
+
+    def problems(self, index) -> list:
+        m = self._raw(index)
+        if m is None:
+            return []
+        name = m.get("name") or f"material{index}"
+        out = []
+        for ext in m.get("extensions") or {}:
+            if ext in KNOWN_HARMLESS or not str(ext).startswith(("KHR_materials_", "EXT_materials_")):
+                continue
+            what = "changes what the material means" if ext in MEANING else "is an extension meshbake does not know"
+            out.append(f"{self.path.name}: material {name!r} uses {ext}, which {what} and meshbake does not "
+                       "read: its base colour is baked from pbrMetallicRoughness alone")
+        return out
 
     def get(self, index) -> Material:
         if index is None:
@@ -96,6 +201,7 @@ class Materials:
         if isinstance(ref, dict):
             try:
                 material.texture_source, material.wrap = self._texture(ref.get("index"))
+                material.texcoord, material.uv_matrix = texture_ref(ref)
             except MaterialError as exc:
                 material.texture_source = Texture(str(self.path), _raiser(f"{self.path}: {exc}"))
         return material

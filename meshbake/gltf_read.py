@@ -8,15 +8,31 @@ Contract
   v = 1 - glTF's t), ``normals`` (N, 3) or None, ``name`` (node or mesh),
   ``surface``: its material and ``COLOR_0`` (:mod:`meshbake.gltf_materials`).
   UVs are kept whether or not the primitive has a material.
+- Further UV sets: TEXCOORD_1..n are kept (in ``surface.texcoords``) only when
+  the primitive's material has a texture that reads them (``texCoord`` or a
+  KHR_texture_transform ``texCoord``), so memory stays one UV set per vertex
+  in the usual file; a set a texture names but the primitive lacks is zeros,
+  marked missing (that texture is not sampled there).
+- Quantized UVs (KHR_mesh_quantization: integer TEXCOORD_0, normalized or
+  not): the rule, the renderer's, is that ``uv`` is TEXCOORD_0 through the
+  transform of the material's baseColorTexture (else its first texture that
+  reads set 0; :meth:`Materials.restore`), so a quantized low is baked in the
+  layout a viewer shows; the raw set then goes in ``surface.texcoords[0]``,
+  which is what the textures of a quantized high read (each through its own
+  transform). Float UVs are never transformed: their textures apply their
+  transforms when sampled.
 - Accessors are decoded as the specification says: every component type,
   ``normalized`` integers, ``byteStride``, and **sparse** substitution.
-  Triangle strips and fans are converted; points and lines are skipped.
+  Triangle strips and fans are converted; points and lines are skipped (a
+  file that holds only those is an error naming the modes found).
 - The files read are exactly ``resources(path)``: the GLB or .gltf itself
   and its buffers (a ``data:`` URI, the GLB's BIN chunk, or a relative URI
   to a regular file), and the image files of base-colour textures (read only
   when a bake needs them, by the same rules).
 - Errors (``InputError``, one line naming the file): not JSON / not glTF 2,
-  a required extension meshbake cannot decode (Draco, meshopt, ...), a
+  a required extension meshbake cannot decode (Draco, meshopt, ...; a
+  required material extension is an error only for the maps that read
+  materials: ``surface.required``), a
   buffer URI that is absolute, remote or not a regular file, an accessor or
   buffer view that reads past its buffer, a node cycle, bad indices.
 - Nothing is allocated from a declared size before that size is checked
@@ -35,8 +51,9 @@ import numpy as np
 
 from .errors import InputError
 from .surface import Surface
-from .gltf_materials import MaterialError, Materials, image_files, vertex_colors
+from .gltf_materials import MaterialError, Materials, image_files, required_errors, vertex_colors
 from .paths import regular_file, uri_file
+from .uv_transform import apply
 
 _COMPONENT = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}
 _WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
@@ -45,6 +62,7 @@ _WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "M
 _HARMLESS_PREFIXES = ("KHR_materials_", "KHR_texture_", "EXT_texture_", "KHR_lights_", "KHR_mesh_quantization",
                       "KHR_xmp", "KHR_animation_pointer")
 _GLB_MAGIC, _JSON, _BIN = 0x46546C67, 0x4E4F534A, 0x004E4942
+_MODES = {0: "POINTS", 1: "LINES", 2: "LINE_LOOP", 3: "LINE_STRIP"}
 
 
 @dataclass
@@ -55,6 +73,7 @@ class Part:
     uv: np.ndarray | None
     normals: np.ndarray | None
     surface: object = None
+    texcoords: dict | None = None
 
 
 class _Bad(Exception):
@@ -292,8 +311,9 @@ def _triangles(prim, acc, n_vertices):
     return None  # points and lines have no faces
 
 
-def _parts(gltf, acc, materials) -> list:
+def _parts(path, gltf, acc, materials, skipped) -> list:
     meshes, nodes = _list(gltf, "meshes"), _list(gltf, "nodes")
+    required = required_errors(path, gltf)
     out = []
     for index, world in _instances(gltf):
         node = nodes[index]
@@ -304,16 +324,47 @@ def _parts(gltf, acc, materials) -> list:
             raise _Bad(f"node {index} names a missing mesh {m!r}")
         name = node.get("name") or meshes[m].get("name") or f"node{index}"
         for prim in meshes[m].get("primitives", []):
-            part = _primitive(prim, acc, world, name)
-            if part is not None:
-                part.surface = Surface([materials.get(prim.get("material"))],
-                                       np.zeros(len(part.faces), np.int32),
-                                       vertex_colors(acc, prim.get("attributes", {}), len(part.vertices)))
-                out.append(part)
+            part = _primitive(prim, acc, world, name, materials)
+            if part is None:
+                skipped.add(prim.get("mode", 4))
+                continue
+            mat = prim.get("material")
+            part.surface = Surface([materials.get(mat)], np.zeros(len(part.faces), np.int32),
+                                   vertex_colors(acc, prim.get("attributes", {}), len(part.vertices)),
+                                   materials.problems(mat), part.texcoords, list(required))
+            out.append(part)
     return out
 
 
-def _primitive(prim, acc, world, name):
+def _texcoord(acc, attrs, k, n):
+    """(TEXCOORD_k (n, 2) in meshbake's convention or None, whether it is stored as integers)."""
+    key = f"TEXCOORD_{k}"
+    if key not in attrs:
+        return None, False
+    uv = acc.get(attrs[key]).astype(np.float64)
+    if uv.shape != (n, 2):
+        return None, False
+    return np.stack([uv[:, 0], 1.0 - uv[:, 1]], axis=1), acc.items[attrs[key]].get("componentType") != 5126
+
+
+def _uv_sets(prim, acc, n, n_faces, materials):
+    """(the mesh's UVs or None, {set: (UVs, missing)}) of a primitive (see the contract)."""
+    attrs, mat = prim.get("attributes", {}), prim.get("material")
+    uv, quantized = _texcoord(acc, attrs, 0, n)
+    sets = {}
+    if uv is not None and quantized and mat is not None:
+        restore = materials.restore(mat)
+        if restore is not None:
+            sets[0] = (uv.astype(np.float32), None)
+            uv = apply(restore, uv.T).T
+    for k in sorted(materials.uv_sets(mat)) if mat is not None else ():
+        values, _ = _texcoord(acc, attrs, k, n)
+        sets[k] = (values.astype(np.float32), None) if values is not None else \
+            (np.zeros((n, 2), np.float32), np.ones(n_faces, bool))
+    return uv, sets
+
+
+def _primitive(prim, acc, world, name, materials):
     attrs = prim.get("attributes", {})
     if "POSITION" not in attrs:
         return None
@@ -329,10 +380,8 @@ def _primitive(prim, acc, world, name):
         return None
     if faces.min() < 0 or faces.max() >= len(v):
         raise _Bad(f"{name}: vertex indices out of range")
-    uv = acc.get(attrs["TEXCOORD_0"]).astype(np.float64) if "TEXCOORD_0" in attrs else None
+    uv, sets = _uv_sets(prim, acc, len(v), len(faces), materials)
     nrm = acc.get(attrs["NORMAL"]).astype(np.float64) if "NORMAL" in attrs else None
-    if uv is not None:
-        uv = np.stack([uv[:, 0], 1.0 - uv[:, 1]], axis=1) if uv.shape == (len(v), 2) else None
     if nrm is not None and nrm.shape != (len(v), 3):
         nrm = None
     lin = world[:3, :3]
@@ -342,7 +391,12 @@ def _primitive(prim, acc, world, name):
             nrm = nrm @ np.linalg.pinv(lin)  # inverse transpose, row vectors
     if np.linalg.det(lin) < 0:
         faces = faces[:, ::-1]  # a mirroring transform flips the winding
-    return Part(name, vertices, np.ascontiguousarray(faces), uv, nrm)
+    return Part(name, vertices, np.ascontiguousarray(faces), uv, nrm, texcoords=sets)
+
+
+def _only_lines(path, skipped) -> InputError:
+    names = [_MODES[m] for m in sorted(skipped) if m in _MODES]
+    return InputError(f"{path}: holds only {' and '.join(names)} primitives, no triangles")
 
 
 def read_gltf(path) -> list:
@@ -351,8 +405,12 @@ def read_gltf(path) -> list:
         gltf, binary = _document(path)
         _check_extensions(gltf)
         acc = _Accessors(gltf, _buffers(path, gltf, binary))
-        return _parts(gltf, acc, Materials(path, gltf, acc))
+        skipped = set()
+        parts = _parts(path, gltf, acc, Materials(path, gltf, acc), skipped)
     except (_Bad, MaterialError) as exc:
         raise InputError(f"{path}: {exc}") from None
     except (KeyError, IndexError, TypeError, ValueError, AttributeError, OverflowError) as exc:
         raise InputError(f"{path}: malformed glTF ({type(exc).__name__}: {exc})") from None
+    if not parts and any(m in _MODES for m in skipped):
+        raise _only_lines(path, skipped)
+    return parts

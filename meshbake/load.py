@@ -14,6 +14,11 @@ Contract
 - What the mesh carries besides its shape (vertex colours, materials per
   face, textures; :mod:`meshbake.surface`) is ``mesh.metadata["surface"]``,
   kept through the flattening of a scene.
+- UVs of a scene whose parts do not all have them: the parts without get UV
+  (0, 0) and ``mesh.metadata["uv_missing"]`` is a (F,) bool array, True for
+  the faces whose corners have no authored UVs (readers of other formats set
+  the same key). No part with UVs: no UVs and no key. Kept through every
+  path here (a copy, a scene, several files joined by :mod:`meshbake.groups`).
 - Errors: ``InputError`` with a one-line message naming the file for a
   missing, empty or undecodable file, no faces, or non-finite coordinates.
 """
@@ -106,7 +111,7 @@ def _gltf_scene(path: Path):
 
     parts = read_gltf(path)
     if not parts:
-        raise InputError(f"{path.name}: mesh has no faces")
+        raise InputError(f"{path}: mesh has no faces")
     meshes = [_make(p.vertices, p.faces, p.uv, p.normals) for p in parts]
     for mesh, part in zip(meshes, parts):
         if part.surface is not None:
@@ -156,7 +161,7 @@ def _flatten(obj, name: str) -> trimesh.Trimesh:
         return _with_parts(_concatenate(geoms), geoms, [g.metadata["part_name"] for g in geoms])
     if isinstance(obj, trimesh.Trimesh):
         mesh = _copy(obj)
-        mesh.metadata.update({k: obj.metadata[k] for k in ("obj_runs", "parts") if k in obj.metadata})
+        mesh.metadata.update({k: obj.metadata[k] for k in ("obj_runs", "parts", "uv_missing") if k in obj.metadata})
         _keep_surface(mesh, obj)
         return mesh
     if isinstance(obj, trimesh.PointCloud) or obj is None or not hasattr(obj, "faces"):
@@ -185,6 +190,8 @@ def _scene_meshes(scene: trimesh.Scene) -> list:
             faces = faces[:, ::-1]  # a mirroring node flips the winding
         out.append(_keep_surface(_make(vertices, faces, _uv(geom), normals), geom))
         out[-1].metadata["part_name"] = str(node)
+        if "uv_missing" in geom.metadata:
+            out[-1].metadata["uv_missing"] = geom.metadata["uv_missing"]
     return out
 
 
@@ -231,20 +238,41 @@ def _copy(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
 def _concatenate(geoms) -> trimesh.Trimesh:
     if len(geoms) == 1:
         return geoms[0]
-    # Keep UVs / normals only when every part has them, so indices stay aligned.
+    # Normals only when every part has them, so indices stay aligned; UVs per part (uv_missing).
     uvs = [_uv(g) for g in geoms]
     normals = [_authored_normals(g) for g in geoms]
     offsets = np.cumsum([0] + [len(g.vertices) for g in geoms])[:-1]
     vertices = np.concatenate([g.vertices for g in geoms])
     faces = np.concatenate([g.faces + o for g, o in zip(geoms, offsets)])
-    uv = np.concatenate(uvs) if all(u is not None for u in uvs) else None
+    uv, missing = _join_uvs(geoms, uvs)
     nrm = np.concatenate(normals) if all(n is not None for n in normals) else None
     mesh = _make(vertices, faces, uv, nrm)
+    if missing is not None:
+        mesh.metadata["uv_missing"] = missing
     if any("surface" in g.metadata for g in geoms):  # every part keeps its materials
         from .surface import concatenate, surface_of
 
-        mesh.metadata["surface"] = concatenate([(surface_of(g), len(g.vertices)) for g in geoms])
+        mesh.metadata["surface"] = concatenate([(surface_of(g), len(g.vertices), u) for g, u in zip(geoms, uvs)])
     return mesh
+
+
+def uv_missing(mesh) -> np.ndarray | None:
+    """The (F,) "no authored UVs" mask of a loaded mesh (see the contract), or None when none is missing."""
+    m = mesh.metadata.get("uv_missing")
+    return np.asarray(m, dtype=bool) if m is not None and len(m) == len(mesh.faces) else None
+
+
+def _join_uvs(geoms, uvs) -> tuple:
+    """(UVs of the joined parts or None, (F,) uv_missing or None): zeros where a part has none."""
+    if all(u is None for u in uvs):
+        return None, None
+    values, missing = [], []
+    for g, u in zip(geoms, uvs):
+        values.append(np.zeros((len(g.vertices), 2)) if u is None else u)
+        own = uv_missing(g) if u is not None else None
+        missing.append(np.full(len(g.faces), u is None) if own is None else own)
+    missing = np.concatenate(missing)
+    return np.concatenate(values), missing if missing.any() else None
 
 
 def _check(mesh: trimesh.Trimesh, name: str) -> None:

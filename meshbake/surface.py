@@ -1,24 +1,33 @@
 """What a high carries besides its shape: vertex colours, materials per face, textures.
 
 Contract
-- ``Material(name, color, texture_source=None, wrap=("repeat", "repeat"))``:
+- ``Material(name, color, texture_source=None, wrap=("repeat", "repeat"), texcoord=0, uv_matrix=None)``:
   ``color`` (4,) linear RGBA factor (glTF ``baseColorFactor``, MTL ``Kd`` and
   ``d``); ``texture_source`` a :class:`Texture` or None; ``wrap`` the
-  sampler's (s, t) modes: "repeat", "clamp" or "mirror".
+  sampler's (s, t) modes: "repeat", "clamp" or "mirror"; ``texcoord`` the UV
+  set the texture reads (0: the mesh's UVs) and ``uv_matrix`` the (3, 3)
+  transform applied to it first (:mod:`meshbake.uv_transform`), or None.
 - ``Texture(label, read)``: ``read()`` -> encoded image bytes (PNG, JPEG...);
   ``label`` names it in errors (the path, or "GLB image 0"). Decoded on first
   use by ``Material.texture()``: (H, W, 4) float32 linear RGBA, row 0 = the
   top of the image (v = 1), through :func:`meshbake.png_read.read_png_bytes`
   (which checks the decoded size); a texture that cannot be read is an
   ``InputError`` naming the material and the path.
-- ``Surface(materials, face_material, colors, problems)``: ``face_material`` (F,) int32
+- ``Surface(materials, face_material, colors, problems, texcoords, required)``: ``face_material`` (F,) int32
   index into ``materials``; ``colors`` (V, 4) float32 linear RGBA, or None;
-  ``problems``: what could not be read (a missing MTL), for the maps that
-  use colour to warn of.
+  ``problems``: what could not be read (a missing MTL, a material extension
+  meshbake does not read), for the maps that use colour to warn of;
+  ``texcoords`` {set: ((V, 2) float32 UVs, (F,) bool "no such set" or None)}:
+  the UV sets textures read besides the mesh's UVs (set 0 is here only when
+  the mesh's UVs are not the file's raw TEXCOORD_0, see :mod:`meshbake.gltf_read`);
+  ``required``: one-line errors (a required extension that changes what a
+  material means), raised by ``check_required`` in every map that reads materials.
   ``mesh.metadata["surface"]`` holds it (set by :mod:`meshbake.load`);
   ``surface_of(mesh)`` gives it, or one default white material.
 - ``concatenate(parts)``: the surface of meshes joined in order (a flattened
-  scene keeps every part's materials, the same name once).
+  scene keeps every part's materials, the same name once); ``parts`` are
+  (Surface, vertex count[, the part's mesh UVs or None]); a part without a UV
+  set another part has gets zeros there, marked missing.
 - ``from_trimesh(mesh)``: what trimesh kept of a PLY's colours (or a mesh
   passed in memory): vertex colours and its material.
 - Colour encoding: texture texels and PLY / OBJ vertex colours are stored
@@ -60,6 +69,8 @@ class Material:
     color: np.ndarray = field(default_factory=lambda: np.ones(4))
     texture_source: Texture | None = None
     wrap: tuple = ("repeat", "repeat")
+    texcoord: int = 0
+    uv_matrix: np.ndarray | None = None
     _decoded: np.ndarray | None = field(default=None, repr=False)
 
     def texture(self) -> np.ndarray | None:
@@ -99,6 +110,8 @@ class Surface:
     face_material: np.ndarray
     colors: np.ndarray | None = None
     problems: list = field(default_factory=list)
+    texcoords: dict = field(default_factory=dict)
+    required: list = field(default_factory=list)
 
     def names(self) -> list:
         return [m.name for m in self.materials]
@@ -114,10 +127,11 @@ def surface_of(mesh) -> Surface:
 
 
 def concatenate(parts) -> Surface:
-    """``parts``: [(Surface, vertex count)] of meshes joined in this order."""
-    names, materials, faces, colors, problems = {}, [], [], [], []
-    any_colors = any(s.colors is not None for s, _ in parts)
-    for s, n_vertices in parts:
+    """``parts``: [(Surface, vertex count[, mesh UVs])] of meshes joined in this order."""
+    parts = [tuple(p) + (None,) * (3 - len(p)) for p in parts]
+    names, materials, faces, colors, problems, required = {}, [], [], [], [], []
+    any_colors = any(s.colors is not None for s, _, _ in parts)
+    for s, n_vertices, _ in parts:
         remap = np.empty(len(s.materials), dtype=np.int32)
         for i, m in enumerate(s.materials):
             if m.name not in names:  # the same name is one material (and one colour in the ID map)
@@ -126,9 +140,36 @@ def concatenate(parts) -> Surface:
             remap[i] = names[m.name]
         faces.append(remap[s.face_material])
         problems += s.problems
+        required += s.required
         if any_colors:
             colors.append(s.colors if s.colors is not None else np.ones((n_vertices, 4), np.float32))
-    return Surface(materials, np.concatenate(faces), np.concatenate(colors) if any_colors else None, problems)
+    return Surface(materials, np.concatenate(faces), np.concatenate(colors) if any_colors else None,
+                   list(dict.fromkeys(problems)), _join_texcoords(parts), list(dict.fromkeys(required)))
+
+
+def _join_texcoords(parts) -> dict:
+    out = {}
+    for k in sorted({k for s, _, _ in parts for k in s.texcoords}):
+        values, missing = [], []
+        for s, n_vertices, uv in parts:
+            n_faces = len(s.face_material)
+            if k in s.texcoords:
+                v, miss = s.texcoords[k]
+            elif k == 0 and uv is not None:  # the part's mesh UVs are its raw set 0
+                v, miss = uv, None
+            else:
+                v, miss = np.zeros((n_vertices, 2)), np.ones(n_faces, bool)
+            values.append(np.asarray(v, dtype=np.float32))
+            missing.append(np.zeros(n_faces, bool) if miss is None else miss)
+        missing = np.concatenate(missing)
+        out[k] = (np.concatenate(values), missing if missing.any() else None)
+    return out
+
+
+def check_required(surface: Surface) -> None:
+    """InputError for a required material extension meshbake does not implement (maps reading materials)."""
+    if surface.required:
+        raise InputError(surface.required[0])
 
 
 def from_trimesh(mesh) -> Surface | None:

@@ -8,10 +8,18 @@ Contract
   mirror), times the material's colour factor; where it has none, the high's
   vertex colours interpolated by the hit's barycentrics (times the factor);
   else the material's colour factor.
-- A high without UVs whose materials have textures: a warning (in the
+- Textures are read through :func:`meshbake.uv_transform.lookup`: the UV set
+  the material names (``texcoord``; set 0 is the mesh's UVs unless the
+  surface holds the raw set, see :mod:`meshbake.gltf_read`) through its
+  ``uv_matrix`` (KHR_texture_transform).
+- A high without the UV set a textured material reads: a warning (in the
   report's warnings and ``maps.base_color.fallback``), and those faces take
-  their vertex or material colour. A texture that cannot be read is an
-  ``InputError`` naming the material and the path, before any ray is cast.
+  their vertex or material colour. The same, per face, where only some parts
+  lack it (``mesh.metadata["uv_missing"]`` for set 0): the warning names the
+  first few such parts (given only when a textured material is on them).
+  A texture that cannot be read, or a required material extension meshbake
+  does not implement (:func:`meshbake.surface.check_required`), is an
+  ``InputError``, before any ray is cast.
 - ``BakeResult.maps["base_color"]``: (H, W, 4) linear RGBA, the mean of a
   texel's samples; background (0, 0, 0, 1). Written as 8-bit RGBA, colour
   sRGB-encoded with an sRGB chunk (it is colour, not data), alpha linear
@@ -23,27 +31,68 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..interp import bilinear
-from ..surface import linear_to_srgb, surface_of
+from ..groups import face_parts
+from ..load import uv_missing
+from ..surface import check_required, linear_to_srgb, surface_of
+from ..uv_transform import lookup
 from .spec import MapSpec
 
 
 def prepare(high, settings, warn):
     surface = surface_of(high)
+    check_required(surface)
     warn.extend(surface.problems)
-    uv = getattr(high.visual, "uv", None)
-    uv = None if uv is None or len(uv) != len(high.vertices) else np.asarray(uv, dtype=np.float64)
+    sets, missing = _uv_sets(high, surface)
     textured = [i for i, m in enumerate(surface.materials) if m.texture_source is not None]
-    fallback = None
-    if textured and uv is None:
-        names = ", ".join(repr(surface.materials[i].name) for i in textured)
-        fallback = (f"the high has no UVs: base colour of textured material(s) {names} is their "
-                    f"{'vertex' if surface.colors is not None else 'material'} colour instead")
-        warn.append(fallback)
-        textured = []
-    return {"face_material": surface.face_material, "colors": surface.colors, "uv": uv, "fallback": fallback,
-            "factor": np.array([m.color for m in surface.materials], dtype=np.float64),
-            "textures": {i: (surface.materials[i].texture(), surface.materials[i].wrap) for i in textured}}
+    notes = [_no_set(surface, textured, sets)] + [_missing_parts(high, surface, textured, missing)]
+    textured = [i for i in textured if surface.materials[i].texcoord in sets]
+    fallback = "; ".join(n for n in notes if n) or None
+    warn.extend(n for n in notes if n)
+    textures = {}
+    for i in textured:
+        m = surface.materials[i]
+        textures[i] = (m.texture(), m.wrap, m.texcoord, m.uv_matrix, missing.get(m.texcoord))
+    return {"face_material": surface.face_material, "colors": surface.colors, "sets": sets, "fallback": fallback,
+            "factor": np.array([m.color for m in surface.materials], dtype=np.float64), "textures": textures}
+
+
+def _uv_sets(high, surface) -> tuple:
+    """({set: (V, 2) UVs}, {set: (F,) bool no-such-UVs or absent}) the textures of ``high`` may read."""
+    uv = getattr(high.visual, "uv", None)
+    sets = {k: v for k, (v, _) in surface.texcoords.items()}
+    missing = {k: m for k, (_, m) in surface.texcoords.items() if m is not None}
+    if uv is not None and len(uv) == len(high.vertices):
+        sets.setdefault(0, np.asarray(uv, dtype=np.float64))
+        own = uv_missing(high)
+        if own is not None:
+            missing[0] = own | missing[0] if 0 in missing else own
+    return sets, missing
+
+
+def _no_set(surface, textured, sets):
+    lost = [i for i in textured if surface.materials[i].texcoord not in sets]
+    if not lost:
+        return None
+    names = ", ".join(repr(surface.materials[i].name) for i in lost)
+    what = "no UVs" if all(surface.materials[i].texcoord == 0 for i in lost) else "not the UV sets they read"
+    return (f"the high has {what}: base colour of textured material(s) {names} is their "
+            f"{'vertex' if surface.colors is not None else 'material'} colour instead")
+
+
+def _missing_parts(high, surface, textured, missing):
+    on = [i for i in textured if surface.materials[i].texcoord in missing]
+    if not on:
+        return None
+    faces = np.zeros(len(surface.face_material), bool)
+    for i in on:
+        faces |= missing[surface.materials[i].texcoord] & (surface.face_material == i)
+    if not faces.any():
+        return None
+    labels, names = face_parts(high)
+    parts = [names[j] or "(unnamed)" for j in np.unique(labels[faces])]
+    shown = ", ".join(repr(p) for p in parts[:3]) + (f" and {len(parts) - 3} more" if len(parts) > 3 else "")
+    return (f"high part(s) {shown} have no UVs for their texture: there the base colour is the "
+            f"{'vertex' if surface.colors is not None else 'material'} colour instead")
 
 
 def sample(s):
@@ -52,12 +101,16 @@ def sample(s):
     out = st["factor"][mat].T.copy()  # (4, N)
     if st["colors"] is not None:
         out *= s.interpolate(st["colors"])
-    if st["textures"]:
-        uv = s.interpolate(st["uv"])
-        for i, (texture, wrap) in st["textures"].items():  # one pass per textured material: few
-            on = np.flatnonzero(mat == i)
-            if len(on):
-                out[:, on] = st["factor"][i][:, None] * bilinear(texture, uv[:, on], wrap)
+    at = {}
+    for i, (texture, wrap, k, matrix, missing) in st["textures"].items():  # one pass per textured material: few
+        hit = mat == i
+        if missing is not None:
+            hit &= ~missing[s.face]
+        on = np.flatnonzero(hit)
+        if len(on):
+            if k not in at:
+                at[k] = s.interpolate(st["sets"][k])
+            out[:, on] = st["factor"][i][:, None] * lookup(texture, wrap, k, matrix, lambda k: at[k][:, on])
     return out
 
 
