@@ -58,7 +58,8 @@ from .uv_transform import apply
 _COMPONENT = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}
 _WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
 # Required extensions that do not change geometry (materials, textures, lights) or that plain
-# accessor decoding already handles (quantization).
+# accessor decoding already handles (quantization). The material and texture ones meshbake does not
+# implement are errors later, for the maps that read materials (gltf_materials.required_errors).
 _HARMLESS_PREFIXES = ("KHR_materials_", "KHR_texture_", "EXT_texture_", "KHR_lights_", "KHR_mesh_quantization",
                       "KHR_xmp", "KHR_animation_pointer")
 _GLB_MAGIC, _JSON, _BIN = 0x46546C67, 0x4E4F534A, 0x004E4942

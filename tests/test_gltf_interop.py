@@ -19,7 +19,6 @@ import struct
 
 import numpy as np
 import pytest
-import trimesh
 
 import meshbake
 from analytic import flat_grid, grid_faces, texel_uv
@@ -231,21 +230,25 @@ def test_tex_coord_1_reads_the_second_uv_set(info, tmp_path):
     assert colour_error(result, truth_after((0, 0), 0.0, (1, 1))) < 1.5
 
 
-def quantized(st, lo, span):
-    """gltfpack-style UNSIGNED_SHORT normalized UVs and the transform that restores them."""
-    q = np.round((st - lo) / span * 65535).astype(np.uint16)
-    return (q, 5123, True), {"extensions": {"KHR_texture_transform": {"offset": list(lo), "scale": list(span)}}}
+def quantized(st, lo, span, normalized):
+    """gltfpack-style UNSIGNED_SHORT UVs (normalized, or integers up to 1023) and the transform restoring them."""
+    top = 65535 if normalized else 1023
+    q = np.round((st - lo) / span * top).astype(np.uint16)
+    scale = span if normalized else span / top
+    return (q, 5123, normalized), {"extensions": {"KHR_texture_transform": {"offset": list(lo), "scale": list(scale)}}}
 
 
-def test_quantized_uvs_bake_as_the_float_uvs_on_high_and_low(tmp_path):
+@pytest.mark.parametrize("normalized", [True, False])
+def test_quantized_uvs_bake_as_the_float_uvs_on_high_and_low(normalized, tmp_path):
     v, _ = grid(0.0, 1.0, 9)
     st = 0.25 + 0.5 * st_of(v)  # the texture's middle, so the transform is not the identity
-    q, info = quantized(st, np.array([0.25, 0.25]), np.array([0.5, 0.5]))
+    q, info = quantized(st, np.array([0.25, 0.25]), np.array([0.5, 0.5]), normalized)
     float_high = bake_colour(textured_plane(tmp_path / "f.glb", TEXCOORD_0=st))
     quant_high = bake_colour(textured_plane(tmp_path / "q.glb", info=info, TEXCOORD_0=q))
     assert np.abs(float_high.maps["base_color"] - quant_high.maps["base_color"])[float_high.valid].max() < 2e-3
     low = load_mesh(tmp_path / "q.glb")  # as a low: TEXCOORD_0 through the base-colour transform
-    assert np.abs(np.asarray(low.visual.uv) - np.column_stack([st[:, 0], 1 - st[:, 1]])).max() < 1e-5
+    step = 0.5 / (65535 if normalized else 1023)  # one quantization step of the 0.5 span
+    assert np.abs(np.asarray(low.visual.uv) - np.column_stack([st[:, 0], 1 - st[:, 1]])).max() <= step / 2 + 1e-9
     high = textured_plane(tmp_path / "h.glb", TEXCOORD_0=st_of(v))
     truth = bake_colour(high, low=load_mesh(tmp_path / "f.glb"))
     assert np.abs(bake_colour(high, low=low).maps["base_color"] - truth.maps["base_color"]).max() < 2e-3
