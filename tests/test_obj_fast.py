@@ -10,7 +10,7 @@ import meshbake
 from meshbake.core.errors import InputError
 from meshbake.io.obj import read_obj
 from meshbake.io.obj_numbers import Digits, parse_floats
-from meshbake.io.obj_runs import face_labels
+from meshbake.io.parts import face_labels
 
 DATA = Path(__file__).resolve().parent.parent / "data"
 

@@ -1,7 +1,7 @@
 """Bake groups: which high-poly parts the rays of each low-poly part may hit.
 
 Contract
-- Parts of a loaded mesh: ``face_parts(mesh) -> (labels (F,) int32, names)``.
+- Parts of a loaded mesh: ``meshbake.io.parts.face_parts(mesh) -> (labels (F,) int32, names)``.
   They come from ``mesh.metadata["parts"]`` (``{"names": [...], "labels":
   (F,)}``, set by :mod:`meshbake.io.load` for glTF nodes and trimesh scenes and
   by :func:`load_many` for several files) or, for OBJ, from the ``o`` lines
@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from meshbake.core.errors import InputError, UsageError
+from meshbake.io.parts import face_parts
 
 MATCH_MODES = ("auto", "by-name", "off", "fallback-all")
 OCCLUDER_MODES = ("all", "group")
@@ -47,25 +48,6 @@ _SUFFIX = re.compile(r"[_.\-](low|high|lp|hp)$", re.IGNORECASE)
 
 def base_name(name: str) -> str:
     return _SUFFIX.sub("", name)
-
-
-def face_parts(mesh) -> tuple:
-    """(per-face part index (F,) int32, part names) of a loaded mesh (see the contract)."""
-    n = len(mesh.faces)
-    parts = mesh.metadata.get("parts")
-    if parts is not None:
-        return np.asarray(parts["labels"], dtype=np.int32), list(parts["names"])
-    runs = mesh.metadata.get("obj_runs") or {}
-    from meshbake.io.obj_runs import face_labels
-
-    for kind in ("object", "group"):
-        if kind in runs:
-            labels, names = face_labels(runs, kind, n)
-            if (labels < 0).any():  # faces before the first o/g line
-                labels = np.where(labels < 0, len(names), labels).astype(np.int32)
-                names = names + [""]
-            return labels, names
-    return np.zeros(n, dtype=np.int32), [""]
 
 
 def _named(names) -> bool:

@@ -165,7 +165,7 @@ def jsonable(obj):
 
 def _glb_parts(low):
     """[(part name, its faces)] of a low with several named parts, else None (one node)."""
-    from .groups import face_parts
+    from meshbake.io.parts import face_parts
 
     labels, names = face_parts(low)
     if len(names) < 2:

@@ -91,7 +91,7 @@ def _check_partial_uvs(low) -> None:
     missing = low.metadata.get("uv_missing")
     if missing is None or not np.any(missing):
         return
-    from .groups import face_parts
+    from meshbake.io.parts import face_parts
 
     labels, names = face_parts(low)
     named = [names[i] or "(unnamed)" for i in np.unique(labels[missing]) if i >= 0]

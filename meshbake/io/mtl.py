@@ -31,7 +31,7 @@ from .surface import DEFAULT_NAME, Material, Surface, Texture
 
 
 def obj_surface(obj_path, runs: dict, face_count: int, colors) -> Surface | None:
-    from .obj_runs import face_labels
+    from .parts import face_labels
 
     if "material" not in runs and colors is None:  # most sculpts: nothing to keep
         return None
