@@ -242,8 +242,22 @@ def test_repeating_box_layout_bakes_one_map(plate):
     r = meshbake.bake(plate, low, size=32, samples=1, maps=("normal",), padding=2, threads=1)
     assert "udim" not in r.report and not r.tiles
     (w,) = [w for w in r.report["warnings"] if "not as UDIM tiles" in w]
-    assert "overlap once wrapped" in w and "100%" in w
+    assert "coincide once wrapped" in w and "100%" in w
     assert r.report["coverage"] > 0.95  # every strip baked, wrapped into [0, 1]
+
+
+def test_udim_tiles_packed_with_different_charts_split(plate):
+    # A real UDIM set: tile 1001 holds strips 0-2 side by side, tile 1002 strips 3-5 stacked in v, each
+    # with gaps, as a packer leaves them; wrapped, the two tiles overlap but do not repeat one another.
+    def uv(k, x, y):
+        j, t = k % 3, (x * 6 - k)  # the strip's place in its tile, and across the strip 0..1
+        if k < 3:
+            return [(j + 0.1 + 0.7 * t) / 3, 0.05 + 0.9 * y]
+        return [1.05 + 0.9 * y, (j + 0.1 + 0.7 * t) / 3]
+
+    low = _strips(uv)
+    r = meshbake.bake(plate, low, size=32, samples=1, maps=("normal",), padding=2, threads=1)
+    assert r.report["udim"]["tiles"] == [1001, 1002]
 
 
 def test_gltf_low_never_splits():

@@ -9,9 +9,11 @@ Contract
   whenever UVs lie outside [0, 1] by more than ``EPS``) or "auto" (default):
   tiles only where the UVs are laid out as tiles: not a glTF / GLB low (``name``
   ending .gltf / .glb: there UVs outside [0, 1] wrap, the sampler repeats), every
-  chart (faces joined by shared UV vertices) inside one tile, and no two tiles'
-  charts overlapping once wrapped into [0, 1] (more than ``OVERLAP`` of the
-  texels they cover, rasterised at ``OVERLAP_RES``^2). Otherwise one map is
+  chart (faces joined by shared UV vertices) inside one tile, and no two tiles
+  whose charts coincide once wrapped into [0, 1] (the texels they cover at
+  ``OVERLAP_RES``^2 agree by more than ``COINCIDE``, intersection over union:
+  a repeating layout; a real UDIM set packs other charts into each tile, and
+  stacked shells inside one tile are allowed). Otherwise one map is
   baked with each face's UVs wrapped into [0, 1] by its tile (``wrap``), with a
   warning saying why; ``reason`` says why tiles were (or were not) made and is
   the report's ``udim.reason``. ``tiles`` is the
@@ -43,7 +45,7 @@ from meshbake.core.errors import InputError, UsageError
 EPS = 1e-4  # UV units: rounding error allowed outside [0, 1] and across a tile border
 FIRST, LAST = 1001, 1999
 UDIM_MODES = ("auto", "on", "off")
-OVERLAP, OVERLAP_RES = 0.005, 128  # auto: wrapped charts of two tiles sharing more texels than this repeat
+COINCIDE, OVERLAP_RES = 0.9, 128  # auto: two tiles whose wrapped charts agree this much repeat
 
 
 @dataclass
@@ -120,9 +122,10 @@ def _not_tiles(name, uv, faces, cell) -> str:
     pairs = np.unique(chart * (tile.max() + 1) + tile)
     if len(pairs) > len(np.unique(chart)):
         return "a UV chart runs across a tile border (UVs laid out to repeat, not as tiles)"
-    shared = _wrapped_overlap(wrapped(uv, faces, cell)[0], tile)
-    if shared > OVERLAP:
-        return f"charts of different tiles overlap once wrapped into [0, 1] ({100 * shared:.0f}% of their texels)"
+    same = _coincidence(wrapped(uv, faces, cell)[0], tile)
+    if same > COINCIDE:
+        return (f"the charts of two tiles coincide once wrapped into [0, 1] ({100 * same:.0f}% of their texels): "
+                "UVs laid out to repeat")
     return ""
 
 
@@ -143,17 +146,21 @@ def wrapped(uv, faces, cell=None) -> tuple:
     return (corners - cell[:, None, :]).reshape(-1, 2), np.arange(corners.shape[0] * 3).reshape(-1, 3)
 
 
-def _wrapped_overlap(corner_uv, tile) -> float:
-    """Fraction of the texels the wrapped faces cover that faces of more than one tile cover."""
+def _coincidence(corner_uv, tile) -> float:
+    """The largest intersection over union, over pairs of tiles, of the texels their wrapped faces cover."""
     from .raster import UVRasteriser
 
     faces = np.arange(len(corner_uv)).reshape(-1, 3)
-    seen = np.zeros((len(np.unique(tile)), OVERLAP_RES * OVERLAP_RES), dtype=bool)
-    for i, t in enumerate(np.unique(tile)):
+    tiles = np.unique(tile)
+    seen = np.zeros((len(tiles), OVERLAP_RES * OVERLAP_RES), dtype=np.float32)
+    for i, t in enumerate(tiles):
         rec = UVRasteriser(corner_uv, faces[tile == t], OVERLAP_RES, OVERLAP_RES).band(0, OVERLAP_RES)
-        seen[i, rec.texel] = True
-    count = seen.sum(axis=0)
-    return float((count > 1).sum() / max((count > 0).sum(), 1))
+        seen[i, rec.texel] = 1.0
+    both = seen @ seen.T  # texels covered by tiles i and j
+    area = np.diag(both)
+    iou = both / np.maximum(area[:, None] + area[None, :] - both, 1.0)
+    np.fill_diagonal(iou, 0.0)
+    return float(iou.max())
 
 
 def tile_path(path, tile: int) -> Path:
