@@ -23,6 +23,9 @@ Contract
   go on; nothing is raised for it: check ``report["counts"]["failed"]``.
 - Outputs mirror the tree: ``ASSETS/props/rock_high.obj`` bakes into
   ``OUT/props/rock_*`` (the files of ``BakeResult.save``).
+
+May import everything below it (meshbake.baking and what it imports); nothing imports batch
+but the CLI.
 """
 
 from __future__ import annotations

@@ -7,6 +7,9 @@ Contract
   loop over it.
 - ``OPTIONS``: {name: Option} of every map option; ``option_maps(name)`` the
   maps that use it.
+
+May import: meshbake.core, meshbake.mesh, meshbake.io (never meshbake.baking: the
+pipeline imports the maps, not the other way round).
 """
 
 from __future__ import annotations

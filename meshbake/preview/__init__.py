@@ -5,6 +5,9 @@ size=...) -> (H, W, 3) uint8`` renders one frame, row 0 = top. Modes: phong, bum
 normal, parallax, pom, displacement, and compare (all of them in a labelled grid).
 See ``renderer`` (GL and the contract), ``scene`` (inputs, tangents, height units),
 ``camera`` and ``window``. Importing this package does not import moderngl.
+
+May import: meshbake.core, mesh, io, remesh, height (not baking or batch). moderngl comes
+from the `preview` extra.
 """
 
 from .renderer import MODES, TECHNIQUES, render
