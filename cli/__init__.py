@@ -11,7 +11,7 @@ import sys as _sys
 def _interrupted_while_starting(signum, frame):
     # Ctrl-C while numpy, trimesh and Embree import: nothing is written yet, so leave at once,
     # quietly (main() puts Python's own handler back before any work starts).
-    _sys.stderr.write("meshbake: interrupted\n")
+    _sys.stderr.write("meshbake: interrupted\n" if signum == _signal.SIGINT else "meshbake: terminated\n")
     _sys.stderr.flush()
     _os._exit(130 if signum == _signal.SIGINT else 128 + signum)
 

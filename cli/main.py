@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import traceback
@@ -12,6 +13,17 @@ from meshbake.core.errors import MeshbakeError, UsageError
 from . import bake_cmd, batch_cmd, decimate_cmd, displace_cmd, height_cmd, preview_cmd
 
 COMMANDS = (bake_cmd, decimate_cmd, displace_cmd, height_cmd, batch_cmd, preview_cmd)  # each adds its sub-commands
+
+
+# What each command's run() imports first, loaded while a Ctrl-C still just leaves (meshbake_cli/__init__):
+# trimesh catches BaseException around its optional imports and would swallow a KeyboardInterrupt.
+LIBRARIES = {"bake": ("numpy", "trimesh", "embreex", "meshbake.baking.pipeline"),
+             "batch": ("numpy", "meshbake.batch"),
+             "displace": ("numpy", "trimesh", "meshbake.height.displacement"),
+             "decimate": ("numpy", "trimesh", "meshbake.remesh.decimate"),
+             "height2normal": ("numpy", "meshbake.height.heightmap"),
+             "normal2height": ("numpy", "meshbake.height.heightmap"),
+             "preview": ("numpy", "trimesh", "meshbake.preview")}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -46,13 +58,14 @@ def main(argv=None) -> int:
 
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signals.install()  # SIGTERM from a scheduler cleans up like Ctrl-C
     try:
         args = build_parser().parse_args(argv)
         if args.command is None:
             build_parser().print_help(sys.stderr)
             return 2
+        _load(LIBRARIES.get(args.command, ()))
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signals.install()  # SIGTERM from a scheduler cleans up like Ctrl-C
         return int(args.run(args) or 0)
     except UsageError as exc:
         return _fail(exc, 2, debug)
@@ -60,6 +73,8 @@ def main(argv=None) -> int:
         return _fail(exc, 1, debug)
     except KeyboardInterrupt as exc:
         terminated = isinstance(exc, signals.Terminated)
+        if debug:
+            traceback.print_exception(exc)
         print("meshbake: terminated" if terminated else "meshbake: interrupted", file=sys.stderr)
         return 143 if terminated else 130
     except MemoryError as exc:
@@ -67,6 +82,30 @@ def main(argv=None) -> int:
     except Exception as exc:  # a bug or an unforeseen input: still one line, traceback with --debug
         return _fail(MeshbakeError(f"internal error: {type(exc).__name__}: {exc} (rerun with --debug)"), 1,
                      debug, exc)
+
+
+def _load(modules) -> None:
+    import importlib
+
+    for name in modules:
+        importlib.import_module(name)
+
+
+def cli() -> None:
+    """The ``meshbake`` command: ``main``, then leave; after a Ctrl-C or SIGTERM, at once (bands still
+    running on worker threads are not waited for: the main thread has already cleaned up)."""
+    code = main()
+    if code in (130, 143) and _bands_running():
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
+
+
+def _bands_running() -> bool:
+    import threading
+
+    return any(t.name.startswith("ThreadPoolExecutor") and t.is_alive() for t in threading.enumerate())
 
 
 def _fail(exc, code, debug, original=None) -> int:
@@ -78,4 +117,4 @@ def _fail(exc, code, debug, original=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    cli()

@@ -133,7 +133,19 @@ def _mp_context():
     return mp.get_context("spawn")
 
 
+def _stop(pool, procs) -> None:
+    """Leave no worker behind: first tell the pool to stop (so it starts no replacement for a worker that
+    ends: one still starting when this process left would fail noisily), then terminate and reap them."""
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in list(procs.values()):
+        p.terminate()
+    for p in list(procs.values()):
+        p.join(10)
+
+
 def run_local(tasks, workers: int, on_result) -> dict:
+    from meshbake.core.signals import deferred
+
     if sys.version_info < (3, 11):  # no max_tasks_per_child: one child interpreter per asset instead
         return _run_subprocesses(tasks, workers, on_result)
     queue, attempts, started = list(tasks), {}, 0
@@ -146,9 +158,11 @@ def run_local(tasks, workers: int, on_result) -> dict:
         procs = getattr(pool, "_processes", None)
         procs = {} if procs is None else procs
         running, pids = {}, {}  # asset id -> Process, asset id -> pid
-        futures = {pool.submit(_pool_task, t): t for t in queue}
-        queue, broken = [], []
-        try:
+        futures, broken = {}, []
+        try:  # submitting starts the workers: a Ctrl-C may land there too
+            with deferred():  # a worker half started would fail noisily once this process has left
+                futures.update({pool.submit(_pool_task, t): t for t in queue})
+            queue = []
             pending = set(futures)
             while pending:
                 done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
@@ -159,9 +173,7 @@ def run_local(tasks, workers: int, on_result) -> dict:
                     except BrokenProcessPool:
                         broken.append(futures[fut])
         except BaseException:  # e.g. Ctrl-C: leave no worker behind
-            for p in list(procs.values()):
-                p.terminate()
-            pool.shutdown(wait=False, cancel_futures=True)
+            _stop(pool, procs)
             raise
         pool.shutdown(wait=True)  # joins the workers, so their exit codes are known
         started += _drain(news, procs, running, pids)
