@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from meshbake.core import validate
 from meshbake.core.errors import InputError, UsageError
 
 from .common import add_common, info
@@ -43,6 +42,7 @@ def _out_png(path, source):
 
 
 def run_height2normal(args) -> int:
+    from meshbake.core import validate
     from meshbake.height.heightmap import height_to_normal, read_height_map
     from meshbake.io.png import write_png
     from meshbake.mesh.encode import vectors_to_rgb

@@ -15,8 +15,6 @@ Contract
 
 from __future__ import annotations
 
-import numpy as np
-
 from .hemisphere import directions, per_sample_sum, ray_counts, rays_per_sample, sample_chunks
 from .spec import MAX_RAYS, MapSpec, Option, raw
 
@@ -25,12 +23,14 @@ AO_RAYS = Option("ao_rays", 128, int, f"rays per texel for ao and bent-normal (d
 AO_DISTANCE = Option("ao_distance", None, float, "how far an occluder counts for ao and bent-normal "
                      "(default: unlimited)", metavar="D")
 LIFT = 1e-5  # ray origins leave the surface by this fraction of the high's diagonal
-UNLIMITED = float(np.finfo(np.float32).max)
+UNLIMITED = 3.4028234663852886e38  # float32's largest value: Embree's tfar for "no limit"
 NEEDS = frozenset({"high_normal", "position", "rays"})
 
 
 def hemisphere_rays(s) -> tuple:
     """(unoccluded fraction (N,), mean of the unoccluded directions (N, 3) or None) per sample, cast once."""
+    import numpy as np
+
     if "ao" in s.shared:
         return s.shared["ao"]
     st = s.settings

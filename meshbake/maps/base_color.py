@@ -29,17 +29,14 @@ Contract
 
 from __future__ import annotations
 
-import numpy as np
-
-from meshbake.io.load import uv_missing
-from meshbake.io.parts import face_parts
-from meshbake.io.surface import check_required, linear_to_srgb, surface_of
-from meshbake.mesh.uv_transform import lookup
-
 from .spec import MapSpec
 
 
 def prepare(high, settings, warn):
+    import numpy as np
+
+    from meshbake.io.surface import check_required, surface_of
+
     surface = surface_of(high)
     check_required(surface)
     warn.extend(surface.problems)
@@ -59,6 +56,10 @@ def prepare(high, settings, warn):
 
 def _uv_sets(high, surface) -> tuple:
     """({set: (V, 2) UVs}, {set: (F,) bool no-such-UVs or absent}) the textures of ``high`` may read."""
+    import numpy as np
+
+    from meshbake.io.load import uv_missing
+
     uv = getattr(high.visual, "uv", None)
     sets = {k: v for k, (v, _) in surface.texcoords.items()}
     missing = {k: m for k, (_, m) in surface.texcoords.items() if m is not None}
@@ -81,6 +82,10 @@ def _no_set(surface, textured, sets):
 
 
 def _missing_parts(high, surface, textured, missing):
+    import numpy as np
+
+    from meshbake.io.parts import face_parts
+
     on = [i for i in textured if surface.materials[i].texcoord in missing]
     if not on:
         return None
@@ -97,6 +102,10 @@ def _missing_parts(high, surface, textured, missing):
 
 
 def sample(s):
+    import numpy as np
+
+    from meshbake.mesh.uv_transform import lookup
+
     st = s.prepared["base_color"]
     mat = st["face_material"][s.face]
     out = st["factor"][mat].T.copy()  # (4, N)
@@ -120,6 +129,10 @@ def report(values, valid, state):
 
 
 def image(result, m, convention=None):
+    import numpy as np
+
+    from meshbake.io.surface import linear_to_srgb
+
     out = np.empty(m.shape[:2] + (4,), dtype=np.float64)
     out[..., :3] = linear_to_srgb(m[..., :3])
     out[..., 3] = np.clip(m[..., 3], 0.0, 1.0)
@@ -128,5 +141,5 @@ def image(result, m, convention=None):
 
 MAP = MapSpec(name="base_color", help="the high's base colour (texture, vertex colours or material), 8-bit sRGB RGBA",
               suffix="_base_color.png", channels=4, combine="mean", background=(0.0, 0.0, 0.0, 1.0), sample=sample,
-              image=image, report=report, gltf_slot="baseColorTexture", accumulate=np.float64, prepare=prepare,
+              image=image, report=report, gltf_slot="baseColorTexture", accumulate="float64", prepare=prepare,
               srgb=True)

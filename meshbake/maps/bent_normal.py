@@ -10,16 +10,16 @@ sum over its samples' rays. Where nothing occludes it is the high's normal.
 
 from __future__ import annotations
 
-import numpy as np
-
-from meshbake.mesh.interp import dot
-
 from . import normal
 from .ao import AO_DISTANCE, AO_RAYS, NEEDS, ao_rays, hemisphere_rays
 from .spec import MapSpec
 
 
 def sample(s):
+    import numpy as np
+
+    from meshbake.mesh.interp import dot
+
     bent = hemisphere_rays(s)[1].T
     length = np.sqrt(dot(bent, bent))
     blocked = ~(length > 0)

@@ -21,10 +21,6 @@ Contract
 
 from __future__ import annotations
 
-import numpy as np
-
-from meshbake.mesh.interp import normalised
-
 from .spec import MapSpec, Option, raw
 
 CURVATURE_RANGE = Option("curvature_range", None, float, "the curvature written as white (and minus it as black), "
@@ -33,6 +29,8 @@ CURVATURE_RANGE = Option("curvature_range", None, float, "the curvature written 
 
 def face_curvature(vertices, faces, normals) -> np.ndarray:
     """(F,) mean curvature of each triangle from its corners' positions and unit normals."""
+    import numpy as np
+
     p, n = vertices[faces], normals[faces]
     e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
     d1, d2 = n[:, 1] - n[:, 0], n[:, 2] - n[:, 0]
@@ -46,6 +44,9 @@ def face_curvature(vertices, faces, normals) -> np.ndarray:
 
 def vertex_curvature(vertices, faces, normals) -> np.ndarray:
     """(V,) area-weighted mean of the faces' curvature around each vertex position."""
+    import numpy as np
+
+    from meshbake.mesh.interp import normalised
     from meshbake.mesh.normals import position_groups
 
     v = np.asarray(vertices, dtype=np.float64)
@@ -71,6 +72,8 @@ def sample(s):
 
 
 def report(values, valid, state):
+    import numpy as np
+
     k = values[valid]
     given = state["range"] if state else None
     if given is not None:
@@ -80,11 +83,13 @@ def report(values, valid, state):
 
 
 def image(result, m, convention=None):
+    import numpy as np
+
     k_range = result.report["maps"]["curvature"]["range"]
     return np.clip(0.5 + 0.5 * m / k_range, 0.0, 1.0), 16, {"meshbake:curvature_range": repr(float(k_range))}
 
 
 MAP = MapSpec(name="curvature", help="mean curvature, 16-bit, 0.5 = flat, range K in the PNG and report "
               "(--curvature-range)", suffix="_curvature.png", channels=1, combine="mean", background=0.0,
-              sample=sample, image=image, report=report, options=(CURVATURE_RANGE,), accumulate=np.float64,
+              sample=sample, image=image, report=report, options=(CURVATURE_RANGE,), accumulate="float64",
               prepare=prepare, exr=raw)

@@ -8,8 +8,6 @@ normalised over the baked texels, the range in ``meshbake:height_min`` /
 
 from __future__ import annotations
 
-import numpy as np
-
 from .spec import MapSpec, range_image, range_report, raw
 
 
@@ -25,4 +23,4 @@ def image(result, m, convention=None):
 
 MAP = MapSpec(name="height", help="height map, 16-bit, range in the PNG and report", suffix="_height.png",
               channels=1, combine="mean", background=0.0, sample=sample, image=image,
-              needs=frozenset({"height"}), report=range_report, accumulate=np.float64, exr=raw)
+              needs=frozenset({"height"}), report=range_report, accumulate="float64", exr=raw)

@@ -27,9 +27,9 @@ Contract
 
 from __future__ import annotations
 
-import numpy as np
+import math
 
-_GOLDEN = (np.sqrt(5.0) - 1.0) / 2.0  # 1 / phi
+_GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0  # 1 / phi
 _CHUNK_RAYS = 1 << 16
 
 
@@ -45,6 +45,8 @@ def sample_chunks(n: int, per_sample: int):
 
 def _lattice(count: int, samples: int, m: int):
     """(x, cos azimuth, sin azimuth, valid) of the points of each stratum: (samples, m) float32 tables."""
+    import numpy as np
+
     index = np.arange(samples)[:, None] + samples * np.arange(m)[None, :]  # stratum j takes i = j (mod k)
     valid = index < count
     i = np.minimum(index, count - 1)
@@ -55,6 +57,8 @@ def _lattice(count: int, samples: int, m: int):
 
 def _hash01(texel: np.ndarray, salt: int):
     """Two fixed uniform numbers in [0, 1) per texel (splitmix64)."""
+    import numpy as np
+
     z = texel.astype(np.uint64) * np.uint64(2) + np.uint64(salt) + np.uint64(0x9E3779B97F4A7C15)
     z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
     z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
@@ -66,6 +70,8 @@ def _hash01(texel: np.ndarray, salt: int):
 
 def _frame(n):
     """Two unit vectors completing n (3, N) to an orthonormal basis (Duff et al. 2017, branch-free)."""
+    import numpy as np
+
     sign = np.where(n[2] >= 0, 1.0, -1.0).astype(n.dtype)
     a = -1.0 / (sign + n[2])
     b = n[0] * n[1] * a
@@ -76,6 +82,8 @@ def _frame(n):
 
 def directions(normal, geometric, texel, stratum, rays: int, samples: int, salt: int = 0):
     """(dirs (M, 3), owner or None) of the samples' rays; see the module contract. ``salt`` varies the rotation."""
+    import numpy as np
+
     count = max(rays, samples)
     m = rays_per_sample(rays, samples)
     x0, c0, s0, valid = (table[stratum] for table in _lattice(count, samples, m))  # (N, m) each
@@ -113,6 +121,8 @@ def directions(normal, geometric, texel, stratum, rays: int, samples: int, salt:
 
 def per_sample_sum(values: np.ndarray, owner, n: int) -> np.ndarray:
     """Sum (M,) or (M, C) ray values into (N,) / (N, C) per sample (rays in order when owner is None)."""
+    import numpy as np
+
     if owner is None:
         return values.reshape(n, -1, *values.shape[1:]).sum(axis=1)
     if values.ndim == 1:
@@ -121,4 +131,6 @@ def per_sample_sum(values: np.ndarray, owner, n: int) -> np.ndarray:
 
 
 def ray_counts(owner, n: int, per_sample: int) -> np.ndarray:
+    import numpy as np
+
     return np.full(n, per_sample) if owner is None else np.bincount(owner, minlength=n)

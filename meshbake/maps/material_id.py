@@ -21,10 +21,6 @@ from __future__ import annotations
 import colorsys
 import hashlib
 
-import numpy as np
-
-from meshbake.io.surface import surface_of
-
 from .spec import MapSpec
 
 _CLOSE_HUE = 12 / 360
@@ -43,6 +39,8 @@ def hex_colour(rgb) -> str:
 
 
 def prepare(high, settings, warn):
+    from meshbake.io.surface import surface_of
+
     surface = surface_of(high)
     names = surface.names()
     seen = []
@@ -56,6 +54,8 @@ def prepare(high, settings, warn):
 
 
 def sample(s):
+    import numpy as np
+
     return s.prepared["material_id"]["face_material"][s.face][None].astype(np.float32)
 
 
@@ -64,6 +64,8 @@ def report(values, valid, state):
 
 
 def image(result, m, convention=None):
+    import numpy as np
+
     names = list(result.report["maps"]["material_id"]["colors"])
     palette = np.array([(0.0, 0.0, 0.0)] + [name_colour(n)[0] for n in names])  # row 0: background
     return palette[np.asarray(m, dtype=np.int64) + 1], 8, None

@@ -8,10 +8,6 @@ the GLB's normalTexture (always OpenGL, glTF's convention).
 
 from __future__ import annotations
 
-import numpy as np
-
-from meshbake.mesh.encode import vectors_to_rgb
-
 from .spec import MapSpec
 
 
@@ -20,11 +16,15 @@ def sample(s):
 
 
 def image(result, m, convention=None):
+    from meshbake.mesh.encode import vectors_to_rgb
+
     return vectors_to_rgb(m, convention or result.settings.normal_convention), result.settings.bit_depth, None
 
 
 def raw_vectors(result, m, convention=None):
     """Unit vectors in the map's convention (``--format exr``): DirectX's green is -B."""
+    import numpy as np
+
     v = np.array(m, dtype=np.float32)
     if (convention or result.settings.normal_convention) == "directx":
         v[..., 1] *= -1

@@ -7,8 +7,6 @@ n * 0.5 + 0.5 at ``--bit-depth``.
 
 from __future__ import annotations
 
-from meshbake.mesh.encode import vectors_to_rgb
-
 from .spec import MapSpec, raw
 
 
@@ -17,6 +15,8 @@ def sample(s):
 
 
 def image(result, m, convention=None):
+    from meshbake.mesh.encode import vectors_to_rgb
+
     return vectors_to_rgb(m, "opengl"), result.settings.bit_depth, None
 
 

@@ -13,8 +13,6 @@ Contract
 
 from __future__ import annotations
 
-import numpy as np
-
 from .spec import MapSpec, raw
 
 
@@ -28,6 +26,8 @@ def report(values, valid):
 
 
 def image(result, m, convention=None):
+    import numpy as np
+
     info = result.report["maps"]["position"]
     lo, hi = np.asarray(info["min"]), np.asarray(info["max"])
     span = hi - lo
@@ -39,4 +39,4 @@ def image(result, m, convention=None):
 
 MAP = MapSpec(name="position", help="object-space position, 16-bit RGB over its box (box in the PNG and report)",
               suffix="_position.png", channels=3, combine="mean", background=0.0, sample=sample, image=image,
-              needs=frozenset({"position"}), report=report, accumulate=np.float64, exr=raw)
+              needs=frozenset({"position"}), report=report, accumulate="float64", exr=raw)

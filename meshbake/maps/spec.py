@@ -32,8 +32,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
-import numpy as np
-
 NEEDS = ("high_normal", "frame", "height", "position", "rays")
 MAX_RAYS = 4096  # per texel, for the maps that cast rays of their own
 COMBINES = ("mean", "normalised", "majority", "mask")
@@ -80,7 +78,7 @@ class MapSpec:
     gltf_slot: str | None = None
     options: tuple = ()
     rays: Callable | None = None
-    accumulate: type = np.float32
+    accumulate: str = "float32"  # a numpy dtype name
     prepare: Callable | None = None
     srgb: bool = False
     exr: Callable | None = None
@@ -96,17 +94,23 @@ class MapSpec:
     @property
     def bytes_per_texel(self) -> int:
         """Sums, finished map and encoding per texel, for the memory estimate (measured for the normals)."""
+        import numpy as np
+
         return 0 if self.combine == "mask" else self.channels * (2 * np.dtype(self.accumulate).itemsize + 2)
 
 
 def range_image(values: np.ndarray, lo: float, hi: float, key: str) -> tuple:
     """Values -> ([0, 1] image over [lo, hi], the meshbake:{key}_min/max text chunks)."""
+    import numpy as np
+
     img = (values - lo) / (hi - lo) if hi > lo else np.zeros_like(values)
     return np.clip(img, 0.0, 1.0), {f"meshbake:{key}_min": repr(float(lo)), f"meshbake:{key}_max": repr(float(hi))}
 
 
 def raw(result, m, convention=None) -> np.ndarray:
     """The map's own values as float32 (``MapSpec.exr`` of maps stored in their units)."""
+    import numpy as np
+
     return np.asarray(m, dtype=np.float32)
 
 

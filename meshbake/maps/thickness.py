@@ -17,8 +17,6 @@ Contract
 
 from __future__ import annotations
 
-import numpy as np
-
 from .ao import LIFT
 from .hemisphere import directions, per_sample_sum, ray_counts, rays_per_sample, sample_chunks
 from .spec import MAX_RAYS, MapSpec, Option, range_image, range_report, raw
@@ -30,6 +28,8 @@ THICKNESS_DISTANCE = Option("thickness_distance", None, float, "longest distance
 
 
 def sample(s):
+    import numpy as np
+
     st = s.settings
     rays, k = st.option("thickness_rays"), st.samples
     reach = st.option("thickness_distance") or s.scene.diagonal
@@ -57,5 +57,5 @@ def image(result, m, convention=None):
 MAP = MapSpec(name="thickness", help="thickness, 16-bit, range in the PNG and report; --thickness-rays, "
               "--thickness-distance", suffix="_thickness.png", channels=1, combine="mean", background=0.0,
               sample=sample, image=image, needs=frozenset({"high_normal", "position", "rays"}),
-              report=range_report, options=(THICKNESS_RAYS, THICKNESS_DISTANCE), accumulate=np.float64,
+              report=range_report, options=(THICKNESS_RAYS, THICKNESS_DISTANCE), accumulate="float64",
               rays=lambda settings: settings.option("thickness_rays"), exr=raw)
