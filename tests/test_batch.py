@@ -132,11 +132,24 @@ def test_second_run_skips_and_one_changed_input_rebakes(meshes, tmp_path):
     assert {j.action for j in batch.plan(a, out, force=True)} == {"bake"}
 
 
-def test_crashed_worker_fails_only_its_asset(meshes, tmp_path):
+BETA_SEGFAULTS = """
+import os, signal
+import meshbake.baking.pipeline as pipeline
+
+def bake(high, low, *args, _bake=pipeline.bake, **kwargs):  # the worker baking asset beta dies
+    if os.path.basename(str(low)).startswith("beta_"):
+        os.kill(os.getpid(), signal.SIGSEGV)
+    return _bake(high, low, *args, **kwargs)
+
+pipeline.bake = bake
+"""
+
+
+def test_crashed_worker_fails_only_its_asset(meshes, tmp_path, child_patch):
     a, out = tmp_path / "assets", tmp_path / "out"
     for name in ("alpha", "beta", "gamma"):
         put(meshes, a, name)
-    proc = run_cli("batch", a, "-o", out, "--jobs", "2", "--size", "32", env={"_MESHBAKE_BATCH_CRASH": "beta"})
+    proc = run_cli("batch", a, "-o", out, "--jobs", "2", "--size", "32", env=child_patch(BETA_SEGFAULTS))
     assert proc.returncode == 1, proc.stderr
     rep = report_of(out)
     assert rep["by_id"]["beta"]["status"] == "failed"

@@ -109,11 +109,11 @@ def test_meshes_that_do_not_overlap(pair, tmp_path):
     assert not (tmp_path / "out").exists()
 
 
-def test_xatlas_crash_is_a_clear_error(pair, tmp_path):
+def test_xatlas_crash_is_a_clear_error(pair, tmp_path, xatlas_crashes_env):
     ico = trimesh.creation.icosphere(subdivisions=1)
     ico.export(tmp_path / "ball.ply")
     proc = run_cli("bake", pair[0], tmp_path / "ball.ply", "-o", tmp_path / "out", "--size", "32",
-                   env={"MESHBAKE_TEST_XATLAS_CRASH": "1"})
+                   env=xatlas_crashes_env)
     assert_one_line_error(proc, 1, "ball.ply", "xatlas crashed")
     assert not (tmp_path / "out").exists()
 

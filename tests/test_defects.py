@@ -162,10 +162,9 @@ def test_decimate_reaching_target_does_not_warn():
     assert d["faces_out"] <= 210 and d["warnings"] == []
 
 
-def test_unwrap_failure_of_a_decimated_low_suggests_size_and_padding(monkeypatch):
+def test_unwrap_failure_of_a_decimated_low_suggests_size_and_padding(xatlas_crashes):
     from meshbake.core.errors import MeshbakeError
 
-    monkeypatch.setenv("MESHBAKE_TEST_XATLAS_CRASH", "1")
     with pytest.raises(MeshbakeError) as exc:
         meshbake.bake(trimesh.creation.icosphere(2), None, decimate=100, size=32, maps=("normal",))
     msg = str(exc.value)

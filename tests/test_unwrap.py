@@ -104,8 +104,7 @@ def test_charts_separated_by_padding(unwrapped):
     assert gap >= PADDING - 0.25
 
 
-@pytest.mark.parametrize("how", ["param", "env"])
-def test_crash_becomes_clear_error(sphere, monkeypatch, how):
+def test_crash_becomes_clear_error(sphere, monkeypatch, xatlas_crashes):
     procs = []
     popen = subprocess.Popen
 
@@ -114,10 +113,8 @@ def test_crash_becomes_clear_error(sphere, monkeypatch, how):
         return procs[-1]
 
     monkeypatch.setattr(subprocess, "Popen", recording_popen)
-    if how == "env":
-        monkeypatch.setenv("MESHBAKE_TEST_XATLAS_CRASH", "1")
     with pytest.raises(MeshbakeError) as info:
-        unwrap(sphere, _crash_for_test=(how == "param"))
+        unwrap(sphere)
     msg = str(info.value)
     assert "xatlas crashed (signal SIGSEGV)" in msg and f"{len(sphere.faces)} faces" in msg
     assert "\n" not in msg

@@ -39,7 +39,6 @@ from meshbake.core.errors import MeshbakeError, UsageError
 
 _MAX_ATTEMPTS = 3  # times an asset may be taken down by another asset's crash before we give up on it
 _RESULT_MARK = "MESHBAKE-BATCH-RESULT "
-_TEST_CRASH = "_MESHBAKE_BATCH_CRASH"  # tests only: the asset id to kill with SIGSEGV
 
 
 def cores() -> int:
@@ -71,8 +70,6 @@ def bake_task(task: dict) -> dict:
 
 def _bake_task(task: dict, t0: float) -> dict:
     try:
-        if os.environ.get(_TEST_CRASH) == task["id"]:
-            os.kill(os.getpid(), signal.SIGSEGV)
         from meshbake import bake
 
         result = bake(task["high"], task["low"], cage=task.get("cage"), threads=task.get("threads"),

@@ -56,8 +56,7 @@ interpreter that imports only numpy and xatlas (~0.1 s start, against ~0.7 s for
 multiprocessing "spawn" child that re-imports trimesh; "fork" is unsafe with threads).
 Arrays travel as raw bytes over stdin/stdout.  A signal death becomes a one-line
 ``MeshbakeError``; so does exceeding ``timeout`` (the child is killed and reaped).
-``_crash_for_test=True`` (or env ``MESHBAKE_TEST_XATLAS_CRASH=1``, inherited by the child)
-makes the child SIGSEGV itself instead of running xatlas.
+``WORKER`` is the child's source (tests replace it to reach the crash path).
 """
 
 from __future__ import annotations
@@ -81,8 +80,8 @@ MAX_CHART_GAP = 32
 # Runs in the child.  Reads a JSON header line + raw arrays on stdin, writes a JSON header
 # line + raw arrays on stdout.  Kept import-light on purpose: start-up time is the floor of
 # every unwrap.
-_WORKER = r"""
-import json, math, os, signal, sys
+WORKER = r"""
+import json, math, os, sys
 try:
     import resource  # a crashing xatlas must not leave a core file of a big process
     resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
@@ -96,8 +95,6 @@ import numpy as np
 nv, nf = job["nv"], job["nf"]
 verts = np.frombuffer(inp.read(12 * nv), np.float32).reshape(nv, 3)
 faces = np.frombuffer(inp.read(12 * nf), np.uint32).reshape(nf, 3)
-if job["crash"] or os.environ.get("MESHBAKE_TEST_XATLAS_CRASH"):
-    os.kill(os.getpid(), signal.SIGSEGV)
 import xatlas
 
 def generate(add, pad, tpu, res):
@@ -166,7 +163,7 @@ DEFAULT_HINT = "supply a low-poly mesh with UVs and use --unwrap never"
 def _run_worker(header: dict, payload: bytes, timeout: float, n_faces: int, hint: str = DEFAULT_HINT):
     """Run the worker; return (reply header, reply bytes) or raise MeshbakeError (ending in ``hint``)."""
     proc = subprocess.Popen(
-        [sys.executable, "-c", _WORKER],
+        [sys.executable, "-c", WORKER],
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
     )
     try:
@@ -196,7 +193,7 @@ def _run_worker(header: dict, payload: bytes, timeout: float, n_faces: int, hint
 
 
 def unwrap(mesh, size=(1024, 1024), padding: int = 16, timeout: float = 120.0,
-           _crash_for_test: bool = False, hint: str | None = None):
+           hint: str | None = None):
     """UV-unwrap ``mesh`` with xatlas in a child process; see the module docstring."""
     import trimesh  # lazy: keeps `import meshbake.mesh.uv_unwrap` cheap for the CLI
 
@@ -218,7 +215,7 @@ def unwrap(mesh, size=(1024, 1024), padding: int = 16, timeout: float = 120.0,
     normals = np.asarray(mesh.vertex_normals)  # computed now if the input has none
 
     header = dict(nv=len(verts), nf=len(faces), size=[width, height], padding=int(padding),
-                  pack_res=min(width, height, PACK_MAX_RES), crash=bool(_crash_for_test))
+                  pack_res=min(width, height, PACK_MAX_RES))
     payload = (np.ascontiguousarray(verts, np.float32).tobytes()
                + np.ascontiguousarray(faces, np.uint32).tobytes())
     t0 = time.perf_counter()

@@ -1,0 +1,41 @@
+"""Shared fixtures."""
+
+import os
+import textwrap
+
+import pytest
+
+
+@pytest.fixture
+def child_patch(tmp_path):
+    """``child_patch(code) -> env``: child Python processes started with ``env`` run ``code`` first.
+
+    The code goes into a ``sitecustomize.py`` put first on the child's PYTHONPATH, so a test can
+    monkeypatch a CLI run, a batch worker or the xatlas child without any hook in shipped code.
+    """
+
+    def patch(code: str) -> dict:
+        site = tmp_path / "child_site"
+        site.mkdir(exist_ok=True)
+        (site / "sitecustomize.py").write_text(textwrap.dedent(code))
+        path = os.pathsep.join(p for p in (str(site), os.environ.get("PYTHONPATH")) if p)
+        return {"PYTHONPATH": path}
+
+    return patch
+
+
+SEGFAULT = "import os, signal; os.kill(os.getpid(), signal.SIGSEGV)"  # dies as xatlas 0.0.11 can
+
+
+@pytest.fixture
+def xatlas_crashes(monkeypatch):
+    """In this process, the xatlas child (``meshbake.mesh.uv_unwrap.WORKER``) dies by SIGSEGV."""
+    from meshbake.mesh import uv_unwrap
+
+    monkeypatch.setattr(uv_unwrap, "WORKER", SEGFAULT)
+
+
+@pytest.fixture
+def xatlas_crashes_env(child_patch):
+    """The env of a ``meshbake`` subprocess whose xatlas child dies by SIGSEGV."""
+    return child_patch(f"import meshbake.mesh.uv_unwrap\nmeshbake.mesh.uv_unwrap.WORKER = {SEGFAULT!r}\n")
