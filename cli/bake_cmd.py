@@ -73,11 +73,11 @@ def add_parser(sub) -> None:
     p.add_argument("low", metavar="LOW", nargs="?", default=None,
                    help="low-poly mesh; UVs are kept, or made with xatlas (omit it with --decimate)")
     p.add_argument("--high", dest="more_high", action="append", default=[], metavar="FILE",
-                   help="another high-poly file whose parts join HIGH's (repeatable; see --match)")
+                   help="another high-poly file whose parts join HIGH's (repeatable; see --match; default: none)")
     p.add_argument("-o", "--out", required=True, metavar="OUT", help="output folder")
     p.add_argument("--decimate", type=int, default=None, metavar="N",
                    help="no LOW: decimate HIGH to N triangles, unwrap it with xatlas and bake onto it; "
-                        "the low is written as STEM_low.obj beside the maps")
+                        "the low is written as STEM_low.obj beside the maps (default: none, LOW is given)")
     add_bake_options(p)
     add_common(p)
     p.set_defaults(run=run)

@@ -62,7 +62,8 @@ def add_parser(sub) -> None:
     p.add_argument("assets", metavar="ASSETS", help="folder of assets (searched recursively)")
     p.add_argument("-o", "--out", required=True, metavar="OUT", help="output folder (mirrors ASSETS' tree)")
     p.add_argument("--config", metavar="TOML", default=None,
-                   help="settings file used instead of ASSETS/meshbake.toml (subfolder files still apply)")
+                   help="settings file used instead of ASSETS/meshbake.toml (subfolder files still apply; default: "
+                        "ASSETS/meshbake.toml)")
     p.add_argument("--jobs", "-j", type=int, default=None, metavar="N",
                    help="assets baked at once (default: all cores; each bake gets cores / N threads)")
     p.add_argument("--executor", choices=("local", "dask"), default=None,

@@ -14,8 +14,8 @@ def add_parser(sub) -> None:
     p.add_argument("mesh", metavar="MESH", help="input mesh (OBJ, PLY, STL, OFF, glTF, GLB)")
     p.add_argument("-o", "--out", required=True, metavar="LOW", help="output mesh: .obj, .ply or .glb")
     target = p.add_mutually_exclusive_group(required=True)
-    target.add_argument("--faces", type=int, metavar="N", help="target triangle count (4 to the input's count)")
-    target.add_argument("--ratio", type=float, metavar="R", help="fraction of the triangles to keep, in (0, 1)")
+    target.add_argument("--faces", type=int, metavar="N", help="target triangle count (4 to the input's count; this or --ratio is required)")
+    target.add_argument("--ratio", type=float, metavar="R", help="fraction of the triangles to keep, in (0, 1) (this or --faces is required)")
     p.add_argument("--decimator", choices=("fast", "meshlab"), default="fast",
                    help="fast: fast-simplification (MIT, default); meshlab: pymeshlab (GPL-3.0, "
                         "pip install \"meshbake[meshlab]\")")

@@ -6,6 +6,8 @@ from meshbake.core.errors import InputError, UsageError
 
 from .common import add_common, info
 
+CONVENTION = "green = +bitangent (opengl, default) or -bitangent (directx)"  # as bake's --normal-convention
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("height2normal", help="derive a tangent-space normal map from a height map",
@@ -14,10 +16,11 @@ def add_parser(sub) -> None:
     p.add_argument("height", metavar="HEIGHT", help="height map (8- or 16-bit grayscale; colour is converted)")
     p.add_argument("-o", "--out", required=True, metavar="NORMAL", help="output normal map PNG")
     p.add_argument("--strength", type=float, default=1.0, help="a in the formula (default 1)")
-    p.add_argument("--filter", choices=("central", "sobel", "scharr"), default="central")
+    p.add_argument("--filter", choices=("central", "sobel", "scharr"), default="central",
+                   help="derivative filter: central differences (default), sobel or scharr (smoother)")
     p.add_argument("--wrap", action="store_true", help="tileable map: differences wrap around the edges")
-    p.add_argument("--normal-convention", choices=("opengl", "directx"), default="opengl")
-    p.add_argument("--bit-depth", type=int, choices=(8, 16), default=8)
+    p.add_argument("--normal-convention", choices=("opengl", "directx"), default="opengl", help=CONVENTION)
+    p.add_argument("--bit-depth", type=int, choices=(8, 16), default=8, help="normal map bit depth (default 8)")
     add_common(p)
     p.set_defaults(run=run_height2normal)
 
@@ -28,7 +31,7 @@ def add_parser(sub) -> None:
     q.add_argument("normal", metavar="NORMAL", help="tangent-space normal map")
     q.add_argument("-o", "--out", required=True, metavar="HEIGHT", help="output height map PNG (16-bit)")
     q.add_argument("--wrap", action="store_true", help="tileable map")
-    q.add_argument("--normal-convention", choices=("opengl", "directx"), default="opengl")
+    q.add_argument("--normal-convention", choices=("opengl", "directx"), default="opengl", help=CONVENTION)
     add_common(q)
     q.set_defaults(run=run_normal2height)
 

@@ -26,13 +26,22 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="meshbake", description="Bake normal and height maps from a high-poly mesh onto a "
-                     "low-poly mesh.")
+    parser = _Parser(prog="meshbake", description=description())
     parser.add_argument("--version", action="version", version=_version())
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for module in COMMANDS:
         module.add_parser(sub)
     return parser
+
+
+def description() -> str:
+    """What meshbake does today; the maps come from the registry (light: no numpy)."""
+    from meshbake.maps import MAPS
+
+    maps = ", ".join(m.cli_name for m in MAPS.values() if m.name != "misses")  # misses: a debug mask
+    return (f"Bake maps from a high-poly mesh onto a low-poly mesh ({maps}); displace a mesh by a height map; "
+            "turn a height map into a normal map and back; decimate a mesh; preview a mesh with its maps in "
+            "OpenGL; bake a folder of assets incrementally, locally or on Dask.")
 
 
 def _version() -> str:

@@ -145,3 +145,79 @@ def test_bake_too_big_for_memory_is_refused_up_front(pair, monkeypatch):
     monkeypatch.setattr(meshbake.core.memory, "available_bytes", lambda: 4 << 30)
     with pytest.raises(meshbake.UsageError, match="GiB.*--size"):
         meshbake.bake(*pair, size=8192, maps=("normal", "object_normal", "height"))
+
+
+# --- start-up and --help -------------------------------------------------------------------------
+
+HEAVY = ("numpy", "trimesh", "scipy", "embreex", "xatlas", "moderngl", "PIL")
+
+
+def test_help_imports_nothing_heavy():
+    """Building the parser and formatting every command's help imports none of the heavy libraries."""
+    code = ("import sys, argparse, meshbake_cli.main as m\n"
+            "p = m.build_parser(); p.format_help()\n"
+            "sub = next(a for a in p._actions if isinstance(a, argparse._SubParsersAction))\n"
+            "[c.format_help() for c in sub.choices.values()]\n"
+            f"print(sorted({{k.split('.')[0] for k in sys.modules}} & set({HEAVY!r})))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"
+
+
+def _options():
+    """(command, action) for every option of every sub-command."""
+    import argparse
+
+    from meshbake_cli.main import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    return [(name, a) for name, p in sub.choices.items() for a in p._actions
+            if a.option_strings and a.help != argparse.SUPPRESS]
+
+
+def states_its_default(action) -> bool:
+    import argparse
+
+    if isinstance(action, (argparse._HelpAction, argparse._VersionAction, argparse._StoreTrueAction,
+                           argparse._StoreFalseAction)) or action.required:
+        return True  # a flag (off unless given) or required: nothing to default
+    return "default" in action.help or "required" in action.help
+
+
+BAKE_OPTIONS_ELSEWHERE = pytest.mark.xfail(strict=True, reason="--cage: the bake options' help comes from their "
+                                                                "declarations (issue 18, one declaration per option)")
+
+
+@pytest.mark.parametrize("command", ["decimate", "displace", "height2normal", "normal2height", "preview",
+                                     "batch", pytest.param("bake", marks=BAKE_OPTIONS_ELSEWHERE)])
+def test_every_option_help_states_its_default(command):
+    silent = [a.option_strings[0] for name, a in _options() if name == command and not states_its_default(a)]
+    assert silent == []
+
+
+def test_states_its_default_judges():
+    import argparse
+
+    p = argparse.ArgumentParser()
+    given = [p.add_argument("--a", default=3, help="a number (default 3)"), p.add_argument("--b", default=3, help="b"),
+             p.add_argument("--c", action="store_true", help="c"), p.add_argument("--d", required=True, help="d")]
+    assert [states_its_default(a) for a in given] == [True, False, True, True]
+
+
+def test_same_thing_same_flag():
+    """A flag that means one thing is spelled one way: the maps a command reads end in -map, -o is the output."""
+    flags = {s for _, a in _options() for s in a.option_strings}
+    assert "--height" not in flags and {"--height-map", "--normal-map", "--ao-map"} <= flags
+    assert all("-o" in a.option_strings for name, a in _options() if "--out" in a.option_strings)
+
+
+def test_description_lists_the_maps():
+    from meshbake.maps import MAPS
+
+    proc = run_cli("--help")
+    text = " ".join(proc.stdout.split()).replace("- ", "-")
+    assert proc.returncode == 0
+    for spec in MAPS.values():
+        assert spec.name == "misses" or spec.cli_name in text, spec.cli_name
+    for does in ("displace", "height map into a normal map and back", "decimate", "preview", "Dask"):
+        assert does in text

@@ -94,7 +94,7 @@ def test_baked_range_is_used(tmp_path):
 @pytest.mark.parametrize("suffix", [".ply", ".glb", ".obj"])
 def test_cli_writes_formats(tmp_path, suffix):
     flat_grid(4).export(tmp_path / "plate.obj")
-    proc = run_cli("displace", tmp_path / "plate.obj", "--height", ramp_png(tmp_path / "r.png"), "-o",
+    proc = run_cli("displace", tmp_path / "plate.obj", "--height-map", ramp_png(tmp_path / "r.png"), "-o",
                    tmp_path / f"out{suffix}", "--subdivisions", "2", "--midlevel", "0")
     assert proc.returncode == 0, proc.stderr
     back = trimesh.load(tmp_path / f"out{suffix}", force="mesh", process=False)
@@ -107,12 +107,24 @@ def test_cli_bad_inputs(tmp_path):
     trimesh.creation.icosphere(subdivisions=1).export(tmp_path / "ball.ply")
     (tmp_path / "bad.png").write_bytes(b"\x89PNG broken")
     ramp = ramp_png(tmp_path / "r.png")
-    assert_one_line_error(run_cli("displace", tmp_path / "plate.obj", "--height", tmp_path / "bad.png", "-o",
+    assert_one_line_error(run_cli("displace", tmp_path / "plate.obj", "--height-map", tmp_path / "bad.png", "-o",
                                   tmp_path / "o.ply"), 1, "bad.png")
-    assert_one_line_error(run_cli("displace", tmp_path / "ball.ply", "--height", ramp, "-o", tmp_path / "o.ply"),
+    assert_one_line_error(run_cli("displace", tmp_path / "ball.ply", "--height-map", ramp, "-o", tmp_path / "o.ply"),
                           1, "ball.ply", "no UVs", "meshbake bake")
-    assert_one_line_error(run_cli("displace", tmp_path / "plate.obj", "--height", ramp, "-o", tmp_path / "o.ply",
+    assert_one_line_error(run_cli("displace", tmp_path / "plate.obj", "--height-map", ramp, "-o", tmp_path / "o.ply",
                                   "--subdivisions", "14"), 2, "GiB")
-    assert_one_line_error(run_cli("displace", tmp_path / "plate.obj", "--height", ramp, "-o", tmp_path / "o.ply",
+    assert_one_line_error(run_cli("displace", tmp_path / "plate.obj", "--height-map", ramp, "-o", tmp_path / "o.ply",
                                   "--scale", "inf"), 2, "scale")
     assert not (tmp_path / "o.ply").exists()
+
+
+def test_cli_height_map_flag_as_in_preview(tmp_path):
+    flat_grid(3).export(tmp_path / "plate.obj")
+    ramp = ramp_png(tmp_path / "r.png")
+    assert_one_line_error(run_cli("displace", tmp_path / "plate.obj", "-o", tmp_path / "o.ply"), 2, "--height-map")
+    old = run_cli("displace", tmp_path / "plate.obj", "--height", ramp, "-o", tmp_path / "old.ply", "--midlevel", "0")
+    new = run_cli("displace", tmp_path / "plate.obj", "--height-map", ramp, "-o", tmp_path / "new.ply",
+                  "--midlevel", "0")
+    assert old.returncode == new.returncode == 0, old.stderr + new.stderr
+    assert (tmp_path / "old.ply").read_bytes() == (tmp_path / "new.ply").read_bytes()  # 0.2's --height still works
+    assert "--height " not in run_cli("displace", "--help").stdout.replace("--height-map", "")

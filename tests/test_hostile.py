@@ -390,14 +390,14 @@ def test_values_that_overflow_are_usage_errors(plate, tmp_path):
 
     h = write_png(tmp_path / "h.png", np.random.default_rng(1).random((8, 8)), bit_depth=16)
     cases = [("height2normal", h, "-o", tmp_path / "n.png", "--strength", "1e38"),
-             ("displace", low, "--height", h, "-o", tmp_path / "d.ply", "--scale", "1e300"),
-             ("displace", low, "--height", h, "-o", tmp_path / "d.ply", "--midlevel", "1e300"),
-             ("displace", low, "--height", h, "-o", tmp_path / "d.ply", "--max-edge-length", "1e-300"),
-             ("displace", low, "--height", h, "-o", tmp_path / "d.ply", "--subdivisions", "40"),
+             ("displace", low, "--height-map", h, "-o", tmp_path / "d.ply", "--scale", "1e300"),
+             ("displace", low, "--height-map", h, "-o", tmp_path / "d.ply", "--midlevel", "1e300"),
+             ("displace", low, "--height-map", h, "-o", tmp_path / "d.ply", "--max-edge-length", "1e-300"),
+             ("displace", low, "--height-map", h, "-o", tmp_path / "d.ply", "--subdivisions", "40"),
              ("bake", high, low, "-o", tmp_path / "out", "--ray-distance", "1e300"),
              ("bake", high, low, "-o", tmp_path / "out", "--threads", "100000"),
-             ("preview", low, "--out", tmp_path / "p.png", "--height-scale", "1e300"),
-             ("preview", low, "--out", tmp_path / "p.png", "--eye", "1e300,0,0")]
+             ("preview", low, "-o", tmp_path / "p.png", "--height-scale", "1e300"),
+             ("preview", low, "-o", tmp_path / "p.png", "--eye", "1e300,0,0")]
     for args in cases:
         proc = run_cli(*args)
         assert proc.returncode == 2, (args, proc.stderr)

@@ -309,9 +309,9 @@ def test_cli_errors(plate, tmp_path):
         (("--mode", "normal", "--out", out), {"MESHBAKE_PREVIEW_BACKEND": "none"}, 1,
          ("OpenGL is not available",)),
         (("--window",), {"DISPLAY": "", "WAYLAND_DISPLAY": ""}, 1,
-         ("no display available for --window; use --out FILE.png to render headless",)),
+         ("no display available for --window; use -o FILE.png to render headless",)),
         (("--eye", "1,2", "--out", out), {}, 2, ("--eye", "X,Y,Z")),
-        ((), {}, 2, ("--out FILE.png",)),
+        ((), {}, 2, ("-o FILE.png",)),
     ]
     for args, env, code, needles in cases:
         assert_one_line_error(run_cli("preview", files["glb"], *args, env=env), code, *needles)
@@ -349,3 +349,29 @@ def test_glb_occlusion_texture_is_used(tmp_path):
     assert from_glb[32, 12].mean() < without[32, 12].mean() - 3  # darker next to the wall (u near 0)
     with pytest.raises(InputError, match="no UVs"):
         render(trimesh.creation.box(), ao_map=files["ao"], **kw)
+
+
+def test_cli_writes_where_o_says(plate, tmp_path):
+    _, files = plate
+    out = tmp_path / "deep" / "er" / "shot.png"
+    proc = run_cli("preview", files["glb"], "-o", out, "--size", "24x16")
+    assert proc.returncode == 0, proc.stderr
+    from meshbake.io.png import read_png
+
+    assert read_png(out)[0].shape == (16, 24, 3)
+    assert sorted(p.name for p in tmp_path.rglob("*") if p.is_file()) == ["shot.png"]
+    assert_one_line_error(run_cli("preview", files["glb"], "-o", tmp_path / "shot.jpg"), 2, "shot.jpg", ".png")
+
+
+def test_cli_without_the_preview_extra(plate, tmp_path, child_patch):
+    _, files = plate
+    no_gl = child_patch("import sys\nsys.modules['moderngl'] = None  # as if the preview extra were not installed\n")
+    proc = run_cli("preview", files["glb"], "-o", tmp_path / "p.png", env=no_gl)
+    assert_one_line_error(proc, 1, "meshbake preview needs the preview extra: pip install 'meshbake[preview]'")
+    assert not (tmp_path / "p.png").exists()
+    heightfield_mesh(20).export(tmp_path / "p_high.ply")
+    flat_grid(2).export(tmp_path / "p_low.obj")
+    bake = run_cli("bake", tmp_path / "p_high.ply", tmp_path / "p_low.obj", "-o", tmp_path / "maps", "--size", "16",
+                   env=no_gl)  # the rest needs no GL
+    assert bake.returncode == 0, bake.stderr
+    assert (tmp_path / "maps" / "p_normal.png").is_file()

@@ -13,7 +13,9 @@ Contract
   default elsewhere. ``MESHBAKE_PREVIEW_BACKEND`` = egl | x11 | default | none
   overrides; "none" (or any failure to make a context) raises
   ``MeshbakeError("OpenGL is not available (...)")``. moderngl is imported only
-  inside functions, so ``import meshbake`` never needs GL.
+  inside functions, so ``import meshbake`` never needs GL; without it (the
+  ``preview`` extra is not installed) ``check_installed`` and ``render`` raise
+  ``MeshbakeError(NEEDS_EXTRA)``.
 - Determinism: no MSAA, no mipmaps, fixed state; the same inputs give the same bytes.
 - ``Renderer(ctx)`` draws a ``GpuScene`` into any framebuffer (the window uses it too).
 """
@@ -40,6 +42,15 @@ ALBEDO_GREY = (0.78, 0.78, 0.78)
 POM_STEPS = (24, 128)  # (face-on, grazing)
 _HERE = Path(__file__).resolve().parent
 _CONTEXT = None
+NEEDS_EXTRA = "meshbake preview needs the preview extra: pip install 'meshbake[preview]'"
+
+
+def check_installed() -> None:
+    """MeshbakeError(NEEDS_EXTRA) when moderngl, from the ``preview`` extra, cannot be imported."""
+    try:
+        import moderngl  # noqa: F401
+    except ImportError:
+        raise MeshbakeError(NEEDS_EXTRA) from None
 
 
 def _create_context(backend: str):
@@ -61,11 +72,7 @@ def get_context():
         raise MeshbakeError("OpenGL is not available (MESHBAKE_PREVIEW_BACKEND=none)")
     if backend not in ("egl", "x11", "default"):
         raise UsageError(f"MESHBAKE_PREVIEW_BACKEND must be egl, x11, default or none, got {backend!r}")
-    try:
-        import moderngl  # noqa: F401
-    except ImportError as exc:
-        raise MeshbakeError(f"OpenGL is not available (moderngl is not installed: {exc}; "
-                            "pip install moderngl glcontext)") from None
+    check_installed()
     try:
         _CONTEXT = _create_context(backend)
     except MeshbakeError:

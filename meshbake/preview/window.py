@@ -4,7 +4,7 @@ Contract
 - ``run_window(mesh, size=(960, 720), mode=None, **render_options)`` takes
   ``render``'s options, opens a window and returns when it is closed.
 - Without a display (Linux/BSD with neither DISPLAY nor WAYLAND_DISPLAY set) it
-  raises ``MeshbakeError("no display available for --window; use --out FILE.png
+  raises ``MeshbakeError("no display available for --window; use -o FILE.png
   to render headless")`` before touching GL; without the glfw package, or when
   the window cannot be made, a one-line ``MeshbakeError`` too.
 - Controls: left drag orbits around the target, scroll zooms, keys 1-6 pick
@@ -23,7 +23,7 @@ import numpy as np
 
 from meshbake.core.errors import MeshbakeError
 
-NO_DISPLAY = "no display available for --window; use --out FILE.png to render headless"
+NO_DISPLAY = "no display available for --window; use -o FILE.png to render headless"
 
 
 def has_display() -> bool:
@@ -43,7 +43,7 @@ def run_window(mesh, size=(960, 720), mode=None, **options) -> None:
     try:
         import glfw
     except ImportError:
-        raise MeshbakeError("--window needs the glfw package (pip install glfw)") from None
+        raise MeshbakeError("--window needs glfw, in the preview extra: pip install 'meshbake[preview]'") from None
     if not glfw.init():
         raise MeshbakeError(NO_DISPLAY)
     try:
