@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -301,3 +303,15 @@ def test_a_change_that_keeps_size_and_mtime_still_rebakes(meshes, tmp_path):
     assert after["low"]["size"] == before["low"]["size"] and after["low"]["mtime_ns"] == before["low"]["mtime_ns"]
     assert after["low"]["sha256"] != before["low"]["sha256"]
     assert state_mod._changed_inputs(before, after) == "low changed"
+
+
+def test_planning_a_rerun_imports_no_mesh_library(meshes, tmp_path):
+    """Deciding that assets are up to date needs no trimesh, scipy or embreex (the rerun stays fast)."""
+    a, out = tmp_path / "assets", tmp_path / "out"
+    put(meshes, a, "crate")
+    code = (f"import sys, meshbake.batch as b\njobs = b.plan({str(a)!r}, {str(out)!r})\n"
+            "assert [j.action for j in jobs] == ['bake'], jobs\n"
+            "print(sorted({k.split('.')[0] for k in sys.modules} & {'trimesh', 'scipy', 'embreex', 'xatlas'}))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"

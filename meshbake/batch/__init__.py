@@ -34,6 +34,7 @@ from pathlib import Path
 
 from meshbake.core import validate
 from meshbake.core.errors import InputError, UsageError
+from meshbake.core.paths import InputFiles
 
 from . import report as _report
 from .config import AUTO_LOW, Config, settings_key
@@ -106,7 +107,7 @@ def plan(assets, out, *, config=None, options: dict | None = None, patterns: dic
         raise InputError(f"{assets}: no assets found (no {p['high']}.EXT / {p['low']}.EXT mesh pairs)")
     state = State(out)
     jobs, problems = [], list(found.problems)
-    every_input = [p for f in found.assets for p in (f.high, f.low, f.cage) if p is not None]
+    every_input = InputFiles(p for f in found.assets for p in (f.high, f.low, f.cage) if p is not None)
     for f in found.assets:
         settings, used = cfg.settings_for(f.folder)
         auto_low = settings.pop(AUTO_LOW, None)
@@ -139,13 +140,12 @@ def plan(assets, out, *, config=None, options: dict | None = None, patterns: dic
     return the_plan
 
 
-def _overwrites_input(out_dir: Path, stem: str, settings: dict, inputs) -> str | None:
+def _overwrites_input(out_dir: Path, stem: str, settings: dict, inputs: InputFiles) -> str | None:
     """Why this asset's outputs would overwrite an input of the batch, or None."""
     from meshbake.baking.output import output_files
-    from meshbake.core.paths import check_outputs
 
     try:
-        check_outputs(output_files(out_dir, stem, settings["maps"], settings.get("format", "png")).values(), inputs)
+        inputs.check(output_files(out_dir, stem, settings["maps"], settings.get("format", "png")).values())
     except UsageError as exc:
         return str(exc)
     return None

@@ -6,7 +6,9 @@ Contract
   folder, or a FIFO / device / socket (reading those can block forever).
 - ``check_outputs(outputs, inputs)``: ``UsageError`` when an output path is
   one of the inputs (same path, or the same file through a link), before any
-  work is done.
+  work is done. ``InputFiles(inputs).check(outputs)`` is the same check with
+  the inputs looked up once (a batch checks every asset against all inputs:
+  linear, not outputs x inputs).
 - ``check_output_folder(folder)``: ``UsageError`` when it exists and is not
   a folder.
 - ``output_stem(stem)``: a file-name stem that cannot leave its folder
@@ -53,24 +55,42 @@ def is_regular(path) -> bool:
         return False
 
 
-def _same(a: Path, b: Path) -> bool:
+def _identities(path: Path) -> list:
+    """What makes two paths one file: the resolved path, and (device, inode) when it exists."""
     try:
-        if a.resolve() == b.resolve():
-            return True
-        return a.exists() and b.exists() and os.path.samefile(a, b)
+        keys = [str(path.resolve())]
+    except (OSError, RuntimeError):  # a symlink loop is no file to overwrite
+        return []
+    try:
+        st = path.stat()
     except OSError:
-        return False
+        return keys
+    return [*keys, (st.st_dev, st.st_ino)]
+
+
+class InputFiles:
+    """The inputs of a run, each looked up once: ``check(outputs)`` refuses an output that is one of them."""
+
+    def __init__(self, inputs):
+        self._by_identity = {}
+        for p in inputs:
+            if isinstance(p, (str, os.PathLike)):
+                src = Path(os.fspath(p))
+                for key in _identities(src):
+                    self._by_identity.setdefault(key, src)
+
+    def check(self, outputs) -> None:
+        for out in outputs:
+            out = Path(out)
+            src = next((self._by_identity[k] for k in _identities(out) if k in self._by_identity), None)
+            if src is not None:
+                raise UsageError(f"{out}: this output would overwrite the input {src}; "
+                                 "choose another output folder or name")
 
 
 def check_outputs(outputs, inputs) -> None:
     """Refuse to write any of ``outputs`` over one of ``inputs`` (paths; None entries are skipped)."""
-    ins = [Path(os.fspath(p)) for p in inputs if isinstance(p, (str, os.PathLike))]
-    for out in outputs:
-        out = Path(out)
-        for src in ins:
-            if _same(out, src):
-                raise UsageError(f"{out}: this output would overwrite the input {src}; "
-                                 "choose another output folder or name")
+    InputFiles(inputs).check(outputs)
 
 
 def check_output_folder(folder) -> None:

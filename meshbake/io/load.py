@@ -28,14 +28,17 @@ from __future__ import annotations
 import os
 import warnings
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
 
 from meshbake.core import validate
 from meshbake.core.errors import InputError
 from meshbake.core.paths import regular_file
 from meshbake.mesh.normals import smooth_normals
+
+if TYPE_CHECKING:  # annotations only: imported where used, not at start-up
+    import trimesh
 
 SUPPORTED = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
 
@@ -45,6 +48,8 @@ def load_mesh(source, role: str = "mesh", progress=None) -> trimesh.Trimesh:
 
     ``progress``: a bar for a large OBJ on a terminal (None), always (True) or never (False).
     """
+    import trimesh
+
     validate.mesh_source(role, source)
     if isinstance(source, (trimesh.Trimesh, trimesh.Scene)):
         name = f"{role} mesh"
@@ -60,6 +65,8 @@ def load_mesh(source, role: str = "mesh", progress=None) -> trimesh.Trimesh:
 
 
 def _read(path: Path, progress=None):
+    import trimesh
+
     regular_file(path, "mesh file")  # a FIFO or device could block the read forever
     if path.stat().st_size == 0:
         raise InputError(f"{path}: file is empty")
@@ -162,6 +169,8 @@ def _short(exc: Exception) -> str:
 
 
 def _flatten(obj, name: str) -> trimesh.Trimesh:
+    import trimesh
+
     if isinstance(obj, trimesh.Scene):
         geoms = _scene_meshes(obj)
         if not geoms:
@@ -182,6 +191,8 @@ def _scene_meshes(scene: trimesh.Scene) -> list:
 
     ``Scene.dump`` would drop the file's normals when it applies the node transforms.
     """
+    import trimesh
+
     out = []
     for node in scene.graph.nodes_geometry:
         matrix, geom_name = scene.graph[node]
@@ -230,6 +241,8 @@ def _uv(mesh: trimesh.Trimesh):
 
 
 def _make(vertices, faces, uv, normals) -> trimesh.Trimesh:
+    import trimesh
+
     visual = trimesh.visual.TextureVisuals(uv=uv) if uv is not None else None
     mesh = trimesh.Trimesh(vertices=vertices, faces=faces, visual=visual, process=False, validate=False)
     mesh.metadata["normals_authored"] = normals is not None

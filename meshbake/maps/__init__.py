@@ -7,6 +7,10 @@ Contract
   loop over it.
 - ``OPTIONS``: {name: Option} of every map option; ``option_maps(name)`` the
   maps that use it.
+- Import-light: the map modules import numpy, mesh and io inside their
+  functions, so reading the registry (``meshbake --help``, the batch planner)
+  costs no numpy (``samples``, ``vote`` and ``hemisphere``'s functions are
+  the bake's, loaded when it runs).
 """
 
 from __future__ import annotations

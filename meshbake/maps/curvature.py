@@ -21,7 +21,12 @@ Contract
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from .spec import MapSpec, Option, raw
+
+if TYPE_CHECKING:  # annotations only: imported where used, not at start-up
+    import numpy as np
 
 CURVATURE_RANGE = Option("curvature_range", None, float, "the curvature written as white (and minus it as black), "
                          "1/object units (default: the 99th percentile of |curvature|)", metavar="K")

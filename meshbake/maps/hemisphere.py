@@ -28,6 +28,10 @@ Contract
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # annotations only: imported where used, not at start-up
+    import numpy as np
 
 _GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0  # 1 / phi
 _CHUNK_RAYS = 1 << 16

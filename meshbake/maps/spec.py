@@ -30,7 +30,10 @@ Contract
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
+
+if TYPE_CHECKING:  # annotations only: imported where used, not at start-up
+    import numpy as np
 
 NEEDS = ("high_normal", "frame", "height", "position", "rays")
 MAX_RAYS = 4096  # per texel, for the maps that cast rays of their own

@@ -34,12 +34,16 @@ Lengyel ("Computing Tangent Space Basis Vectors for an Arbitrary Mesh", 2001)
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import trimesh
 
 from meshbake.core.errors import UsageError
 
 from .interp import scatter_sum
+
+if TYPE_CHECKING:  # annotations only: imported where used, not at start-up
+    import trimesh
 
 METHODS = ("mikktspace", "lengyel")
 _DET_EPS = 1e-20
@@ -117,6 +121,8 @@ def check_method(method: str) -> str:
 
 def tangents(mesh: trimesh.Trimesh, method: str = "mikktspace") -> np.ndarray:
     """Per-vertex TANGENT (V, 4) of a mesh with UVs and vertex normals (see the contract)."""
+    import trimesh  # here, not at the top: the batch planner reads METHODS without trimesh
+
     if not isinstance(mesh, trimesh.Trimesh):
         raise UsageError(f"tangents need a trimesh.Trimesh, got {type(mesh).__name__}")
     _uv_of(mesh)
@@ -185,6 +191,8 @@ def split_tangent_space(mesh: trimesh.Trimesh, method: str = "mikktspace"):
 
 def _copy_vertices(mesh, vertex_map, faces):
     """A mesh on ``mesh.vertices[vertex_map]`` (normals and UVs copied exactly) with ``faces``."""
+    import trimesh  # here, not at the top: the batch planner reads METHODS without trimesh
+
     normals = np.asarray(mesh.vertex_normals)[vertex_map]
     new = trimesh.Trimesh(vertices=np.asarray(mesh.vertices)[vertex_map], faces=faces,
                           visual=trimesh.visual.TextureVisuals(uv=_uv_of(mesh)[vertex_map]),
