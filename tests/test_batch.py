@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -132,11 +134,24 @@ def test_second_run_skips_and_one_changed_input_rebakes(meshes, tmp_path):
     assert {j.action for j in batch.plan(a, out, force=True)} == {"bake"}
 
 
-def test_crashed_worker_fails_only_its_asset(meshes, tmp_path):
+BETA_SEGFAULTS = """
+import os, signal
+import meshbake.baking.pipeline as pipeline
+
+def bake(high, low, *args, _bake=pipeline.bake, **kwargs):  # the worker baking asset beta dies
+    if os.path.basename(str(low)).startswith("beta_"):
+        os.kill(os.getpid(), signal.SIGSEGV)
+    return _bake(high, low, *args, **kwargs)
+
+pipeline.bake = bake
+"""
+
+
+def test_crashed_worker_fails_only_its_asset(meshes, tmp_path, child_patch):
     a, out = tmp_path / "assets", tmp_path / "out"
     for name in ("alpha", "beta", "gamma"):
         put(meshes, a, name)
-    proc = run_cli("batch", a, "-o", out, "--jobs", "2", "--size", "32", env={"_MESHBAKE_BATCH_CRASH": "beta"})
+    proc = run_cli("batch", a, "-o", out, "--jobs", "2", "--size", "32", env=child_patch(BETA_SEGFAULTS))
     assert proc.returncode == 1, proc.stderr
     rep = report_of(out)
     assert rep["by_id"]["beta"]["status"] == "failed"
@@ -288,3 +303,15 @@ def test_a_change_that_keeps_size_and_mtime_still_rebakes(meshes, tmp_path):
     assert after["low"]["size"] == before["low"]["size"] and after["low"]["mtime_ns"] == before["low"]["mtime_ns"]
     assert after["low"]["sha256"] != before["low"]["sha256"]
     assert state_mod._changed_inputs(before, after) == "low changed"
+
+
+def test_planning_a_rerun_imports_no_mesh_library(meshes, tmp_path):
+    """Deciding that assets are up to date needs no trimesh, scipy or embreex (the rerun stays fast)."""
+    a, out = tmp_path / "assets", tmp_path / "out"
+    put(meshes, a, "crate")
+    code = (f"import sys, meshbake.batch as b\njobs = b.plan({str(a)!r}, {str(out)!r})\n"
+            "assert [j.action for j in jobs] == ['bake'], jobs\n"
+            "print(sorted({k.split('.')[0] for k in sys.modules} & {'trimesh', 'scipy', 'embreex', 'xatlas'}))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"
