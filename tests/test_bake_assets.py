@@ -5,24 +5,13 @@ from pathlib import Path
 import numpy as np
 import trimesh
 from analytic import angle_deg, decode_rgb, decode_tangent_space, glb_texel_frames, smooth_sphere, unit
+from helpers import assert_valid_gltf
 
 import meshbake
 from meshbake.io.gltf import read_glb
 from meshbake.io.png import read_png
 
 DATA = Path(__file__).resolve().parent.parent / "data"
-
-
-def assert_valid_gltf(path):
-    """The Khronos validator (npm gltf-validator) finds no error in a baked GLB."""
-    import pytest
-    from gltf_validator import ValidatorUnavailable, format_messages, validate
-
-    try:
-        issues = validate(path)
-    except ValidatorUnavailable as exc:
-        pytest.skip(str(exc))
-    assert issues["numErrors"] == 0, format_messages(issues)
 
 
 def test_spot_baked_onto_itself_is_flat():

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from analytic import flat_grid, heightfield_mesh
-from test_cli import assert_one_line_error, run_cli
+from helpers import assert_one_line_error, run_cli
 
 from meshbake import batch
 from meshbake.core.errors import InputError, UsageError

@@ -4,22 +4,13 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import trimesh
 from analytic import flat_grid, heightfield_mesh
-
-REPO = Path(__file__).resolve().parent.parent
-
-
-def run_cli(*args, env=None):
-    full_env = dict(os.environ, **(env or {}))
-    return subprocess.run([sys.executable, "-m", "meshbake_cli.main", *map(str, args)], capture_output=True,
-                          text=True, env=full_env, cwd=REPO, timeout=300)
+from helpers import assert_one_line_error, run_cli
 
 
 @pytest.fixture(scope="module")
@@ -28,16 +19,6 @@ def pair(tmp_path_factory):
     heightfield_mesh(60).export(d / "plate_high.ply")
     flat_grid(3).export(d / "plate_low.obj")
     return d / "plate_high.ply", d / "plate_low.obj"
-
-
-def assert_one_line_error(proc, code, *needles):
-    assert proc.returncode == code, proc.stderr
-    lines = [l for l in proc.stderr.splitlines() if l.strip()]
-    assert len(lines) == 1, proc.stderr
-    assert lines[0].startswith("meshbake: error:")
-    assert "Traceback" not in proc.stderr
-    for needle in needles:
-        assert needle in lines[0], lines[0]
 
 
 def test_bake_writes_everything(pair, tmp_path):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import trimesh
 from analytic import flat_grid
-from test_cli import assert_one_line_error, run_cli
+from helpers import assert_one_line_error, run_cli
 
 import meshbake
 from meshbake.io.png import write_png

@@ -201,7 +201,7 @@ def test_base_names():
 
 
 def test_cli_high_repeated_and_match(files, tmp_path):
-    from test_cli import assert_one_line_error, run_cli
+    from helpers import assert_one_line_error, run_cli
 
     out = tmp_path / "out"
     proc = run_cli("bake", files["plate_high"], files["low"], "--high", files["bolt_high"], "-o", out, "--size", 32,

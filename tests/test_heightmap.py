@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 from analytic import angle_deg, decode_rgb, unit
-from test_cli import assert_one_line_error, run_cli
+from helpers import assert_one_line_error, run_cli
 
 import meshbake
 from meshbake.io.png import read_png, write_png

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 import trimesh
 from analytic import flat_grid, heightfield_mesh
-from test_cli import REPO, assert_one_line_error, run_cli
+from helpers import REPO, assert_one_line_error, run_cli
 
 import meshbake
 from meshbake import batch

@@ -224,7 +224,7 @@ def wall_files(floor_and_wall, tmp_path_factory):
                                            (["--ao-distance", "nan"], "ao-distance must be a finite number"),
                                            (["--thickness-distance", "-2"], "thickness-distance must be greater than 0")])
 def test_cli_bad_ray_options_exit_2_and_write_nothing(wall_files, tmp_path, flags, needle):
-    from test_cli import assert_one_line_error, run_cli
+    from helpers import assert_one_line_error, run_cli
 
     proc = run_cli("bake", *wall_files, "-o", tmp_path / "out", "--size", "8", "--maps", "ao,thickness", *flags)
     assert_one_line_error(proc, 2, needle)
@@ -232,7 +232,7 @@ def test_cli_bad_ray_options_exit_2_and_write_nothing(wall_files, tmp_path, flag
 
 
 def test_cli_bakes_ray_maps_and_warns_about_unused_options(wall_files, tmp_path):
-    from test_cli import run_cli
+    from helpers import run_cli
 
     proc = run_cli("bake", *wall_files, "-o", tmp_path, "--size", "16", "--samples", "1", "--maps",
                    "normal,ao,bent-normal,thickness", "--ao-rays", "8", "--thickness-rays", "4",

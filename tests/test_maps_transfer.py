@@ -99,7 +99,7 @@ def test_base_color_from_an_obj_texture(textured_obj, tmp_path):
     mean, p99 = colour_error(img, truth)
     assert mean <= 1.5 and p99 <= 4.0, (mean, p99)
     assert np.all(img[..., 3] == 1.0)
-    from test_bake_assets import assert_valid_gltf
+    from helpers import assert_valid_gltf
 
     from meshbake.io.gltf import read_glb
 

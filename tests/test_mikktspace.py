@@ -239,7 +239,7 @@ def test_spot_decodes_in_engines(tmp_path):
 def test_cli_bake_and_batch_take_the_option(tmp_path):
     import json
 
-    from test_cli import assert_one_line_error, run_cli
+    from helpers import assert_one_line_error, run_cli
 
     from meshbake import batch
     from meshbake.core.errors import UsageError

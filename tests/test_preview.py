@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import trimesh
 from analytic import bumps, flat_grid, heightfield_mesh, texel_uv, unit
-from test_cli import assert_one_line_error, run_cli
+from helpers import assert_one_line_error, run_cli
 
 import meshbake
 from meshbake.core.errors import InputError, MeshbakeError, UsageError

@@ -128,7 +128,7 @@ def test_preview_draws_the_tiles_as_one_mosaic(baked):
 
 
 def test_cli_udim_names_and_off(tmp_path):
-    from test_cli import run_cli
+    from helpers import run_cli
 
     low = tiled_sphere()
     low.export(tmp_path / "ball_low.obj")

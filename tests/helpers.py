@@ -1,0 +1,81 @@
+"""Helpers the test files share (run the CLI, judge its one-line errors); fixtures live in conftest.py.
+
+``run_cli(*args)`` calls ``meshbake_cli.main.main(argv)`` in this process, catching ``SystemExit``
+(``--help``, ``--version``) and capturing stdout and stderr, and answers like ``subprocess.run``
+(``returncode``, ``stdout``, ``stderr``). ``run_cli_process(*args)`` spawns ``python -m meshbake_cli.main``:
+use it only where the process boundary is what a test judges (signals, exit codes of a dying process,
+stdin, a crash hook read from the environment at start-up).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+@contextlib.contextmanager
+def kept_signal_handlers():
+    """Put SIGINT and SIGTERM back as they were: main() and meshbake_cli's import install their own."""
+    saved = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
+
+
+def run_cli(*args, env=None):
+    """The CLI in this process; ``env`` (variables read when the process starts) needs a real process."""
+    if env:
+        return run_cli_process(*args, env=env)
+    with kept_signal_handlers():
+        from meshbake_cli.main import main
+
+        out, err = io.StringIO(), io.StringIO()
+        cwd = os.getcwd()
+        try:
+            os.chdir(REPO)
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+                try:
+                    code = main([str(a) for a in args])
+                except SystemExit as exc:  # --help, --version
+                    code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+        finally:
+            os.chdir(cwd)
+    return SimpleNamespace(returncode=code, stdout=out.getvalue(), stderr=err.getvalue(), args=args)
+
+
+def run_cli_process(*args, env=None, **kw):
+    full_env = dict(os.environ, **(env or {}))
+    return subprocess.run([sys.executable, "-m", "meshbake_cli.main", *map(str, args)], capture_output=True,
+                          text=True, env=full_env, cwd=REPO, timeout=300, **kw)
+
+
+def assert_one_line_error(proc, code, *needles):
+    assert proc.returncode == code, proc.stderr
+    lines = [l for l in proc.stderr.splitlines() if l.strip()]
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("meshbake: error:")
+    assert "Traceback" not in proc.stderr
+    for needle in needles:
+        assert needle in lines[0], lines[0]
+
+
+def assert_valid_gltf(path):
+    """The Khronos validator (npm gltf-validator) finds no error in a baked GLB."""
+    import pytest
+    from gltf_validator import ValidatorUnavailable, format_messages, validate
+
+    try:
+        issues = validate(path)
+    except ValidatorUnavailable as exc:
+        pytest.skip(str(exc))
+    assert issues["numErrors"] == 0, format_messages(issues)
