@@ -44,13 +44,27 @@ def test_central_difference_16bit_cli(tmp_path):
     assert err.mean() < 0.05 and np.percentile(err, 99) < 0.1
 
 
-def test_forward_difference_or_8bit_would_fail():
+def test_forward_difference_would_fail():
     # The test above discriminates: a one-texel forward difference misses it.
     U, V = grids()
     h = field(U, V)[0]
     a = RANGE * W
     fwd = unit(np.dstack([-a * (np.roll(h, -1, 1) - h), -a * (np.roll(h, 1, 0) - h), np.ones_like(h)]))
     err = angle_deg(fwd, truth())[2:-2, 2:-2]
+    assert err.mean() > 0.05
+
+
+def test_8bit_output_is_rounded_and_would_fail_the_16bit_bound(tmp_path):
+    # The default --bit-depth 8: each channel is within half a step (1/255 in [-1, 1]) of the truth, so the
+    # angle is within sqrt(3)/255 rad; that is coarser than the 16-bit test allows, so that test discriminates.
+    U, V = grids()
+    write_png(tmp_path / "h.png", field(U, V)[0], bit_depth=16)
+    proc = run_cli("height2normal", tmp_path / "h.png", "-o", tmp_path / "n.png", "--strength", RANGE * W / 2)
+    assert proc.returncode == 0, proc.stderr
+    rgb, info = read_png(tmp_path / "n.png")
+    assert info["bit_depth"] == 8
+    err = angle_deg(decode_rgb(rgb), truth())[1:-1, 1:-1]
+    assert err.max() < np.degrees(np.sqrt(3) / 255)
     assert err.mean() > 0.05
 
 
@@ -91,12 +105,21 @@ def test_orientation_row_up_is_plus_v():
     assert (n[..., 1] < 0).all() and np.allclose(n[..., 0], 0)
 
 
-def test_rgb_input_warns_and_8bit_reads(tmp_path):
-    rng = np.random.default_rng(0)
-    gray = rng.random((20, 30))
-    write_png(tmp_path / "c.png", np.dstack([gray] * 3), bit_depth=8)
-    proc = run_cli("height2normal", tmp_path / "c.png", "-o", tmp_path / "n.png")
-    assert proc.returncode == 0 and "luminance" in proc.stderr
+def test_rgb_input_is_read_as_rec709_luminance(tmp_path):
+    # Channels that differ, with Rec. 709 luminance 0.2126 R + 0.7152 G + 0.0722 B equal to the field:
+    # red alone, green alone or the plain mean would each be a different height map.
+    U, V = grids()
+    h = field(U, V)[0]
+    e = 0.08 * np.sin(2 * np.pi * 5 * U) * np.cos(2 * np.pi * 3 * V)
+    rgb = np.dstack([h + e, h - 0.2126 / 0.7152 * e + 0.0722 / 0.7152 * e, h - e])
+    write_png(tmp_path / "c.png", rgb, bit_depth=16)
+    proc = run_cli("height2normal", tmp_path / "c.png", "-o", tmp_path / "n.png", "--strength", RANGE * W / 2,
+                   "--bit-depth", "16")
+    assert proc.returncode == 0, proc.stderr
+    assert "c.png: colour height map converted to luminance" in proc.stderr
+    n, _ = read_png(tmp_path / "n.png")
+    err = angle_deg(decode_rgb(n), truth())[1:-1, 1:-1]
+    assert err.mean() < 0.05 and np.percentile(err, 99) < 0.1
 
 
 def test_bad_height_files(tmp_path):
