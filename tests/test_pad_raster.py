@@ -30,19 +30,43 @@ def test_sample_positions_follow_the_texel_convention():
     assert np.allclose(np.sort(np.unique(np.round(b, 6))), [0.25, 0.75])
 
 
-def test_triangle_coverage_matches_area_and_bands_agree():
+def brute_force_owners(uv, faces, w, h, n):
+    """Per sample (row-major at n times the resolution): the last face containing it, or -1 (the contract)."""
+    x = (np.arange(w * n) + 0.5) / (w * n)
+    y = 1 - (np.arange(h * n) + 0.5) / (h * n)
+    X, Y = np.meshgrid(x, y)
+    p = np.column_stack([X.ravel(), Y.ravel()])
+    owner = np.full(len(p), -1)
+    for f, tri in enumerate(uv[faces]):
+        e, q = np.roll(tri, -1, 0) - tri, p[:, None, :] - tri  # edges, and the sample from each corner
+        d = e[:, 0] * q[..., 1] - e[:, 1] * q[..., 0]
+        inside = np.all(d >= 0, axis=1) | np.all(d <= 0, axis=1)
+        owner[inside] = f
+    return owner, p
+
+
+def test_overlapping_triangles_match_a_brute_force_and_bands_agree():
     rng = np.random.default_rng(5)
     uv = rng.random((30, 2))
     faces = np.array([[i, i + 1, i + 2] for i in range(0, 27, 3)])
-    r = UVRasteriser(uv, faces, 200, 150, 4)
-    whole = r.band(0, 150)
-    parts = [r.band(a, min(150, a + 7)) for a in range(0, 150, 7)]
-    assert sum(len(p) for p in parts) == len(whole)
-    assert np.array_equal(np.sort(np.concatenate([p.texel for p in parts])), np.sort(whole.texel))
-    e1, e2 = uv[faces[:, 1]] - uv[faces[:, 0]], uv[faces[:, 2]] - uv[faces[:, 0]]
-    area = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
-    counts = np.bincount(whole.face, minlength=len(faces)) + 0  # overlaps make counts smaller, never larger
-    assert np.all(counts <= area * 200 * 150 * 4 + 2 * (200 + 150) * 2)
+    w, h, n = 200, 150, 2
+    owner, p = brute_force_owners(uv, faces, w, h, n)
+    r = UVRasteriser(uv, faces, w, h, n * n)
+    whole = r.band(0, h)
+    parts = [r.band(a, min(h, a + 7)) for a in range(0, h, 7)]
+    assert sum(len(q) for q in parts) == len(whole)
+    assert np.array_equal(np.sort(np.concatenate([q.texel for q in parts])), np.sort(whole.texel))
+    # The sample's index at n times the resolution, from its texel and stratum b * n + a.
+    row, col = whole.texel // w, whole.texel % w
+    sb, sa = whole.stratum // n, whole.stratum % n
+    index = (row * n + sb) * (w * n) + col * n + sa
+    assert len(np.unique(index)) == len(whole)
+    assert np.array_equal(np.sort(index), np.flatnonzero(owner >= 0))
+    assert np.array_equal(whole.face, owner[index])
+    # Barycentrics put each sample where it is.
+    at = np.einsum("nk,nkc->nc", whole.bary.astype(float), uv[faces[whole.face]])
+    assert np.abs(at - p[index]).max() < 1e-5
+    assert whole.stats["overlapping_samples"] > 0  # the case has overlaps to resolve
 
 
 def test_shared_edge_has_no_gap_and_no_double_cover():
