@@ -99,7 +99,13 @@ def test_cli_writes_formats(tmp_path, suffix):
     assert proc.returncode == 0, proc.stderr
     back = trimesh.load(tmp_path / f"out{suffix}", force="mesh", process=False)
     assert len(back.faces) == 18 * 16
-    assert back.vertices[:, 2].max() > 0.5
+    # The plate's UVs are its (x, y), so each vertex rises by the ramp at its own (x, y); a flipped or
+    # transposed ramp is off by up to 0.4. Edges within half a texel are clamped to the edge texel.
+    x, y, z = back.vertices.T
+    inside = (x >= 0.5 / W) & (x <= 1 - 0.5 / W) & (y >= 0.5 / H) & (y <= 1 - 0.5 / H)
+    assert inside.mean() > 0.5
+    assert np.abs(z[inside] - (0.2 + 0.3 * x[inside] + 0.4 * y[inside])).max() < 1e-4
+    assert np.abs(z - (0.2 + 0.3 * x + 0.4 * y)).max() < 0.4 / H + 1e-4
 
 
 def test_cli_bad_inputs(tmp_path):
