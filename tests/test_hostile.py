@@ -222,7 +222,9 @@ def test_obj_material_libraries_that_are_devices_do_not_hang(plate, tmp_path):
                     + (plate / "plate_low.obj").read_bytes())
     code = "import sys, meshbake; print(len(meshbake.load_mesh(sys.argv[1]).faces))"
     proc = subprocess.run([sys.executable, "-c", code, str(obj)], capture_output=True, text=True, timeout=60)
-    assert proc.returncode in (0, 1) and "Traceback" not in proc.stderr, proc.stderr
+    # Material libraries are not needed to load the mesh: the devices are passed over, never read.
+    assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr
+    assert proc.stdout.strip() == str(len(trimesh.load(plate / "plate_low.obj", process=False).faces))
 
 
 def test_a_gltf_buffer_beside_it_is_read_and_hashed(tmp_path):
@@ -287,8 +289,10 @@ def test_output_folder_problems_name_the_path_and_the_cause(plate, tmp_path):
     blocker = tmp_path / "afile"
     blocker.write_text("x")
     assert_one_line_error(run_cli("bake", high, low, "-o", blocker, "--size", "16"), 2, "afile", "not a folder")
-    proc = run_cli("bake", high, low, "-o", blocker / "sub", "--size", "16")
-    assert proc.returncode in (1, 2) and "afile" in proc.stderr and "internal error" not in proc.stderr
+    # A file where a parent folder should be: the -o given is wrong, refused before the bake like the above.
+    for out in (blocker / "sub", blocker / "sub" / "deeper"):
+        assert_one_line_error(run_cli("bake", high, low, "-o", out, "--size", "16"), 2, f"{blocker} exists",
+                              "not a folder")
     proc = run_cli("bake", high, low, "-o", "/proc/meshbake-test-out", "--size", "16")
     assert_one_line_error(proc, 1, "/proc/meshbake-test-out")
 

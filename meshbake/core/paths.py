@@ -7,8 +7,8 @@ Contract
 - ``check_outputs(outputs, inputs)``: ``UsageError`` when an output path is
   one of the inputs (same path, or the same file through a link), before any
   work is done.
-- ``check_output_folder(folder)``: ``UsageError`` when it exists and is not
-  a folder.
+- ``check_output_folder(folder)``: ``UsageError`` when it, or the nearest
+  of its parents that exists, is not a folder (it could never be made).
 - ``output_stem(stem)``: a file-name stem that cannot leave its folder
   (no separators, no "..", no NUL), else ``UsageError``.
 - ``uri_file(folder, uri)`` -> ``Path | None``: a glTF buffer or image URI
@@ -78,6 +78,10 @@ def check_output_folder(folder) -> None:
     folder = Path(os.fspath(folder))
     if folder.exists() and not folder.is_dir():
         raise UsageError(f"{folder}: exists and is not a folder (-o takes an output folder)")
+    parent = next((p for p in folder.parents if p.exists()), None)
+    if parent is not None and not parent.is_dir():
+        raise UsageError(f"{folder}: cannot be made, {parent} exists and is not a folder "
+                         "(-o takes an output folder)")
 
 
 def output_stem(stem) -> str:
