@@ -30,6 +30,13 @@ def test_all_six_blender_meshes_are_here():
                        "uv_sphere"]
 
 
+# Measured against the Blender reference (float32 tangents, so ~3e-6 degrees is its own rounding): mean error
+# 1.4e-6 to 3.8e-6 degrees, max 5e-6 to 1.8e-5 (hard_cube exactly 0); uv_sphere's max, 1.6e-3, is the one
+# welded vertex on the UV seam beside the pole. The bounds are a few times those.
+MEAN_DEG = 1e-5
+MAX_DEG = {"uv_sphere": 5e-3}
+
+
 @pytest.mark.parametrize("name", BLENDER)
 def test_matches_blender(name):
     d = np.load(DATA / f"{name}_mikktspace.npz")
@@ -38,7 +45,7 @@ def test_matches_blender(name):
     e1, e2 = uv[1::3] - uv[0::3], uv[2::3] - uv[0::3]
     healthy = np.repeat(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] != 0, 3)
     err = angle(got[healthy, :3], d["tangent"][healthy].astype(np.float64))
-    assert err.mean() <= 0.01 and err.max() <= 0.1, (err.mean(), err.max())
+    assert err.mean() <= MEAN_DEG and err.max() <= MAX_DEG.get(name, 5e-5), (err.mean(), err.max())
     assert np.array_equal(got[:, 3], d["sign"].astype(np.float64))
 
 
