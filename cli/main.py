@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import traceback
@@ -46,8 +47,8 @@ def main(argv=None) -> int:
 
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signals.install()  # SIGTERM from a scheduler cleans up like Ctrl-C
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)  # SIGTERM from a scheduler cleans up like Ctrl-C
     try:
         args = build_parser().parse_args(argv)
         if args.command is None:
@@ -67,6 +68,20 @@ def main(argv=None) -> int:
     except Exception as exc:  # a bug or an unforeseen input: still one line, traceback with --debug
         return _fail(MeshbakeError(f"internal error: {type(exc).__name__}: {exc} (rerun with --debug)"), 1,
                      debug, exc)
+
+
+def _interrupt(signum, frame):
+    """Ctrl-C raises KeyboardInterrupt and SIGTERM ``signals.Terminated``, except while trimesh imports:
+    its optional imports catch BaseException and would swallow either, and the bake would go on. Meshes
+    load (so trimesh imports) before anything is written: then leave at once, quietly, as during start-up."""
+    from meshbake.core import signals
+
+    spec = getattr(sys.modules.get("trimesh"), "__spec__", None)
+    if getattr(spec, "_initializing", False):
+        sys.stderr.write("meshbake: interrupted\n" if signum == signal.SIGINT else "meshbake: terminated\n")
+        sys.stderr.flush()
+        os._exit(130 if signum == signal.SIGINT else 128 + signum)
+    raise KeyboardInterrupt if signum == signal.SIGINT else signals.Terminated()
 
 
 def _fail(exc, code, debug, original=None) -> int:

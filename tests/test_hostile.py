@@ -246,9 +246,9 @@ def test_xatlas_gets_bounded_padding(monkeypatch):
     seen = {}
     real = uv_unwrap._run_worker
 
-    def spy(header, payload, timeout, n_faces):
+    def spy(header, payload, timeout, *rest):
         seen.update(header, timeout=timeout)
-        return real(header, payload, timeout, n_faces)
+        return real(header, payload, timeout, *rest)
 
     monkeypatch.setattr(uv_unwrap, "_run_worker", spy)
     mesh = trimesh.creation.icosphere(1)
