@@ -198,21 +198,30 @@ def _gltf_with_buffer(folder: Path, uri: str) -> Path:
     return path
 
 
-@pytest.mark.parametrize("uri", ["/dev/zero", "zero.bin", "file:///dev/zero", "http://example.invalid/a.bin"])
-def test_gltf_buffer_uris_that_are_not_plain_files_fail_and_are_not_hashed(tmp_path, uri):
-    (tmp_path / "zero.bin").symlink_to("/dev/zero")
-    path = _gltf_with_buffer(tmp_path, uri)
+def test_gltf_buffer_uris_that_are_not_plain_files_fail_and_are_not_hashed(tmp_path):
+    # One child process (a hang on /dev/zero would meet its timeout) tries every URI in turn.
+    uris = ["/dev/zero", "zero.bin", "file:///dev/zero", "http://example.invalid/a.bin"]
+    paths = []
+    for k, uri in enumerate(uris):
+        (tmp_path / str(k)).mkdir()
+        (tmp_path / str(k) / "zero.bin").symlink_to("/dev/zero")
+        paths.append(_gltf_with_buffer(tmp_path / str(k), uri))
     code = ("import sys; from pathlib import Path; from meshbake.batch.state import file_digest; "
             "from meshbake.io.gltf import read_glb; from meshbake.core.errors import InputError\n"
-            "print(file_digest(Path(sys.argv[1])))\n"
-            "try: read_glb(sys.argv[1])\n"
-            "except InputError as e: print('refused', e)")  # the preview's reader follows the same rules
-    digest = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=60)
-    lines = digest.stdout.splitlines()
-    assert digest.returncode == 0 and len(lines[0]) == 64, digest.stderr
-    assert lines[1].startswith("refused") and "quad_low.gltf" in lines[1], digest.stdout
-    with pytest.raises(InputError, match="quad_low.gltf"):
-        meshbake.load_mesh(path)
+            "for p in sys.argv[1:]:\n"
+            "    print(file_digest(Path(p)))\n"
+            "    try: read_glb(p); print('read')\n"
+            "    except InputError as e: print('refused', e)")  # the preview's reader follows the same rules
+    proc = subprocess.run([sys.executable, "-c", code, *map(str, paths)], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert len(lines) == 2 * len(uris), proc.stdout
+    for uri, path, digest, read in zip(uris, paths, lines[0::2], lines[1::2]):
+        assert len(digest) == 64, (uri, digest)
+        assert read.startswith("refused") and "quad_low.gltf" in read, (uri, read)
+        with pytest.raises(InputError, match="quad_low.gltf"):
+            meshbake.load_mesh(path)
 
 
 def test_obj_material_libraries_that_are_devices_do_not_hang(plate, tmp_path):
@@ -262,11 +271,9 @@ def test_a_non_manifold_fan_unwraps_on_a_small_map(plate, tmp_path):
     v = np.vstack([[0, 0, 0], [0, 0, 1], np.c_[np.cos(angles), np.sin(angles), np.full(50, 0.5)]])
     fan = trimesh.Trimesh(v, [[0, 1, 2 + i] for i in range(50)], process=False)  # 50 faces on one edge
     fan.export(tmp_path / "fan_low.ply")
-    code = ("import sys, meshbake; m = meshbake.load_mesh(sys.argv[1]); "
-            "print(len(meshbake.unwrap(m, size=(64, 64), padding=16, timeout=250).faces))")
-    proc = subprocess.run([sys.executable, "-c", code, str(tmp_path / "fan_low.ply")], capture_output=True,
-                          text=True, timeout=280)  # it used to spin the whole 300 s time limit
-    assert proc.returncode == 0 and proc.stdout.strip() == "50", proc.stderr
+    # xatlas runs in unwrap's own child process under its timeout; it used to spin the whole 300 s limit.
+    m = meshbake.load_mesh(tmp_path / "fan_low.ply")
+    assert len(meshbake.unwrap(m, size=(64, 64), padding=16, timeout=250).faces) == 50
 
 
 def test_padding_and_unwrap_timeout_are_checked_and_named(plate, tmp_path):
