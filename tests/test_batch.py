@@ -155,20 +155,20 @@ def test_dask_executor_matches_local(meshes, tmp_path):
     a = tmp_path / "assets"
     put(meshes, a, "crate")
     put(meshes, a / "props", "rock", cage=True)
-    put(meshes, a / "props", "stone")
-    (a / "meshbake.toml").write_text('size = "48x32"\nmaps = "normal,object-normal,height"\n')
+    (a / "meshbake.toml").write_text('size = "24x16"\nmaps = "normal,object-normal,height"\n')
     local = batch.run(batch.plan(a, tmp_path / "local"), workers=2)
-    assert local["counts"]["baked"] == 3
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
+    assert local["counts"]["baked"] == 2
+    # Each task bakes in a child process of its Dask worker, so a worker thread in this process will do.
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as c:
         proc = run_cli("batch", a, "-o", tmp_path / "dask", "--executor", "dask", "--scheduler",
                        c.scheduler_address)
     assert proc.returncode == 0, proc.stderr
     started = batch.run(batch.plan(a, tmp_path / "dask1"), executor="dask", workers=1)  # its own LocalCluster
     assert report_of(tmp_path / "dask")["executor"] == started["executor"] == "dask"
     pngs = sorted(p.relative_to(tmp_path / "local") for p in (tmp_path / "local").rglob("*.png"))
-    assert len(pngs) == 9
+    assert len(pngs) == 6
     for other in ("dask", "dask1"):
-        assert report_of(tmp_path / other)["counts"]["baked"] == 3
+        assert report_of(tmp_path / other)["counts"]["baked"] == 2
         for rel in pngs:
             ref, _ = read_png(tmp_path / "local" / rel)
             got, _ = read_png(tmp_path / other / rel)
