@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import trimesh
 from analytic import bumps, flat_grid, heightfield_mesh, texel_uv, unit
-from helpers import assert_one_line_error, run_cli
+from helpers import assert_one_line_error, run_cli, run_cli_process
 
 import meshbake
 from meshbake.core.errors import InputError, MeshbakeError, UsageError
@@ -296,7 +296,7 @@ def test_cli_renders_png(plate, tmp_path):
     assert img.shape == (64, 96, 3) and img.std() > 0.05
 
 
-def test_cli_errors(plate, tmp_path):
+def test_cli_errors(plate, tmp_path, monkeypatch):
     _, files = plate
     (tmp_path / "bad.png").write_bytes(b"\x89PNG\r\n\x1a\n not really")
     bare = tmp_path / "bare.ply"
@@ -314,7 +314,13 @@ def test_cli_errors(plate, tmp_path):
         ((), {}, 2, ("--out FILE.png",)),
     ]
     for args, env, code, needles in cases:
-        assert_one_line_error(run_cli("preview", files["glb"], *args, env=env), code, *needles)
+        if "MESHBAKE_PREVIEW_BACKEND" in env:  # read once per process, with its GL context: a new process
+            assert_one_line_error(run_cli_process("preview", files["glb"], *args, env=env), code, *needles)
+            continue
+        with monkeypatch.context() as m:  # the display is looked for on each --window: this process will do
+            for key, value in env.items():
+                m.setenv(key, value)
+            assert_one_line_error(run_cli("preview", files["glb"], *args), code, *needles)
     assert_one_line_error(run_cli("preview", bare, "--mode", "normal", "--normal-map", files["normal"],
                                   "--out", out), 1, "bare.ply", "has no UVs")
     assert not out.exists()
