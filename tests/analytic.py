@@ -112,24 +112,37 @@ def glb_texel_frames(glb, width, height):
 
 
 def texel_owners(uv, faces, width, height):
-    """(flat texel index, owning face, barycentrics) of each texel centre inside a UV triangle."""
+    """(flat texel index, owning face, barycentrics) of each texel centre inside a UV triangle (the
+    later face where they overlap; faces with no UV area own nothing)."""
     U, V = texel_uv(width, height)
     pts = np.column_stack([U.ravel(), V.ravel()])
+    tri = np.asarray(uv, dtype=np.float64)[np.asarray(faces)]
+    lo, hi = tri.min(1), tri.max(1)
+    # The texel centres in each triangle's bounding box (a texel wider, then the exact test).
+    c0 = np.clip(np.floor(lo[:, 0] * width - 0.5).astype(int) - 1, 0, width - 1)
+    c1 = np.clip(np.ceil(hi[:, 0] * width - 0.5).astype(int) + 1, 0, width - 1)
+    r0 = np.clip(np.floor((1 - hi[:, 1]) * height - 0.5).astype(int) - 1, 0, height - 1)
+    r1 = np.clip(np.ceil((1 - lo[:, 1]) * height - 0.5).astype(int) + 1, 0, height - 1)
+    ncol, count = c1 - c0 + 1, (c1 - c0 + 1) * (r1 - r0 + 1)
+    face = np.repeat(np.arange(len(tri)), count)
+    k = np.arange(len(face)) - np.repeat(np.cumsum(count) - count, count)
+    cand = (r0[face] + k // ncol[face]) * width + c0[face] + k % ncol[face]
+    p = pts[cand]
+    m = np.stack([tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]], axis=2)  # columns: the two edges
+    det = m[:, 0, 0] * m[:, 1, 1] - m[:, 0, 1] * m[:, 1, 0]
+    keep = ((p >= lo[face]) & (p <= hi[face])).all(1) & (np.abs(det[face]) >= 1e-14)
+    face, cand, p = face[keep], cand[keep], p[keep]
+    d, mf, df = p - tri[face, 0], m[face], det[face]
+    b1 = (mf[:, 1, 1] * d[:, 0] - mf[:, 0, 1] * d[:, 1]) / df
+    b2 = (mf[:, 0, 0] * d[:, 1] - mf[:, 1, 0] * d[:, 0]) / df
+    b = np.column_stack([1 - b1 - b2, b1, b2])
+    inside = (b >= -1e-9).all(1)
+    face, cand, b = face[inside], cand[inside], b[inside]
     owner = np.full(len(pts), -1)
+    np.maximum.at(owner, cand, face)
+    mine = owner[cand] == face
     bary = np.zeros((len(pts), 3))
-    for f, tri in enumerate(uv[faces]):
-        lo, hi = tri.min(0), tri.max(0)
-        cand = np.flatnonzero((pts[:, 0] >= lo[0]) & (pts[:, 0] <= hi[0]) & (pts[:, 1] >= lo[1]) & (pts[:, 1] <= hi[1]))
-        if len(cand) == 0:
-            continue
-        m = np.column_stack([tri[1] - tri[0], tri[2] - tri[0]])
-        if abs(np.linalg.det(m)) < 1e-14:
-            continue
-        b12 = np.linalg.solve(m, (pts[cand] - tri[0]).T).T
-        b = np.column_stack([1 - b12.sum(1), b12])
-        inside = (b >= -1e-9).all(1)
-        owner[cand[inside]] = f
-        bary[cand[inside]] = b[inside]
+    bary[cand[mine]] = b[mine]
     idx = np.flatnonzero(owner >= 0)
     return idx, owner[idx], bary[idx]
 
