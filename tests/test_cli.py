@@ -126,3 +126,15 @@ def test_bake_too_big_for_memory_is_refused_up_front(pair, monkeypatch):
     monkeypatch.setattr(meshbake.core.memory, "available_bytes", lambda: 4 << 30)
     with pytest.raises(meshbake.UsageError, match="GiB.*--size"):
         meshbake.bake(*pair, size=8192, maps=("normal", "object_normal", "height"))
+
+
+def test_in_process_runner_answers_as_the_process_does(pair, tmp_path, monkeypatch):
+    # helpers.run_cli calls main() in the test's process; the suite leans on it answering like the real
+    # command: the exit code and the streams, for an error and for --help (which exits through SystemExit).
+    from helpers import run_cli_process
+
+    monkeypatch.setenv("COLUMNS", "80")  # --help's width, whether or not pytest runs in a terminal
+    for args in (("bake", *pair, "-o", tmp_path, "--size", "0"), ("bake", "--help")):
+        inside, real = run_cli(*args), run_cli_process(*args)
+        assert (inside.returncode, inside.stdout, inside.stderr) == (real.returncode, real.stdout, real.stderr)
+    assert run_cli("bake", "--help").returncode == 0 and "--size" in run_cli("bake", "--help").stdout

@@ -282,7 +282,8 @@ def test_padding_and_unwrap_timeout_are_checked_and_named(plate, tmp_path):
     trimesh.creation.icosphere(2).export(sphere)
     for value in ("1000000000000000000000", "-1", "1.5"):
         proc = run_cli("bake", high, sphere, "-o", tmp_path / "out", "--padding", value)
-        assert proc.returncode == 2 and "Traceback" not in proc.stderr and "object at" not in proc.stderr
+        assert_one_line_error(proc, 2, "padding", value)
+        assert "object at" not in proc.stderr
     proc = run_cli("bake", high, sphere, "-o", tmp_path / "out", "--unwrap-timeout", "0.0001")
     assert_one_line_error(proc, 1, "ball.ply", "--unwrap-timeout")
     assert_one_line_error(run_cli("bake", high, sphere, "-o", tmp_path / "out", "--unwrap-timeout", "nan"), 2,
