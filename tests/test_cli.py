@@ -90,11 +90,11 @@ def test_meshes_that_do_not_overlap(pair, tmp_path):
     assert not (tmp_path / "out").exists()
 
 
-def test_xatlas_crash_is_a_clear_error(pair, tmp_path):
+def test_xatlas_crash_is_a_clear_error(pair, tmp_path, monkeypatch):
     ico = trimesh.creation.icosphere(subdivisions=1)
     ico.export(tmp_path / "ball.ply")
-    proc = run_cli("bake", pair[0], tmp_path / "ball.ply", "-o", tmp_path / "out", "--size", "32",
-                   env={"MESHBAKE_TEST_XATLAS_CRASH": "1"})
+    monkeypatch.setenv("MESHBAKE_TEST_XATLAS_CRASH", "1")  # read by unwrap's child process
+    proc = run_cli("bake", pair[0], tmp_path / "ball.ply", "-o", tmp_path / "out", "--size", "32")
     assert_one_line_error(proc, 1, "ball.ply", "xatlas crashed")
     assert not (tmp_path / "out").exists()
 
