@@ -68,6 +68,22 @@ def test_8bit_output_is_rounded_and_would_fail_the_16bit_bound(tmp_path):
     assert err.mean() > 0.05
 
 
+def test_8bit_height_input_is_read_as_k_over_255(tmp_path):
+    # The central difference of the quantised heights, written out here from the formula.
+    U, V = grids()
+    q = np.round(field(U, V)[0] * 255) / 255
+    write_png(tmp_path / "h.png", q, bit_depth=8)
+    a = RANGE * W / 2
+    proc = run_cli("height2normal", tmp_path / "h.png", "-o", tmp_path / "n.png", "--strength", a, "--bit-depth",
+                   "16")
+    assert proc.returncode == 0, proc.stderr
+    rgb, _ = read_png(tmp_path / "n.png")
+    sx = a * (q[1:-1, 2:] - q[1:-1, :-2])
+    sy = a * (q[:-2, 1:-1] - q[2:, 1:-1])  # row 0 is the top: the texel above is the row before
+    expected = unit(np.dstack([-sx, -sy, np.ones_like(sx)]))
+    assert angle_deg(decode_rgb(rgb)[1:-1, 1:-1], expected).max() < 0.01
+
+
 @pytest.mark.parametrize("name", ["sobel", "scharr"])
 def test_sobel_and_scharr_agree_with_central(name):
     U, V = grids()
