@@ -132,12 +132,12 @@ def test_second_run_skips_and_one_changed_input_rebakes(meshes, tmp_path):
     assert {j.action for j in batch.plan(a, out, force=True)} == {"bake"}
 
 
-def test_crashed_worker_fails_only_its_asset(meshes, tmp_path, monkeypatch):
+def test_crashed_worker_fails_only_its_asset(meshes, tmp_path):
     a, out = tmp_path / "assets", tmp_path / "out"
     for name in ("alpha", "beta", "gamma"):
         put(meshes, a, name)
-    monkeypatch.setenv("_MESHBAKE_BATCH_CRASH", "beta")  # read by the worker processes
-    proc = run_cli("batch", a, "-o", out, "--jobs", "2", "--size", "32")
+    # A process of its own: the workers fork from a server that keeps the environment it started with.
+    proc = run_cli("batch", a, "-o", out, "--jobs", "2", "--size", "32", env={"_MESHBAKE_BATCH_CRASH": "beta"})
     assert proc.returncode == 1, proc.stderr
     rep = report_of(out)
     assert rep["by_id"]["beta"]["status"] == "failed"
