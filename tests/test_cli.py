@@ -12,14 +12,7 @@ import numpy as np
 import pytest
 import trimesh
 from analytic import flat_grid, heightfield_mesh
-
-REPO = Path(__file__).resolve().parent.parent
-
-
-def run_cli(*args, env=None):
-    full_env = dict(os.environ, **(env or {}))
-    return subprocess.run([sys.executable, "-m", "meshbake_cli.main", *map(str, args)], capture_output=True,
-                          text=True, env=full_env, cwd=REPO, timeout=300)
+from helpers import REPO, assert_one_line_error, run_cli
 
 
 @pytest.fixture(scope="module")
@@ -28,16 +21,6 @@ def pair(tmp_path_factory):
     heightfield_mesh(60).export(d / "plate_high.ply")
     flat_grid(3).export(d / "plate_low.obj")
     return d / "plate_high.ply", d / "plate_low.obj"
-
-
-def assert_one_line_error(proc, code, *needles):
-    assert proc.returncode == code, proc.stderr
-    lines = [l for l in proc.stderr.splitlines() if l.strip()]
-    assert len(lines) == 1, proc.stderr
-    assert lines[0].startswith("meshbake: error:")
-    assert "Traceback" not in proc.stderr
-    for needle in needles:
-        assert needle in lines[0], lines[0]
 
 
 def test_bake_writes_everything(pair, tmp_path):
@@ -221,3 +204,15 @@ def test_description_lists_the_maps():
         assert spec.name == "misses" or spec.cli_name in text, spec.cli_name
     for does in ("displace", "height map into a normal map and back", "decimate", "preview", "Dask"):
         assert does in text
+
+
+def test_in_process_runner_answers_as_the_process_does(pair, tmp_path, monkeypatch):
+    # helpers.run_cli calls main() in the test's process; the suite leans on it answering like the real
+    # command: the exit code and the streams, for an error and for --help (which exits through SystemExit).
+    from helpers import run_cli_process
+
+    monkeypatch.setenv("COLUMNS", "80")  # --help's width, whether or not pytest runs in a terminal
+    for args in (("bake", *pair, "-o", tmp_path, "--size", "0"), ("bake", "--help")):
+        inside, real = run_cli(*args), run_cli_process(*args)
+        assert (inside.returncode, inside.stdout, inside.stderr) == (real.returncode, real.stdout, real.stderr)
+    assert run_cli("bake", "--help").returncode == 0 and "--size" in run_cli("bake", "--help").stdout
