@@ -126,3 +126,21 @@ def test_contact_sheet_is_small():
     sheet = ROOT / "docs/contact_sheet.png"
     assert sheet.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert sheet.stat().st_size < 300_000
+
+
+def test_every_map_is_in_the_readme_and_in_maps_md():
+    from meshbake.maps import MAPS
+
+    readme = README.read_text(encoding="utf-8")
+    maps_doc = (ROOT / "docs/maps.md").read_text(encoding="utf-8")
+    for spec in MAPS.values():
+        row = f"| `{spec.cli_name}` |"
+        assert row in readme, f"README: no row for map {spec.cli_name}"
+        assert row in maps_doc and spec.suffix in maps_doc, f"docs/maps.md: no row for map {spec.cli_name}"
+
+
+def test_every_command_is_in_the_readme(parser):
+    readme = README.read_text(encoding="utf-8")
+    for name in commands(parser):
+        if name != "meshbake":
+            assert f"| `meshbake {name}` |" in readme, f"README: no row for meshbake {name}"
