@@ -75,15 +75,14 @@ def test_the_check_catches_a_new_option_and_a_changed_default():
     from meshbake_cli.main import build_parser
 
     parser, text = build_parser(), CLI_DOC.read_text(encoding="utf-8")
+    before = problems(parser, text)
     bake = commands(parser)["bake"]
     bake.add_argument("--toy-option", type=int, default=7, help="a toy")
     for action in bake._actions:
         if action.dest == "padding":
             action.default = 17  # documented as 16
-    found = problems(parser, text)
-    assert "bake: no row for --toy-option" in found
-    assert "bake: --padding row lacks its default 17" in found
-    assert len(found) == 2, found
+    found = [p for p in problems(parser, text) if p not in before]
+    assert found == ["bake: --padding row lacks its default 17", "bake: no row for --toy-option"], found
 
 
 def test_the_generated_reference_is_up_to_date(parser):
@@ -144,3 +143,13 @@ def test_every_command_is_in_the_readme(parser):
     for name in commands(parser):
         if name != "meshbake":
             assert f"| `meshbake {name}` |" in readme, f"README: no row for meshbake {name}"
+
+
+def test_flags_named_in_the_docs_exist(parser):
+    """A flag renamed in the parser but still named in the prose (`--old-flag`) is caught."""
+    known = {o for p in commands(parser).values() for a in p._actions for o in a.option_strings}
+    for page in [README, *sorted((ROOT / "docs").glob("*.md"))]:
+        if page.name == "benchmarks.md":  # the benchmark scripts' own flags
+            continue
+        named = set(re.findall(r"`(--[a-z][a-z0-9-]*)", page.read_text(encoding="utf-8")))
+        assert named <= known, f"{page.name} names flags no command has: {sorted(named - known)}"
