@@ -35,20 +35,12 @@ class _GivenOnly:
         return _GivenOnly(self._target.add_argument_group(*args, **kw))
 
 
-_UNSET = object()
-
-
-class _Given(argparse.Namespace):
-    """``bake_kwargs`` reads every option; the ones not given read as _UNSET and are dropped."""
-
-    def __getattr__(self, name):  # called only for attributes argparse did not set
-        if name.startswith("__"):
-            raise AttributeError(name)
-        return _UNSET
-
-
 def given_bake_options(args) -> dict:
-    return {k: v for k, v in bake_kwargs(_Given(**vars(args))).items() if v is not _UNSET}
+    """The bake options given on the command line (absent flags are not in ``args``)."""
+    given = bake_kwargs(args)
+    if hasattr(args, "cage"):  # refused by plan(): cages are per asset
+        given["cage"] = args.cage
+    return given
 
 
 def add_parser(sub) -> None:

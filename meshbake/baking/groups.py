@@ -41,8 +41,8 @@ import numpy as np
 from meshbake.core.errors import InputError, UsageError
 from meshbake.io.parts import face_parts
 
-MATCH_MODES = ("auto", "by-name", "off", "fallback-all")
-OCCLUDER_MODES = ("all", "group")
+from .options import MATCH_MODES
+
 _SUFFIX = re.compile(r"[_.\-](low|high|lp|hp)$", re.IGNORECASE)
 
 

@@ -9,8 +9,11 @@ Contract
   holds. ``BakeResult.maps`` holds them as float arrays, row 0 = top of the
   image: normal and object_normal (H, W, 3) unit vectors (normal in the
   OpenGL convention, +y = +B), height (H, W) in object units, misses (H, W)
-  0/1. Options only some maps use (``**map_options``, e.g. ``ao_rays``) are
-  declared by those maps; one given without its map is a warning.
+  0/1. Options only some maps use (e.g. ``ao_rays``) name those maps; one
+  given without its map is a warning.
+- The options (``size``, ``samples``, ``maps``, ...) are keywords declared
+  once in :mod:`meshbake.baking.options` (listed in ``bake.__doc__`` and
+  ``inspect.signature(bake)``, checked by :mod:`meshbake.baking.settings`).
 - Tangents (``tangents=``): "mikktspace" (default; what Blender, Unity and
   Unreal recompute, so the map decodes right there) or "lengyel"; the low is
   split where a vertex needs two frames (``tangent_space.split_tangent_space``).
@@ -28,7 +31,7 @@ Contract
   triangles (``meshbake.remesh.decimate``) and unwrapped with xatlas;
   ``BakeResult.save`` then also writes it, with its UVs, as
   ``{stem}_low.obj`` (stem: HIGH's name without a trailing ``_high``).
-- Stages in their own modules: options in :mod:`meshbake.baking.settings`, the
+- Stages in their own modules: settings in :mod:`meshbake.baking.settings`, the
   memory budget in :mod:`meshbake.baking.budget`, the per-band work in
   :mod:`meshbake.baking.bands`; this module orchestrates them.
 - Errors: ``UsageError`` for invalid options, ``InputError`` for bad files,
@@ -37,6 +40,7 @@ Contract
 
 from __future__ import annotations
 
+import inspect
 import os
 import time
 import warnings
@@ -56,6 +60,7 @@ from meshbake.mesh.uv_unwrap import has_uvs, needs_unwrap, unwrap
 
 from .bands import Accumulator, BandBaker, Timer
 from .budget import check_memory, estimate_bytes
+from .options import OPTIONS, options_doc
 from .raycast import HighScene
 from .rays import RaySetup, auto_ray_distance
 from .result import BakeResult
@@ -124,24 +129,22 @@ def _load_inputs(high, low, cage, timer, warn, progress=None):
     return high_mesh, low_mesh, cage_mesh
 
 
-def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_distance=None, cage=None,
-         padding=16, normal_convention="opengl", bit_depth=8, unwrap="auto", threads=None,
-         ray_normals="averaged", keep_backfaces=False, progress=None, unwrap_timeout=300.0,
-         tangents="mikktspace", decimate=None, match="auto", ao_occluders="all", udim="auto", format="png",
-         **map_options) -> BakeResult:
-    """Bake maps from ``high`` onto ``low`` (or onto ``high`` decimated); see the module contract."""
+def bake(high, low, *, cage=None, decimate=None, progress=None, **options) -> BakeResult:
+    """Bake maps from ``high`` onto ``low`` (or onto ``high`` decimated); see the module contract.
+
+    ``cage``: a mesh of LOW's topology the rays start on; ``decimate=N``: no low, bake onto ``high``
+    decimated to N triangles; ``progress``: True for a bar on stderr, or a callable given ray counts.
+    The options (:data:`meshbake.baking.options.OPTIONS`, each checked by its declaration):
+    {options}
+    """
     for h in high if isinstance(high, (list, tuple)) and high else [high]:
         validate.mesh_source("high", h, extra=(HighScene,))
     if low is not None:
         validate.mesh_source("low", low)
     if cage is not None:
         validate.mesh_source("cage", cage)
-    _check_low_source(low, decimate, cage, unwrap)
-    settings = make_settings(size=size, samples=samples, maps=maps, ray_distance=ray_distance, padding=padding,
-                             normal_convention=normal_convention, bit_depth=bit_depth, unwrap=unwrap,
-                             threads=threads, ray_normals=ray_normals, keep_backfaces=keep_backfaces,
-                             unwrap_timeout=unwrap_timeout, tangents=tangents, match=match,
-                             ao_occluders=ao_occluders, udim=udim, format=format, **map_options)
+    _check_low_source(low, decimate, cage, options.get("unwrap", OPTIONS["unwrap"].default))
+    settings = make_settings(**options)
     check_memory(settings, high)
     start = time.perf_counter()
     timer, warn = Timer(), settings.unused_options()
@@ -186,6 +189,13 @@ def bake(high, low, size=1024, samples=4, maps=("normal", "object_normal"), ray_
         result.report["low"]["decimated"] = decimated
     result.inputs = tuple(p for p in (*highs, low, cage) if isinstance(p, (str, os.PathLike)))
     return result
+
+
+bake.__doc__ = bake.__doc__.replace("    {options}", options_doc())
+bake.__signature__ = inspect.Signature(
+    [inspect.Parameter(n, inspect.Parameter.POSITIONAL_OR_KEYWORD) for n in ("high", "low")]
+    + [inspect.Parameter(n, inspect.Parameter.KEYWORD_ONLY, default=None) for n in ("cage", "decimate", "progress")]
+    + [inspect.Parameter(n, inspect.Parameter.KEYWORD_ONLY, default=o.default) for n, o in OPTIONS.items()])
 
 
 def _bake_tiles(tiles, scene, low_mesh, frames, rays, settings, timer, progress, groups, threads, info):

@@ -3,11 +3,11 @@
 Contract
 - A ``meshbake.toml`` holds bake options as top-level keys, named like the
   keyword arguments of ``meshbake.bake`` (``ray_distance``) or like the
-  command-line flags (``ray-distance``): size, samples, maps, ray_distance,
-  padding, normal_convention, bit_depth, unwrap, threads, ray_normals,
-  keep_backfaces, unwrap_timeout, tangents, format, and the options of the maps
-  (``meshbake.maps.OPTIONS``, e.g. ao_rays). ``maps`` is a list or a comma string,
-  ``size`` an integer, "WxH" or [W, H]. ``auto_low = N`` (an integer >= 4)
+  command-line flags (``ray-distance``): every option of
+  :data:`meshbake.baking.options.OPTIONS` (size, samples, maps, ...,
+  the maps' own such as ao_rays), each value of its declared TOML type
+  (``Option.toml_error``) and checked by its declaration. ``maps`` is a list
+  or a comma string, ``size`` an integer, "WxH" or [W, H]. ``auto_low = N`` (an integer >= 4)
   makes an asset that has only a high file bake onto its high decimated to N
   triangles (``meshbake.bake(high, None, decimate=N)``); it stays in the
   settings as ``auto_low`` and is not a bake option.
@@ -25,14 +25,13 @@ Contract
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import sys
 from pathlib import Path
 
-from meshbake.baking.settings import BakeSettings, make_settings
+from meshbake.baking.options import OPTIONS
+from meshbake.baking.settings import make_settings
 from meshbake.core.errors import UsageError
-from meshbake.maps import OPTIONS as MAP_OPTIONS
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -40,26 +39,13 @@ else:  # pragma: no cover - exercised on 3.10 only
     import tomli as tomllib
 
 CONFIG_NAME = "meshbake.toml"
-OPTION_NAMES = tuple(f.name for f in dataclasses.fields(BakeSettings) if f.name != "map_options") + \
-    tuple(MAP_OPTIONS)
 AUTO_LOW = "auto_low"  # not a bake option: how to make a missing low
 DEFAULT_PATTERNS = {"high": "*_high", "low": "*_low", "cage": "*_cage"}
-# Options that change how fast a bake runs, not what it produces: not part of the incremental key.
-NOT_IN_KEY = ("threads", "unwrap_timeout")
 
-_NUMBER = (int, float)
-_TYPES = {"size": ((int, str, list), "an integer, \"WxH\" or [W, H]"),
-          "samples": (int, "an integer"), "maps": ((list, str), "a list or a comma string"),
-          "ray_distance": (_NUMBER, "a number"), "padding": (int, "an integer"),
-          "normal_convention": (str, "a string"), "bit_depth": (int, "an integer"),
-          "unwrap": (str, "a string"), "threads": (int, "an integer"), "ray_normals": (str, "a string"),
-          "keep_backfaces": (bool, "true or false"), "unwrap_timeout": (_NUMBER, "a number"),
-          "match": (str, "a string"), "ao_occluders": (str, "a string"), "udim": (str, "a string"),
-          "tangents": (str, "a string"),
-          "format": (str, "\"png\" or \"exr\""),
-          **{name: ((int, "an integer") if o.kind is int else (_NUMBER, "a number")) for name, o in MAP_OPTIONS.items()}}
-assert set(_TYPES) == set(OPTION_NAMES), "BakeSettings changed: update meshbake.batch.config._TYPES"
-_TYPES[AUTO_LOW] = (int, "an integer")
+
+def option_names() -> tuple:
+    """The bake options a meshbake.toml may set (auto_low aside): every declared option."""
+    return tuple(OPTIONS)
 
 
 def option_key(name: str) -> str:
@@ -75,23 +61,22 @@ def check_options(options: dict, where: str) -> dict:
         if key == "cage":
             raise UsageError(f"{where}: '{name}' cannot be a batch setting: put NAME_cage.EXT next to "
                              "NAME_low.EXT")
-        if key not in _TYPES:
-            raise UsageError(f"{where}: unknown key '{name}' (allowed: {', '.join(OPTION_NAMES + (AUTO_LOW,))})")
-        types, expected = _TYPES[key]
-        # bool is an int in Python: refuse `samples = true` and accept `keep_backfaces` only as bool.
-        if not isinstance(value, types) or (isinstance(value, bool) and key != "keep_backfaces"):
+        if key not in OPTIONS and key != AUTO_LOW:
+            raise UsageError(f"{where}: unknown key '{name}' (allowed: {', '.join(option_names() + (AUTO_LOW,))})")
+        if key == AUTO_LOW:
+            if isinstance(value, bool) or not isinstance(value, int) or value < 4:
+                raise UsageError(f"{where}: '{name}' must be a triangle count >= 4, got {value!r}")
+            out[key] = value
+            continue
+        expected = OPTIONS[key].toml_error(value)
+        if expected is not None:
             raise UsageError(f"{where}: '{name}' must be {expected}, got {value!r}")
-        if key in ("ray_distance", "unwrap_timeout"):
-            value = float(value)
-            if key == "unwrap_timeout" and not value > 0:
-                raise UsageError(f"{where}: '{name}' must be a positive number of seconds, got {value!r}")
-        if key == AUTO_LOW and value < 4:
-            raise UsageError(f"{where}: '{name}' must be a triangle count >= 4, got {value!r}")
         try:
-            if key != AUTO_LOW:
-                make_settings(**{key: value})
+            value = OPTIONS[key].check(value)
         except UsageError as exc:
             raise UsageError(f"{where}: '{name}': {exc}") from None
+        if isinstance(value, tuple):
+            value = list(value)
         out[key] = value
     return out
 
@@ -180,5 +165,6 @@ class Config:
 
 
 def settings_key(settings: dict) -> dict:
-    """The part of the settings that decides the outputs (compared for incremental bakes)."""
-    return {k: v for k, v in settings.items() if k not in NOT_IN_KEY}
+    """The part of the settings that decides the outputs (compared for incremental bakes): every
+    option but those declared ``in_key=False`` (how fast, not what: threads, unwrap_timeout)."""
+    return {k: v for k, v in settings.items() if k not in OPTIONS or OPTIONS[k].in_key}

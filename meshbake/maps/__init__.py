@@ -1,47 +1,25 @@
-"""The maps a bake can make: one module per map, named in one registry.
+"""maps: one module per baked map; may import core, mesh, io and height, never baking or above.
 
 Contract
 - ``MAPS``: {name: :class:`~meshbake.maps.spec.MapSpec`} in the order maps are
-  listed in ``--help``. Adding a map = one module declaring ``MAP`` plus one
-  line here; the pipeline, finish, output, report, batch settings and the CLI
-  loop over it.
-- ``OPTIONS``: {name: Option} of every map option; ``option_maps(name)`` the
-  maps that use it.
+  listed in ``--help`` (:mod:`meshbake.maps.registry`; loaded on first use,
+  since the map modules need numpy).
+- ``OPTIONS``: {name: :class:`~meshbake.core.options.Option`} of every map
+  option and ``option_maps(name)`` the maps that use it
+  (:mod:`meshbake.maps.catalogue`, light: the CLI's ``--help`` reads it).
 """
 
 from __future__ import annotations
 
-from . import (
-    ao,
-    base_color,
-    bent_normal,
-    curvature,
-    height,
-    material_id,
-    misses,
-    normal,
-    object_normal,
-    position,
-    thickness,
-)
+from .catalogue import HELP, OPTIONS, option_maps
 
-MAPS = {
-    "normal": normal.MAP,
-    "object_normal": object_normal.MAP,
-    "height": height.MAP,
-    "misses": misses.MAP,
-    "ao": ao.MAP,
-    "bent_normal": bent_normal.MAP,
-    "thickness": thickness.MAP,
-    "position": position.MAP,
-    "curvature": curvature.MAP,
-    "base_color": base_color.MAP,
-    "material_id": material_id.MAP,
-}
-
-OPTIONS = {o.name: o for spec in MAPS.values() for o in spec.options}  # shared options appear once
+__all__ = ["HELP", "MAPS", "OPTIONS", "option_maps"]
 
 
-def option_maps(name: str) -> tuple:
-    """Names of the maps that use option ``name``."""
-    return tuple(m for m, spec in MAPS.items() if any(o.name == name for o in spec.options))
+def __getattr__(name):
+    if name == "MAPS":
+        from .registry import MAPS
+
+        globals()["MAPS"] = MAPS
+        return MAPS
+    raise AttributeError(f"module 'meshbake.maps' has no attribute {name!r}")

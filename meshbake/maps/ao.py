@@ -18,12 +18,8 @@ from __future__ import annotations
 import numpy as np
 
 from .hemisphere import directions, per_sample_sum, ray_counts, rays_per_sample, sample_chunks
-from .spec import MAX_RAYS, MapSpec, Option, raw
+from .spec import MapSpec, raw
 
-AO_RAYS = Option("ao_rays", 128, int, f"rays per texel for ao and bent-normal (default 128, 1 to {MAX_RAYS})",
-                 lo=1, hi=MAX_RAYS)
-AO_DISTANCE = Option("ao_distance", None, float, "how far an occluder counts for ao and bent-normal "
-                     "(default: unlimited)", metavar="D")
 LIFT = 1e-5  # ray origins leave the surface by this fraction of the high's diagonal
 UNLIMITED = float(np.finfo(np.float32).max)
 NEEDS = frozenset({"high_normal", "position", "rays"})
@@ -81,6 +77,6 @@ def image(result, m, convention=None):
     return m, result.settings.bit_depth, None
 
 
-MAP = MapSpec(name="ao", help="ambient occlusion, 1 = open; --ao-rays, --ao-distance", suffix="_ao.png",
+MAP = MapSpec(name="ao", suffix="_ao.png",
               channels=1, combine="mean", background=1.0, sample=sample, image=image, needs=NEEDS,
-              gltf_slot="occlusionTexture", options=(AO_RAYS, AO_DISTANCE), rays=ao_rays, exr=raw)
+              gltf_slot="occlusionTexture", rays=ao_rays, exr=raw)

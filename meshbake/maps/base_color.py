@@ -126,7 +126,7 @@ def image(result, m, convention=None):
     return out, 8, None
 
 
-MAP = MapSpec(name="base_color", help="the high's base colour (texture, vertex colours or material), 8-bit sRGB RGBA",
+MAP = MapSpec(name="base_color",
               suffix="_base_color.png", channels=4, combine="mean", background=(0.0, 0.0, 0.0, 1.0), sample=sample,
               image=image, report=report, gltf_slot="baseColorTexture", accumulate=np.float64, prepare=prepare,
               srgb=True)

@@ -15,7 +15,7 @@ import numpy as np
 from meshbake.mesh.interp import dot
 
 from . import normal
-from .ao import AO_DISTANCE, AO_RAYS, NEEDS, ao_rays, hemisphere_rays
+from .ao import NEEDS, ao_rays, hemisphere_rays
 from .spec import MapSpec
 
 
@@ -29,7 +29,7 @@ def sample(s):
     return s.to_tangent(bent) * np.where(blocked, 1e-6, length)
 
 
-MAP = MapSpec(name="bent_normal", help="bent normals, tangent space; --ao-rays, --ao-distance",
+MAP = MapSpec(name="bent_normal",
               suffix="_bent_normal.png", channels=3, combine="normalised", background=(0.0, 0.0, 1.0),
-              sample=sample, image=normal.image, needs=NEEDS | {"frame"}, options=(AO_RAYS, AO_DISTANCE),
+              sample=sample, image=normal.image, needs=NEEDS | {"frame"},
               rays=ao_rays, exr=normal.raw_vectors)

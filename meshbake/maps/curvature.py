@@ -25,10 +25,7 @@ import numpy as np
 
 from meshbake.mesh.interp import normalised
 
-from .spec import MapSpec, Option, raw
-
-CURVATURE_RANGE = Option("curvature_range", None, float, "the curvature written as white (and minus it as black), "
-                         "1/object units (default: the 99th percentile of |curvature|)", metavar="K")
+from .spec import MapSpec, raw
 
 
 def face_curvature(vertices, faces, normals) -> np.ndarray:
@@ -84,7 +81,6 @@ def image(result, m, convention=None):
     return np.clip(0.5 + 0.5 * m / k_range, 0.0, 1.0), 16, {"meshbake:curvature_range": repr(float(k_range))}
 
 
-MAP = MapSpec(name="curvature", help="mean curvature, 16-bit, 0.5 = flat, range K in the PNG and report "
-              "(--curvature-range)", suffix="_curvature.png", channels=1, combine="mean", background=0.0,
-              sample=sample, image=image, report=report, options=(CURVATURE_RANGE,), accumulate=np.float64,
+MAP = MapSpec(name="curvature", suffix="_curvature.png", channels=1, combine="mean", background=0.0,
+              sample=sample, image=image, report=report, accumulate=np.float64,
               prepare=prepare, exr=raw)

@@ -23,6 +23,6 @@ def image(result, m, convention=None):
     return img, 16, text
 
 
-MAP = MapSpec(name="height", help="height map, 16-bit, range in the PNG and report", suffix="_height.png",
+MAP = MapSpec(name="height", suffix="_height.png",
               channels=1, combine="mean", background=0.0, sample=sample, image=image,
               needs=frozenset({"height"}), report=range_report, accumulate=np.float64, exr=raw)

@@ -69,6 +69,6 @@ def image(result, m, convention=None):
     return palette[np.asarray(m, dtype=np.int64) + 1], 8, None
 
 
-MAP = MapSpec(name="material_id", help="one flat colour per material of the high, named in the report",
+MAP = MapSpec(name="material_id",
               suffix="_material_id.png", channels=1, combine="majority", background=-1.0, sample=sample,
               image=image, report=report, prepare=prepare)

@@ -13,5 +13,5 @@ def image(result, m, convention=None):
     return m, 8, None
 
 
-MAP = MapSpec(name="misses", help="debug mask of chart texels whose rays all missed", suffix="_misses.png",
+MAP = MapSpec(name="misses", suffix="_misses.png",
               channels=1, combine="mask", background=0.0, image=image)

@@ -31,6 +31,6 @@ def raw_vectors(result, m, convention=None):
     return v
 
 
-MAP = MapSpec(name="normal", help="tangent-space normal map", suffix="_normal.png", channels=3,
+MAP = MapSpec(name="normal", suffix="_normal.png", channels=3,
               combine="normalised", background=(0.0, 0.0, 1.0), sample=sample, image=image,
               needs=frozenset({"high_normal", "frame"}), gltf_slot="normalTexture", exr=raw_vectors)

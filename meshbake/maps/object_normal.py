@@ -20,6 +20,6 @@ def image(result, m, convention=None):
     return vectors_to_rgb(m, "opengl"), result.settings.bit_depth, None
 
 
-MAP = MapSpec(name="object_normal", help="object-space normal map", suffix="_normal_object.png", channels=3,
+MAP = MapSpec(name="object_normal", suffix="_normal_object.png", channels=3,
               combine="normalised", background=0.0, sample=sample, image=image,
               needs=frozenset({"high_normal"}), exr=raw)

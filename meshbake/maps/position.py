@@ -37,6 +37,6 @@ def image(result, m, convention=None):
     return np.clip(img, 0.0, 1.0), 16, text
 
 
-MAP = MapSpec(name="position", help="object-space position, 16-bit RGB over its box (box in the PNG and report)",
+MAP = MapSpec(name="position",
               suffix="_position.png", channels=3, combine="mean", background=0.0, sample=sample, image=image,
               needs=frozenset({"position"}), report=report, accumulate=np.float64, exr=raw)

@@ -1,9 +1,9 @@
-"""What a map declares, in one place: the :class:`MapSpec` and its :class:`Option` s.
+"""How a map is made, declared in one record: the :class:`MapSpec`.
 
 Contract
 - ``MapSpec`` fields: ``name`` (the library name and ``BakeResult.maps`` key;
-  the ``--maps`` spelling is ``name`` with "-" for "_"), ``help`` (one line
-  for ``--help``), ``suffix`` (the file name after the stem), ``needs`` (what
+  the ``--maps`` spelling is ``name`` with "-" for "_"; its ``help`` line
+  and ``options`` are declared in :mod:`meshbake.maps.catalogue`), ``suffix`` (the file name after the stem), ``needs`` (what
   the map reads from a sample, see :mod:`meshbake.maps.samples`),
   ``channels`` (1, 3 or 4), ``combine`` (how a texel's samples become its value:
   "mean", "normalised" mean of vectors, "majority" (the most frequent of
@@ -12,19 +12,13 @@ Contract
   (Samples -> (channels, hits) values, or None for "mask"), ``image``
   ((result, array, convention) -> (image in [0, 1], bit depth, PNG text
   chunks)), ``report`` ((array, valid) -> the report entry, or None),
-  ``gltf_slot`` (the glTF material texture it fills, or None), ``options``
-  (its :class:`Option` s), ``rays`` (settings -> rays of its own per texel,
-  for sizing the work; None when it casts none), ``accumulate`` (the dtype
+  ``gltf_slot`` (the glTF material texture it fills, or None), ``rays``
+  (settings -> rays of its own per texel, for sizing the work; None when it casts none), ``accumulate`` (the dtype
   of its sums), ``prepare`` ((high mesh, settings, warnings list) -> state,
   once per bake before the rays; the state is ``Samples.prepared[name]`` and
   the third argument of ``report``), ``srgb`` (the PNG is sRGB colour, not
   linear data) and ``exr`` ((result, array, convention) -> float32 raw values
   for ``--format exr``, or None: the map stays PNG).
-- ``Option``: a keyword argument of ``meshbake.bake`` (and ``meshbake.toml`` key,
-  and ``--flag`` with "-" for "_") that only some maps use. ``default`` None
-  means "worked out at bake time". ``validate(value)``: an int option must be a
-  whole number in [lo, hi], a float option a finite number > 0 (and <= hi,
-  else :data:`meshbake.core.validate.LIMIT`); ``UsageError`` naming the flag.
 """
 
 from __future__ import annotations
@@ -34,41 +28,15 @@ from typing import Callable
 
 import numpy as np
 
+from .catalogue import HELP, map_options
+
 NEEDS = ("high_normal", "frame", "height", "position", "rays")
-MAX_RAYS = 4096  # per texel, for the maps that cast rays of their own
 COMBINES = ("mean", "normalised", "majority", "mask")
-
-
-@dataclass(frozen=True)
-class Option:
-    name: str
-    default: object
-    kind: type  # int or float
-    help: str
-    metavar: str = "N"
-    lo: float | None = None
-    hi: float | None = None
-
-    @property
-    def flag(self) -> str:
-        return "--" + self.name.replace("_", "-")
-
-    def validate(self, value):
-        """The value as ``kind`` (None stays None); UsageError when it is invalid."""
-        from meshbake.core import validate
-
-        label = self.name.replace("_", "-")
-        if value is None:
-            return None
-        if self.kind is int:
-            return validate.integer(label, value, self.lo, self.hi)
-        return validate.number(label, value, self.lo, validate.LIMIT if self.hi is None else self.hi, positive=True)
 
 
 @dataclass(frozen=True)
 class MapSpec:
     name: str
-    help: str
     suffix: str
     channels: int
     combine: str
@@ -78,7 +46,6 @@ class MapSpec:
     needs: frozenset = frozenset()
     report: Callable | None = None
     gltf_slot: str | None = None
-    options: tuple = ()
     rays: Callable | None = None
     accumulate: type = np.float32
     prepare: Callable | None = None
@@ -86,8 +53,19 @@ class MapSpec:
     exr: Callable | None = None
 
     def __post_init__(self):
+        assert self.name in HELP, f"{self.name}: add it to meshbake.maps.catalogue.HELP"
         assert self.combine in COMBINES and set(self.needs) <= set(NEEDS), self.name
         assert (self.sample is None) == (self.combine == "mask"), self.name
+
+    @property
+    def help(self) -> str:
+        """One line for ``--help`` (declared in :mod:`meshbake.maps.catalogue`)."""
+        return HELP[self.name]
+
+    @property
+    def options(self) -> tuple:
+        """The map's own options (:data:`meshbake.maps.catalogue.OPTIONS` naming this map)."""
+        return map_options(self.name)
 
     @property
     def cli_name(self) -> str:

@@ -21,12 +21,7 @@ import numpy as np
 
 from .ao import LIFT
 from .hemisphere import directions, per_sample_sum, ray_counts, rays_per_sample, sample_chunks
-from .spec import MAX_RAYS, MapSpec, Option, range_image, range_report, raw
-
-THICKNESS_RAYS = Option("thickness_rays", 64, int, f"rays per texel for thickness (default 64, 1 to {MAX_RAYS})",
-                        lo=1, hi=MAX_RAYS)
-THICKNESS_DISTANCE = Option("thickness_distance", None, float, "longest distance thickness measures "
-                            "(default: the high's bounding-box diagonal)", metavar="D")
+from .spec import MapSpec, range_image, range_report, raw
 
 
 def sample(s):
@@ -54,8 +49,7 @@ def image(result, m, convention=None):
     return img, 16, text
 
 
-MAP = MapSpec(name="thickness", help="thickness, 16-bit, range in the PNG and report; --thickness-rays, "
-              "--thickness-distance", suffix="_thickness.png", channels=1, combine="mean", background=0.0,
+MAP = MapSpec(name="thickness", suffix="_thickness.png", channels=1, combine="mean", background=0.0,
               sample=sample, image=image, needs=frozenset({"high_normal", "position", "rays"}),
-              report=range_report, options=(THICKNESS_RAYS, THICKNESS_DISTANCE), accumulate=np.float64,
+              report=range_report, accumulate=np.float64,
               rays=lambda settings: settings.option("thickness_rays"), exr=raw)

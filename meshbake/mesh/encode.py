@@ -19,8 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from .interp import cross, dot, normalised
-
-CONVENTIONS = ("opengl", "directx")
+from .modes import CONVENTIONS
 
 
 def to_tangent_space(n, normal, tangent, w):

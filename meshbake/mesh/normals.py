@@ -16,8 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from .interp import normalised, scatter_sum
-
-RAY_NORMAL_MODES = ("averaged", "mesh")
+from .modes import RAY_NORMAL_MODES
 
 
 def ray_normals(mesh, mode: str = "averaged") -> np.ndarray:

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-VALID_SAMPLES = (1, 4, 9, 16)
+from .modes import VALID_SAMPLES
 
 
 @dataclass

@@ -40,8 +40,8 @@ import trimesh
 from meshbake.core.errors import UsageError
 
 from .interp import scatter_sum
+from .modes import TANGENT_METHODS as METHODS
 
-METHODS = ("mikktspace", "lengyel")
 _DET_EPS = 1e-20
 
 

@@ -40,9 +40,10 @@ import numpy as np
 
 from meshbake.core.errors import InputError, UsageError
 
+from .modes import UDIM_MODES
+
 EPS = 1e-4  # UV units: rounding error allowed outside [0, 1] and across a tile border
 FIRST, LAST = 1001, 1999
-UDIM_MODES = ("auto", "on", "off")
 OVERLAP, OVERLAP_RES = 0.005, 128  # auto: wrapped charts of two tiles sharing more texels than this repeat
 
 

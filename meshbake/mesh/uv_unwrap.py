@@ -72,7 +72,8 @@ import numpy as np
 
 from meshbake.core.errors import InputError, MeshbakeError, UsageError
 
-UNWRAP_MODES = ("auto", "always", "never")
+from .modes import UNWRAP_MODES
+
 PACK_MAX_RES = 1024  # see "Packing" above
 # xatlas's packing time grows steeply with its padding (minutes at 256): charts are separated by
 # at most this many texels; a larger --padding still dilates that far into the empty texels.

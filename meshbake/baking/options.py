@@ -1,0 +1,97 @@
+"""Every option of a bake, declared once: the table the library, meshbake.toml, the CLI and the report read.
+
+Contract
+- ``OPTIONS``: {name: :class:`meshbake.core.options.Option`}: the bake
+  options below, then the maps' own options
+  (:data:`meshbake.maps.catalogue.OPTIONS`), in ``--help`` order. From it:
+  ``meshbake.bake``'s keywords and their checks
+  (:func:`meshbake.baking.settings.make_settings`), the report's ``settings``
+  (``BakeSettings.as_dict``), the ``meshbake.toml`` keys and their types
+  (:mod:`meshbake.batch.config`), the flags of ``meshbake bake`` and
+  ``meshbake batch`` and their ``--help`` (``meshbake_cli.bake_cmd``).
+  Adding an option = one ``Option`` here (or in the catalogue, for a map's).
+- The choices of the modes the baking package implements (``MATCH_MODES``,
+  ``OCCLUDER_MODES``, ``FORMATS``) are declared here; the mesh modes come
+  from :mod:`meshbake.mesh.modes`.
+- ``options_doc()``: the options as the ``bake`` docstring lists them.
+- Light: imports only core, :mod:`meshbake.mesh.modes` and the maps'
+  catalogue at import time (the CLI builds ``--help`` from it).
+"""
+
+from __future__ import annotations
+
+from meshbake.core.options import Option, collect
+from meshbake.maps.catalogue import HELP as MAP_HELP
+from meshbake.maps.catalogue import OPTIONS as MAP_OPTIONS
+from meshbake.maps.catalogue import map_options
+from meshbake.mesh.modes import CONVENTIONS, RAY_NORMAL_MODES, TANGENT_METHODS, UDIM_MODES, UNWRAP_MODES, VALID_SAMPLES
+
+MATCH_MODES = ("auto", "by-name", "off", "fallback-all")  # bake groups (meshbake.baking.groups)
+OCCLUDER_MODES = ("all", "group")  # what ao/thickness rays meet
+FORMATS = ("png", "exr")  # "exr": float maps as 32-bit OpenEXR (meshbake.io.exr)
+MAX_PADDING = 1024
+MAX_THREADS = 256
+MAX_UNWRAP_TIMEOUT = 86400.0
+
+
+def _parse_size(value):
+    from meshbake.core.validate import parse_size
+
+    return parse_size(value)
+
+
+def _parse_maps(value):
+    from .settings import normalise_maps
+
+    return normalise_maps(value)
+
+
+def _map_line(name: str) -> str:
+    flags = ", ".join(o.flag for o in map_options(name))
+    return f"{name.replace('_', '-')} ({MAP_HELP[name]}{'; ' + flags if flags else ''})"
+
+
+BAKE_OPTIONS = collect(
+    Option("size", int, 1024, "map size: N or WxH", parse=_parse_size, cli_type=str, metavar="N|WxH",
+           accepts=(int, str, list), accepts_help='an integer, "WxH" or [W, H]'),
+    Option("samples", int, 4, "stratified samples per texel, averaged; 1 = the texel centre", choices=VALID_SAMPLES),
+    Option("maps", str, ("normal", "object_normal"), "comma list of: " + "; ".join(map(_map_line, MAP_HELP)),
+           parse=_parse_maps, metavar="LIST", default_help="normal,object-normal", accepts=(list, str),
+           accepts_help="a list or a comma string"),
+    Option("ray_distance", float, None, "rays start D outside the low along its normal and run 2D inward",
+           positive=True, metavar="D", default_help="auto, from how far apart the meshes are", exclusive="rays"),
+    Option("padding", int, 16, "texels of edge padding around charts", lo=0, hi=MAX_PADDING, metavar="N"),
+    Option("normal_convention", str, "opengl", "green = +bitangent (opengl) or -bitangent (directx)",
+           choices=CONVENTIONS),
+    Option("bit_depth", int, 8, "bit depth of the normal, object-normal, bent-normal and ao PNGs", choices=(8, 16)),
+    Option("unwrap", str, "auto", "UV-unwrap LOW with xatlas: auto (when it has no UVs), always, never",
+           choices=UNWRAP_MODES),
+    Option("ray_normals", str, "averaged", "ray directions: the normals averaged over vertices sharing a "
+           "position (averaged) or the mesh's own (mesh)", choices=RAY_NORMAL_MODES),
+    Option("tangents", str, "mikktspace", "tangent frames the map is encoded in: mikktspace (what Blender, Unity "
+           "and Unreal recompute) or lengyel (meshbake's own, for viewers that read the GLB TANGENT)",
+           choices=TANGENT_METHODS),
+    Option("keep_backfaces", bool, False, "accept hits on back faces of HIGH"),
+    Option("threads", int, None, "threads", lo=1, hi=MAX_THREADS, metavar="N", default_help="all cores",
+           in_key=False),
+    Option("unwrap_timeout", float, 300.0, "seconds xatlas may take to unwrap LOW before the bake fails",
+           positive=True, hi=MAX_UNWRAP_TIMEOUT, metavar="S", in_key=False),
+    Option("match", str, "auto", "bake groups: a low part's rays hit only the high parts of its name, suffixes "
+           "_low/_high/_lp/_hp removed (by-name; fallback-all bakes unmatched parts against the whole high); "
+           "auto = by-name when the names of both sides match", choices=MATCH_MODES),
+    Option("ao_occluders", str, "all", "what ao and thickness rays meet: the whole high (all) or the sample's "
+           "bake group (group)", choices=OCCLUDER_MODES),
+    Option("udim", str, "auto", "UDIM tiles: one map set per tile the UVs touch, {stem}_normal.1001.png ... "
+           "auto: when UVs are laid out as tiles (not glTF, each chart in one tile, no overlap once wrapped), "
+           "else one map, UVs wrapped; on: whenever UVs leave [0, 1]; off bakes [0, 1] only", choices=UDIM_MODES),
+    Option("format", str, "png", "png, or exr: float maps as 32-bit OpenEXR with raw values (needs meshbake[exr])",
+           choices=FORMATS),
+)
+
+OPTIONS = {**BAKE_OPTIONS, **MAP_OPTIONS}
+assert len(OPTIONS) == len(BAKE_OPTIONS) + len(MAP_OPTIONS), "a map option has a bake option's name"
+
+
+def options_doc() -> str:
+    """One line per option, as ``bake``'s docstring lists them."""
+    return "\n".join(f"    {o.name}: {o.describe()}" for o in OPTIONS.values())

@@ -1,0 +1,58 @@
+"""The maps a bake can make and their own options, as ``--help`` shows them: light to import.
+
+Contract
+- ``HELP``: {map name: one line} in the order ``--maps`` lists them; each
+  name is a module of this package declaring ``MAP`` (collected into
+  :data:`meshbake.maps.MAPS`, whose ``help`` and ``options`` come from here).
+- ``OPTIONS``: {name: :class:`meshbake.core.options.Option`} of the options
+  only some maps use, each naming its maps (``Option.maps``); they join the
+  bake options in :data:`meshbake.baking.options.OPTIONS`.
+  ``option_maps(name)``: the maps that use option ``name``.
+- Imports only :mod:`meshbake.core.options`: the CLI builds ``--help`` from
+  this module without loading numpy or the map modules.
+"""
+
+from __future__ import annotations
+
+from meshbake.core.options import Option, collect
+
+MAX_RAYS = 4096  # per texel, for the maps that cast rays of their own
+
+HELP = {
+    "normal": "tangent-space normal map",
+    "object_normal": "object-space normal map",
+    "height": "height map, 16-bit, range in the PNG and report",
+    "misses": "debug mask of chart texels whose rays all missed",
+    "ao": "ambient occlusion, 1 = open",
+    "bent_normal": "bent normals, tangent space",
+    "thickness": "thickness, 16-bit, range in the PNG and report",
+    "position": "object-space position, 16-bit RGB over its box (box in the PNG and report)",
+    "curvature": "mean curvature, 16-bit, 0.5 = flat, range K in the PNG and report",
+    "base_color": "the high's base colour (texture, vertex colours or material), 8-bit sRGB RGBA",
+    "material_id": "one flat colour per material of the high, named in the report",
+}
+
+OPTIONS = collect(
+    Option("ao_rays", int, 128, f"rays per texel for ao and bent-normal (1 to {MAX_RAYS})", lo=1, hi=MAX_RAYS,
+           maps=("ao", "bent_normal"), metavar="N"),
+    Option("ao_distance", float, None, "how far an occluder counts for ao and bent-normal", positive=True,
+           maps=("ao", "bent_normal"), metavar="D", default_help="unlimited"),
+    Option("thickness_rays", int, 64, f"rays per texel for thickness (1 to {MAX_RAYS})", lo=1, hi=MAX_RAYS,
+           maps=("thickness",), metavar="N"),
+    Option("thickness_distance", float, None, "longest distance thickness measures", positive=True,
+           maps=("thickness",), metavar="D", default_help="the high's bounding-box diagonal"),
+    Option("curvature_range", float, None, "the curvature written as white (and minus it as black), "
+           "1/object units", positive=True, maps=("curvature",), metavar="K",
+           default_help="the 99th percentile of |curvature|"),
+)
+assert all(set(o.maps) <= set(HELP) for o in OPTIONS.values())
+
+
+def option_maps(name: str) -> tuple:
+    """Names of the maps that use option ``name``."""
+    return OPTIONS[name].maps
+
+
+def map_options(map_name: str) -> tuple:
+    """The options map ``map_name`` uses."""
+    return tuple(o for o in OPTIONS.values() if map_name in o.maps)
