@@ -2,8 +2,10 @@
 
 Contract
 - ``MapSpec`` fields: ``name`` (the library name and ``BakeResult.maps`` key;
-  the ``--maps`` spelling is ``name`` with "-" for "_"; its ``help`` line
-  and ``options`` are declared in :mod:`meshbake.maps.catalogue`), ``suffix`` (the file name after the stem), ``needs`` (what
+  the ``--maps`` spelling is ``name`` with "-" for "_"), ``help`` (one line for
+  ``--help``: the map's line in :mod:`meshbake.maps.catalogue` unless given;
+  its ``options`` are declared there too), ``suffix`` (the file name after
+  the stem), ``needs`` (what
   the map reads from a sample, see :mod:`meshbake.maps.samples`),
   ``channels`` (1, 3 or 4), ``combine`` (how a texel's samples become its value:
   "mean", "normalised" mean of vectors, "majority" (the most frequent of
@@ -51,16 +53,14 @@ class MapSpec:
     prepare: Callable | None = None
     srgb: bool = False
     exr: Callable | None = None
+    help: str = ""  # the catalogue's line when empty (a map made outside this package gives its own)
 
     def __post_init__(self):
-        assert self.name in HELP, f"{self.name}: add it to meshbake.maps.catalogue.HELP"
+        if not self.help:
+            assert self.name in HELP, f"{self.name}: add its line to meshbake.maps.catalogue.HELP"
+            object.__setattr__(self, "help", HELP[self.name])
         assert self.combine in COMBINES and set(self.needs) <= set(NEEDS), self.name
         assert (self.sample is None) == (self.combine == "mask"), self.name
-
-    @property
-    def help(self) -> str:
-        """One line for ``--help`` (declared in :mod:`meshbake.maps.catalogue`)."""
-        return HELP[self.name]
 
     @property
     def options(self) -> tuple:
