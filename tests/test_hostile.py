@@ -277,7 +277,7 @@ def test_padding_and_unwrap_timeout_are_checked_and_named(plate, tmp_path):
     proc = run_cli("bake", high, sphere, "-o", tmp_path / "out", "--unwrap-timeout", "0.0001")
     assert_one_line_error(proc, 1, "ball.ply", "--unwrap-timeout")
     assert_one_line_error(run_cli("bake", high, sphere, "-o", tmp_path / "out", "--unwrap-timeout", "nan"), 2,
-                          "unwrap timeout")
+                          "unwrap-timeout")
 
 
 # ------------------------------------------------------------------ 3. one line, naming the file
@@ -572,10 +572,10 @@ def test_every_asset_is_in_the_report_even_with_a_newline_in_its_name(plate, tmp
 @pytest.mark.parametrize("kwargs, needle", [
     ({"high": np.zeros((3, 3))}, "high"), ({"low": None}, "low"), ({"maps": None}, "maps"),
     ({"padding": "x"}, "padding"), ({"size": True}, "size"), ({"padding": 1.5}, "padding"),
-    ({"unwrap_timeout": -1}, "unwrap timeout"), ({"samples": True}, "samples"), ({"threads": 0}, "threads"),
-    ({"ray_distance": float("nan")}, "ray distance"), ({"maps": [1, 2]}, "maps"), ({"size": "x"}, "size"),
-    ({"keep_backfaces": "yes"}, "keep_backfaces"), ({"normal_convention": None}, "convention"),
-    ({"cage": 3}, "cage"), ({"bit_depth": 8.0}, "bit depth")])
+    ({"unwrap_timeout": -1}, "unwrap-timeout"), ({"samples": True}, "samples"), ({"threads": 0}, "threads"),
+    ({"ray_distance": float("nan")}, "ray-distance"), ({"maps": [1, 2]}, "maps"), ({"size": "x"}, "size"),
+    ({"keep_backfaces": "yes"}, "keep-backfaces"), ({"normal_convention": None}, "convention"),
+    ({"cage": 3}, "cage"), ({"bit_depth": 8.0}, "bit-depth")])
 def test_bake_rejects_wrong_types_and_values_with_its_own_errors(plate, kwargs, needle):
     args = {"high": plate / "plate_high.ply", "low": plate / "plate_low.obj", "size": 16, **kwargs}
     with pytest.raises(UsageError, match=needle):
