@@ -53,8 +53,8 @@ def add_parser(sub) -> None:
 
 def check_paths(args, stem: str) -> None:
     """Before any work: -o is a folder, and no output would overwrite an input."""
+    from meshbake.baking.options import normalise_maps
     from meshbake.baking.output import output_files
-    from meshbake.baking.settings import normalise_maps
     from meshbake.core.paths import check_output_folder, check_outputs
 
     check_output_folder(args.out)

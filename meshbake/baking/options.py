@@ -13,13 +13,16 @@ Contract
 - The choices of the modes the baking package implements (``MATCH_MODES``,
   ``OCCLUDER_MODES``, ``FORMATS``) are declared here; the mesh modes come
   from :mod:`meshbake.mesh.modes`.
-- ``options_doc()``: the options as the ``bake`` docstring lists them.
+- ``options_doc()``: the options as the ``bake`` docstring lists them;
+  ``normalise_maps(maps)``: the check of ``maps`` (a comma string or a list,
+  either spelling -> registry names).
 - Light: imports only core, :mod:`meshbake.mesh.modes` and the maps'
   catalogue at import time (the CLI builds ``--help`` from it).
 """
 
 from __future__ import annotations
 
+from meshbake.core.errors import UsageError
 from meshbake.core.options import Option, collect
 from meshbake.maps.catalogue import HELP as MAP_HELP
 from meshbake.maps.catalogue import OPTIONS as MAP_OPTIONS
@@ -40,10 +43,24 @@ def _parse_size(value):
     return parse_size(value)
 
 
-def _parse_maps(value):
-    from .settings import normalise_maps
+def normalise_maps(maps) -> tuple:
+    """A comma string or list of map names, either spelling -> registry names, each once."""
+    from meshbake.maps import MAPS  # the map modules (numpy): only when checking
 
-    return normalise_maps(value)
+    if isinstance(maps, str):
+        maps = [m for m in maps.split(",") if m.strip()]
+    if not isinstance(maps, (list, tuple)) or not all(isinstance(m, str) for m in maps):
+        raise UsageError(f"maps must be a comma list or a list of map names, got {maps!r}")
+    out = []
+    for m in maps:
+        key = m.strip().replace("-", "_")
+        if key not in MAPS:
+            raise UsageError(f"unknown map {m!r} (choose from {', '.join(s.cli_name for s in MAPS.values())})")
+        if key not in out:
+            out.append(key)
+    if not out:
+        raise UsageError("no maps asked for")
+    return tuple(out)
 
 
 def _map_line(name: str) -> str:
@@ -56,7 +73,7 @@ BAKE_OPTIONS = collect(
            accepts=(int, str, list), accepts_help='an integer, "WxH" or [W, H]'),
     Option("samples", int, 4, "stratified samples per texel, averaged; 1 = the texel centre", choices=VALID_SAMPLES),
     Option("maps", str, ("normal", "object_normal"), "comma list of: " + "; ".join(map(_map_line, MAP_HELP)),
-           parse=_parse_maps, metavar="LIST", default_help="normal,object-normal", accepts=(list, str),
+           parse=normalise_maps, metavar="LIST", default_help="normal,object-normal", accepts=(list, str),
            accepts_help="a list or a comma string"),
     Option("ray_distance", float, None, "rays start D outside the low along its normal and run 2D inward",
            positive=True, metavar="D", default_help="auto, from how far apart the meshes are", exclusive="rays"),

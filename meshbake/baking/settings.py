@@ -65,25 +65,6 @@ class BakeSettings:
         return f"BakeSettings({', '.join(f'{k}={v!r}' for k, v in self.as_dict().items())})"
 
 
-def normalise_maps(maps) -> tuple:
-    from meshbake.maps import MAPS
-
-    if isinstance(maps, str):
-        maps = [m for m in maps.split(",") if m.strip()]
-    if not isinstance(maps, (list, tuple)) or not all(isinstance(m, str) for m in maps):
-        raise UsageError(f"maps must be a comma list or a list of map names, got {maps!r}")
-    out = []
-    for m in maps:
-        key = m.strip().replace("-", "_")
-        if key not in MAPS:
-            raise UsageError(f"unknown map {m!r} (choose from {', '.join(s.cli_name for s in MAPS.values())})")
-        if key not in out:
-            out.append(key)
-    if not out:
-        raise UsageError("no maps asked for")
-    return tuple(out)
-
-
 def make_settings(**options) -> BakeSettings:
     s = BakeSettings(**options)
     if s.format == "exr":
