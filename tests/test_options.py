@@ -16,7 +16,7 @@ from meshbake.baking import options as table
 from meshbake.core.errors import UsageError
 from meshbake.core.options import Option
 
-TOY = Option("toy_level", int, 3, "how toy the bake is (0 to 7)", lo=0, hi=7, metavar="L")
+TOY = Option("toy_level", int, 3, "how toy the bake is", lo=0, hi=7, metavar="L")
 
 
 @pytest.fixture
@@ -48,7 +48,8 @@ def test_a_toy_option_is_a_flag_of_bake_and_batch_with_its_help_and_default(toy,
     from meshbake_cli.main import build_parser
 
     for command in (["bake"], ["batch"]):
-        assert "--toy-level L how toy the bake is (0 to 7) (default 3)" in _help(command, capsys)
+        assert "--toy-level L how toy the bake is, 0 to 7 (default 3)" in _help(command, capsys)
+    assert "| `--toy-level` | how toy the bake is, 0 to 7 (default 3) |" in table.options_markdown()
     args = build_parser().parse_args(["bake", "H", "L", "-o", "O"])
     assert args.toy_level == 3
     assert build_parser().parse_args(["bake", "H", "L", "-o", "O", "--toy-level", "5"]).toy_level == 5

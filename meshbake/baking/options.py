@@ -13,7 +13,8 @@ Contract
 - The choices of the modes the baking package implements (``MATCH_MODES``,
   ``OCCLUDER_MODES``, ``FORMATS``) are declared here; the mesh modes come
   from :mod:`meshbake.mesh.modes`.
-- ``options_doc()``: the options as the ``bake`` docstring lists them;
+- ``options_doc()``: the options as the ``bake`` docstring lists them,
+  ``options_markdown()`` as a table for the reference page;
   ``normalise_maps(maps)``: the check of ``maps`` (a comma string or a list,
   either spelling -> registry names).
 - Light: imports only core, :mod:`meshbake.mesh.modes` and the maps'
@@ -107,6 +108,12 @@ BAKE_OPTIONS = collect(
 
 OPTIONS = {**BAKE_OPTIONS, **MAP_OPTIONS}
 assert len(OPTIONS) == len(BAKE_OPTIONS) + len(MAP_OPTIONS), "a map option has a bake option's name"
+
+
+def options_markdown() -> str:
+    """The options as a Markdown table (flag, what it does and its default), for the reference page."""
+    rows = [f"| `{o.flag}` | {o.describe().replace('|', chr(92) + '|')} |" for o in OPTIONS.values()]
+    return "\n".join(["| option | what it does |", "|---|---|", *rows])
 
 
 def options_doc() -> str:

@@ -19,7 +19,8 @@ Contract
   the default is None); ``UsageError`` naming the option (``label``, the flag
   spelling) otherwise. ``toml_error(value)`` -> None, or what the TOML value
   should have been ("an integer"): the type check before ``check``.
-- ``describe()`` -> the help text stating the default (``--help``, docs);
+- ``describe()`` -> the help text stating the range and default (``--help``,
+  ``bake``'s docstring, docs);
   ``argparse_kwargs()`` -> the keyword arguments of ``add_argument``.
 - ``collect(*options)`` -> {name: Option}, refusing a name declared twice.
 - Imports nothing heavy: the CLI builds its parsers from these records
@@ -114,9 +115,10 @@ class Option:
         return str(self.default)
 
     def describe(self) -> str:
-        """The one-line help with the default."""
+        """The one-line help with its range (an int option bounded on both sides) and its default."""
+        span = f", {self.lo:g} to {self.hi:g}" if self.kind is int and None not in (self.lo, self.hi) else ""
         sep = ": " if self.default_help and " " in self.default_help else " "
-        return f"{self.help} (default{sep}{self.default_text()})"
+        return f"{self.help}{span} (default{sep}{self.default_text()})"
 
     def argparse_kwargs(self) -> dict:
         kw = dict(dest=self.name, help=self.describe().replace("%", "%%"))

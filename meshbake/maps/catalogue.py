@@ -33,11 +33,11 @@ HELP = {
 }
 
 OPTIONS = collect(
-    Option("ao_rays", int, 128, f"rays per texel for ao and bent-normal (1 to {MAX_RAYS})", lo=1, hi=MAX_RAYS,
+    Option("ao_rays", int, 128, "rays per texel for ao and bent-normal", lo=1, hi=MAX_RAYS,
            maps=("ao", "bent_normal"), metavar="N"),
     Option("ao_distance", float, None, "how far an occluder counts for ao and bent-normal", positive=True,
            maps=("ao", "bent_normal"), metavar="D", default_help="unlimited"),
-    Option("thickness_rays", int, 64, f"rays per texel for thickness (1 to {MAX_RAYS})", lo=1, hi=MAX_RAYS,
+    Option("thickness_rays", int, 64, "rays per texel for thickness", lo=1, hi=MAX_RAYS,
            maps=("thickness",), metavar="N"),
     Option("thickness_distance", float, None, "longest distance thickness measures", positive=True,
            maps=("thickness",), metavar="D", default_help="the high's bounding-box diagonal"),
