@@ -67,7 +67,9 @@ def add_parser(sub) -> None:
     for role in ("high", "low", "cage"):
         p.add_argument(f"--{role}-pattern", default=None, metavar="PATTERN",
                        help=f"file stem of a {role} mesh, '*' = asset name (default '*_{role}')")
-    add_bake_options(_GivenOnly(p.add_argument_group("bake options (defaults for every asset)")))
+    add_bake_options(_GivenOnly(p.add_argument_group(
+        "bake options", "each overrides the meshbake.toml key of the same name for every asset; the default "
+                        "shown is the value when neither sets it")))
     add_common(p)
     p.set_defaults(run=run)
 
