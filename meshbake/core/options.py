@@ -29,38 +29,34 @@ Contract
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Callable
-
 KINDS = (int, float, str, bool)
 _TOML = {int: ((int,), "an integer"), float: ((int, float), "a number"), str: ((str,), "a string"),
          bool: ((bool,), "true or false")}
+_FIELDS = dict(choices=None, lo=None, hi=None, positive=False, maps=None, metavar=None, default_help=None,
+               in_key=True, parse=None, accepts=None, accepts_help=None, cli_type=None, exclusive=None)
 
 
-@dataclass(frozen=True)
 class Option:
-    name: str
-    kind: type
-    default: object
-    help: str
-    choices: tuple | None = None
-    lo: float | None = None
-    hi: float | None = None
-    positive: bool = False
-    maps: tuple | None = None
-    metavar: str | None = None
-    default_help: str | None = None
-    in_key: bool = True
-    parse: Callable | None = None
-    accepts: tuple | None = None
-    accepts_help: str | None = None
-    cli_type: type | None = None
-    exclusive: str | None = None
+    """One option, frozen (a plain class: dataclasses would cost ``--help`` its import time)."""
 
-    def __post_init__(self):
-        assert self.kind in KINDS, f"{self.name}: kind must be one of {KINDS}"
-        assert self.default is not None or self.default_help, f"{self.name}: say what a None default means"
-        assert "default" not in self.help, f"{self.name}: describe() states the default"
+    __slots__ = ("name", "kind", "default", "help", *_FIELDS)
+
+    def __init__(self, name: str, kind: type, default, help: str, **fields):
+        unknown = set(fields) - set(_FIELDS)
+        if unknown:
+            raise TypeError(f"Option {name!r}: unknown fields {', '.join(sorted(unknown))}")
+        for key, value in {"name": name, "kind": kind, "default": default, "help": help, **_FIELDS,
+                           **fields}.items():
+            object.__setattr__(self, key, value)
+        assert kind in KINDS, f"{name}: kind must be one of {KINDS}"
+        assert default is not None or self.default_help, f"{name}: say what a None default means"
+        assert "default" not in help, f"{name}: describe() states the default"
+
+    def __setattr__(self, key, value):
+        raise AttributeError(f"Option {self.name!r} is frozen")
+
+    def __repr__(self) -> str:
+        return f"Option({self.name!r}, {self.kind.__name__}, {self.default!r})"
 
     @property
     def flag(self) -> str:
