@@ -78,8 +78,11 @@ def test_a_toy_option_reaches_the_report_from_the_command_line(toy, plane, tmp_p
     assert main([*base, "-o", str(tmp_path / "a"), "--toy-level", "9"]) == 2
     assert "toy-level must be between 0 and 7, got 9" in capsys.readouterr().err
     assert not (tmp_path / "a").exists()
-    assert main([*base, "-o", str(tmp_path), "--toy-level", "2", "-q"]) == 0
-    assert json.loads((tmp_path / "plane_report.json").read_text())["settings"]["toy_level"] == 2
+    assert main([*base, "-o", str(tmp_path), "--toy-level", "2"]) == 0
+    settings = json.loads((tmp_path / "plane_report.json").read_text())["settings"]
+    assert settings["toy_level"] == 2
+    assert "warning" not in capsys.readouterr().err  # the maps' options not given: no "has no effect"
+    assert not {"ao_rays", "thickness_rays"} & set(settings)  # nor in the settings of a bake without them
 
 
 def test_a_toy_option_is_a_checked_meshbake_toml_key(toy, tmp_path):

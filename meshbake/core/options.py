@@ -16,7 +16,7 @@ Contract
   ``type`` when not the kind), ``exclusive`` (a name shared by flags that
   exclude each other).
 - ``check(value)`` -> the validated, normalised value (None stays None when
-  the default is None); ``UsageError`` naming the option (``label``, the flag
+  the default is None; for a map's option None means "not given"); ``UsageError`` naming the option (``label``, the flag
   spelling) otherwise. ``toml_error(value)`` -> None, or what the TOML value
   should have been ("an integer"): the type check before ``check``.
 - ``describe()`` -> the help text stating the range and default (``--help``,
@@ -71,8 +71,8 @@ class Option:
         from meshbake.core import validate
         from meshbake.core.errors import UsageError
 
-        if value is None and self.default is None:
-            return None
+        if value is None and (self.default is None or self.maps is not None):
+            return self.default
         if self.parse is not None:
             return self.parse(value)
         if self.kind is bool:
@@ -120,7 +120,8 @@ class Option:
         kw = dict(dest=self.name, help=self.describe().replace("%", "%%"))
         if self.kind is bool:
             return dict(kw, action="store_true", default=self.default)
-        kw.update(type=self.cli_type or self.kind, default=self.default)
+        # A map's option absent from the command line stays unset (None): given without its map, it warns.
+        kw.update(type=self.cli_type or self.kind, default=None if self.maps is not None else self.default)
         if self.choices is not None and self.metavar is None:
             kw["choices"] = self.choices
         if self.metavar is not None:
