@@ -1,4 +1,4 @@
-"""maps: one module per baked map; may import core, mesh, io and height, never baking or above.
+"""maps: one module per baked map; imports core, mesh and io, never baking or above.
 
 Contract
 - ``MAPS``: {name: :class:`~meshbake.maps.spec.MapSpec`} in the order maps are
