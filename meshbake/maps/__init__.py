@@ -1,16 +1,13 @@
-"""The maps a bake can make: one module per map, named in one registry.
+"""maps: one module per baked map; imports core, mesh and io, never baking or above.
 
 Contract
 - ``MAPS``: {name: :class:`~meshbake.maps.spec.MapSpec`} in the order maps are
-  listed in ``--help``. Adding a map = one module declaring ``MAP`` plus one
-  line here; the pipeline, finish, output, report, batch settings and the CLI
-  loop over it.
-- ``OPTIONS``: {name: Option} of every map option; ``option_maps(name)`` the
-  maps that use it.
-- Import-light: the map modules import numpy, mesh and io inside their
-  functions, so reading the registry (``meshbake --help``, the batch planner)
-  costs no numpy (``samples``, ``vote`` and ``hemisphere``'s functions are
-  the bake's, loaded when it runs).
+  listed in ``--help`` (:mod:`meshbake.maps.registry`; loaded on first use,
+  since the map modules need numpy).
+- ``OPTIONS``: {name: :class:`~meshbake.core.options.Option`} of every map
+  option and ``option_maps(name)`` the maps that use it
+  (:mod:`meshbake.maps.catalogue`, light: the CLI's ``--help`` reads it).
+- Import-light: the map modules import numpy, mesh and io inside their functions too.
 
 May import: meshbake.core, meshbake.mesh, meshbake.io (never meshbake.baking: the
 pipeline imports the maps, not the other way round).
@@ -18,37 +15,15 @@ pipeline imports the maps, not the other way round).
 
 from __future__ import annotations
 
-from . import (
-    ao,
-    base_color,
-    bent_normal,
-    curvature,
-    height,
-    material_id,
-    misses,
-    normal,
-    object_normal,
-    position,
-    thickness,
-)
+from .catalogue import HELP, OPTIONS, option_maps
 
-MAPS = {
-    "normal": normal.MAP,
-    "object_normal": object_normal.MAP,
-    "height": height.MAP,
-    "misses": misses.MAP,
-    "ao": ao.MAP,
-    "bent_normal": bent_normal.MAP,
-    "thickness": thickness.MAP,
-    "position": position.MAP,
-    "curvature": curvature.MAP,
-    "base_color": base_color.MAP,
-    "material_id": material_id.MAP,
-}
-
-OPTIONS = {o.name: o for spec in MAPS.values() for o in spec.options}  # shared options appear once
+__all__ = ["HELP", "MAPS", "OPTIONS", "option_maps"]
 
 
-def option_maps(name: str) -> tuple:
-    """Names of the maps that use option ``name``."""
-    return tuple(m for m, spec in MAPS.items() if any(o.name == name for o in spec.options))
+def __getattr__(name):
+    if name == "MAPS":
+        from .registry import MAPS
+
+        globals()["MAPS"] = MAPS
+        return MAPS
+    raise AttributeError(f"module 'meshbake.maps' has no attribute {name!r}")

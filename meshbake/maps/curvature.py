@@ -23,13 +23,10 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from .spec import MapSpec, Option, raw
+from .spec import MapSpec, raw
 
 if TYPE_CHECKING:  # annotations only: imported where used, not at start-up
     import numpy as np
-
-CURVATURE_RANGE = Option("curvature_range", None, float, "the curvature written as white (and minus it as black), "
-                         "1/object units (default: the 99th percentile of |curvature|)", metavar="K")
 
 
 def face_curvature(vertices, faces, normals) -> np.ndarray:
@@ -94,7 +91,6 @@ def image(result, m, convention=None):
     return np.clip(0.5 + 0.5 * m / k_range, 0.0, 1.0), 16, {"meshbake:curvature_range": repr(float(k_range))}
 
 
-MAP = MapSpec(name="curvature", help="mean curvature, 16-bit, 0.5 = flat, range K in the PNG and report "
-              "(--curvature-range)", suffix="_curvature.png", channels=1, combine="mean", background=0.0,
-              sample=sample, image=image, report=report, options=(CURVATURE_RANGE,), accumulate="float64",
+MAP = MapSpec(name="curvature", suffix="_curvature.png", channels=1, combine="mean", background=0.0,
+              sample=sample, image=image, report=report, accumulate="float64",
               prepare=prepare, exr=raw)

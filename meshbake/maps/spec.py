@@ -1,9 +1,11 @@
-"""What a map declares, in one place: the :class:`MapSpec` and its :class:`Option` s.
+"""How a map is made, declared in one record: the :class:`MapSpec`.
 
 Contract
 - ``MapSpec`` fields: ``name`` (the library name and ``BakeResult.maps`` key;
-  the ``--maps`` spelling is ``name`` with "-" for "_"), ``help`` (one line
-  for ``--help``), ``suffix`` (the file name after the stem), ``needs`` (what
+  the ``--maps`` spelling is ``name`` with "-" for "_"), ``help`` (one line for
+  ``--help``: the map's line in :mod:`meshbake.maps.catalogue` unless given;
+  its ``options`` are declared there too), ``suffix`` (the file name after
+  the stem), ``needs`` (what
   the map reads from a sample, see :mod:`meshbake.maps.samples`),
   ``channels`` (1, 3 or 4), ``combine`` (how a texel's samples become its value:
   "mean", "normalised" mean of vectors, "majority" (the most frequent of
@@ -12,19 +14,13 @@ Contract
   (Samples -> (channels, hits) values, or None for "mask"), ``image``
   ((result, array, convention) -> (image in [0, 1], bit depth, PNG text
   chunks)), ``report`` ((array, valid) -> the report entry, or None),
-  ``gltf_slot`` (the glTF material texture it fills, or None), ``options``
-  (its :class:`Option` s), ``rays`` (settings -> rays of its own per texel,
-  for sizing the work; None when it casts none), ``accumulate`` (the dtype
+  ``gltf_slot`` (the glTF material texture it fills, or None), ``rays``
+  (settings -> rays of its own per texel, for sizing the work; None when it casts none), ``accumulate`` (the dtype
   of its sums), ``prepare`` ((high mesh, settings, warnings list) -> state,
   once per bake before the rays; the state is ``Samples.prepared[name]`` and
   the third argument of ``report``), ``srgb`` (the PNG is sRGB colour, not
   linear data) and ``exr`` ((result, array, convention) -> float32 raw values
   for ``--format exr``, or None: the map stays PNG).
-- ``Option``: a keyword argument of ``meshbake.bake`` (and ``meshbake.toml`` key,
-  and ``--flag`` with "-" for "_") that only some maps use. ``default`` None
-  means "worked out at bake time". ``validate(value)``: an int option must be a
-  whole number in [lo, hi], a float option a finite number > 0 (and <= hi,
-  else :data:`meshbake.core.validate.LIMIT`); ``UsageError`` naming the flag.
 """
 
 from __future__ import annotations
@@ -35,41 +31,15 @@ from typing import TYPE_CHECKING, Callable
 if TYPE_CHECKING:  # annotations only: imported where used, not at start-up
     import numpy as np
 
+from .catalogue import HELP, map_options
+
 NEEDS = ("high_normal", "frame", "height", "position", "rays")
-MAX_RAYS = 4096  # per texel, for the maps that cast rays of their own
 COMBINES = ("mean", "normalised", "majority", "mask")
-
-
-@dataclass(frozen=True)
-class Option:
-    name: str
-    default: object
-    kind: type  # int or float
-    help: str
-    metavar: str = "N"
-    lo: float | None = None
-    hi: float | None = None
-
-    @property
-    def flag(self) -> str:
-        return "--" + self.name.replace("_", "-")
-
-    def validate(self, value):
-        """The value as ``kind`` (None stays None); UsageError when it is invalid."""
-        from meshbake.core import validate
-
-        label = self.name.replace("_", "-")
-        if value is None:
-            return None
-        if self.kind is int:
-            return validate.integer(label, value, self.lo, self.hi)
-        return validate.number(label, value, self.lo, validate.LIMIT if self.hi is None else self.hi, positive=True)
 
 
 @dataclass(frozen=True)
 class MapSpec:
     name: str
-    help: str
     suffix: str
     channels: int
     combine: str
@@ -79,16 +49,24 @@ class MapSpec:
     needs: frozenset = frozenset()
     report: Callable | None = None
     gltf_slot: str | None = None
-    options: tuple = ()
     rays: Callable | None = None
     accumulate: str = "float32"  # a numpy dtype name
     prepare: Callable | None = None
     srgb: bool = False
     exr: Callable | None = None
+    help: str = ""  # the catalogue's line when empty (a map made outside this package gives its own)
 
     def __post_init__(self):
+        if not self.help:
+            assert self.name in HELP, f"{self.name}: add its line to meshbake.maps.catalogue.HELP"
+            object.__setattr__(self, "help", HELP[self.name])
         assert self.combine in COMBINES and set(self.needs) <= set(NEEDS), self.name
         assert (self.sample is None) == (self.combine == "mask"), self.name
+
+    @property
+    def options(self) -> tuple:
+        """The map's own options (:data:`meshbake.maps.catalogue.OPTIONS` naming this map)."""
+        return map_options(self.name)
 
     @property
     def cli_name(self) -> str:

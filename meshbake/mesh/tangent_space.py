@@ -41,11 +41,10 @@ import numpy as np
 from meshbake.core.errors import UsageError
 
 from .interp import scatter_sum
+from .modes import TANGENT_METHODS as METHODS
 
 if TYPE_CHECKING:  # annotations only: imported where used, not at start-up
     import trimesh
-
-METHODS = ("mikktspace", "lengyel")
 _DET_EPS = 1e-20
 
 
