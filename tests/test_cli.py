@@ -167,12 +167,8 @@ def states_its_default(action) -> bool:
     return "default" in action.help or "required" in action.help
 
 
-BAKE_OPTIONS_ELSEWHERE = pytest.mark.xfail(strict=True, reason="--cage: the bake options' help comes from their "
-                                                                "declarations (issue 18, one declaration per option)")
-
-
 @pytest.mark.parametrize("command", ["decimate", "displace", "height2normal", "normal2height", "preview",
-                                     "batch", pytest.param("bake", marks=BAKE_OPTIONS_ELSEWHERE)])
+                                     "batch", "bake"])
 def test_every_option_help_states_its_default(command):
     silent = [a.option_strings[0] for name, a in _options() if name == command and not states_its_default(a)]
     assert silent == []
