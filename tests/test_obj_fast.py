@@ -327,3 +327,15 @@ def test_a_low_with_a_part_without_uvs_names_it(tmp_path):
         meshbake.bake(high, low, size=16, samples=1, maps=("normal",), unwrap="auto")
     result = meshbake.bake(high, low, size=16, samples=1, maps=("normal",), unwrap="always")
     assert result.report["coverage"] > 0
+
+
+def test_a_file_without_comments_or_continuations_takes_the_fast_path(tmp_path, monkeypatch):
+    import meshbake.io.obj as obj
+
+    cleaned = []
+    real = obj.clean_lines
+    monkeypatch.setattr(obj, "clean_lines", lambda buf: cleaned.append(len(buf)) or real(buf))
+    read_obj(write(tmp_path, seam_cube_obj(np.random.default_rng(9)), "plain.obj"))
+    assert cleaned == []
+    read_obj(write(tmp_path, with_comments(seam_cube_obj(np.random.default_rng(9))), "commented.obj"))
+    assert len(cleaned) == 1

@@ -100,9 +100,10 @@ class _Parser:
         raise InputError(f"{self.path}: {what}{where}{hint}")
 
     # ----------------------------------------------------------- one block
-    def parse(self, buf: np.ndarray) -> dict:
-        """Parse whole lines ``buf`` (ends with a newline) on its own: safe on any thread."""
-        buf = clean_lines(buf)
+    def parse(self, buf: np.ndarray, plain: bool = False) -> dict:
+        """Parse whole lines ``buf`` (ends with a newline) on its own: safe on any thread. ``plain``: the
+        block has no '#' and no backslash (nothing to clean)."""
+        buf = buf if plain else clean_lines(buf)
         ends = np.flatnonzero(buf == 10) + 1
         starts = np.concatenate([[0], ends[:-1]])
         kind = self._kinds(buf, starts)
@@ -133,7 +134,7 @@ class _Parser:
                 continue
             lines = block["face_lines"]
             self.corners[key].append(self._resolve(parsed[key], parsed["line"], lines,
-                                                   block["kind_lines"][k], k))
+                                                   block["kind_lines"][k], k, parsed.get(key + "_partial", False)))
         for key, (tri, names) in block["events"].items():
             self.events[key][0].extend(t + self.triangles for t in tri)
             self.events[key][1].extend(names)
@@ -218,7 +219,7 @@ class _Parser:
         except ValueError as exc:
             raise _BlockError(str(exc), None) from None
 
-    def _resolve(self, idx, corner_line, lines, kind_lines, k):
+    def _resolve(self, idx, corner_line, lines, kind_lines, k, partial=False):
         """1-based and negative OBJ indices -> 0-based, by the lines of that kind read before the face."""
         if (idx == 0).any():
             self.fail("face index 0 (OBJ indices start at 1)")
@@ -227,7 +228,7 @@ class _Parser:
         if neg.any():
             seen = self.count[k] + np.searchsorted(kind_lines, lines)  # per face line
             out[neg] = seen[corner_line()[neg]] + idx[neg]
-        if k and out.max() == MISSING - 1:
+        if k and partial:
             out[out == MISSING - 1] = -1  # a corner without this index
         return out
 
@@ -376,9 +377,10 @@ def _blocks(fh):
         chunk = tail + data
         cut = _cut(chunk)
         tail = chunk[cut:]
-        yield np.frombuffer(chunk, dtype=np.uint8, count=cut), len(data)
+        plain = chunk.find(b"#", 0, cut) < 0 and chunk.find(b"\\", 0, cut) < 0  # memchr: far cheaper than numpy
+        yield np.frombuffer(chunk, dtype=np.uint8, count=cut), len(data), plain
     if tail.strip():  # the file ends mid-line
-        yield np.frombuffer(tail + b"\n", dtype=np.uint8), -1
+        yield np.frombuffer(tail + b"\n", dtype=np.uint8), -1, False
 
 
 def read_obj(path, progress=None, threads=None) -> ObjData:
@@ -396,8 +398,8 @@ def read_obj(path, progress=None, threads=None) -> ObjData:
     threads = threads or default_threads()
     with open(path, "rb") as fh, ThreadPoolExecutor(threads) as pool:
         pending = []
-        for buf, nbytes in _blocks(fh):
-            pending.append((pool.submit(parser.parse, buf), nbytes))
+        for buf, nbytes, plain in _blocks(fh):
+            pending.append((pool.submit(parser.parse, buf, plain), nbytes))
             while len(pending) > 2 * threads or (pending and pending[0][0].done()):
                 _commit(parser, pending.pop(0), progress)
         while pending:

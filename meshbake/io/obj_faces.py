@@ -6,7 +6,7 @@ Contract
   only digits, ``-``, ``/`` and whitespace (the caller checks). Returns
   {"v", "t", "n": (3 T,) int64 raw OBJ indices per triangle corner ("t"/"n"
   None when no corner has them; ``MISSING`` at the corners without one where
-  only some corners have them), "line": a
+  only some corners have them, and then "t_partial" / "n_partial" True), "line": a
   function giving the (3 T,) index of each corner's line, "triangles": (L,)
   triangles per line}. Corners
   are ``v``, ``v/vt``, ``v//vn`` or ``v/vt/vn``; an n-gon is a fan from its
@@ -110,6 +110,7 @@ def parse_face_lines(text: np.ndarray, line_starts: np.ndarray) -> dict:
         full = np.full(n_corners, MISSING, dtype=np.int64)
         full[corner[mine]] = values[mine]
         out[key] = take(full)
+        out[key + "_partial"] = True
     return out
 
 
