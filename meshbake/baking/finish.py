@@ -14,7 +14,7 @@ Contract
   all texels), misses (chart texels with no hit), ray_distance (and its
   source), map_rays (rays the maps cast themselves, per map), maps (per map
   its file once saved, and its own entry: min/max for height, ...),
-  mesh counts and warnings.
+  mesh counts and warnings; high_normal_texture (meshbake.maps.shading) when a map reads it.
 """
 
 from __future__ import annotations
@@ -128,6 +128,8 @@ def finish(acc, baker, rasteriser, settings, low, frames, timer, warn, start, *,
         "maps": {},
         "warnings": _warnings(warn, counts, rasteriser, miss_texels, int(covered.sum()), covered.size),
     }
+    if "shading" in (prepared or {}):  # the high's normal texture (meshbake.maps.shading)
+        report["high_normal_texture"] = prepared["shading"].status
     for name, values in maps.items():
         spec = MAPS[name]
         if spec.report is not None:

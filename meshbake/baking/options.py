@@ -32,6 +32,7 @@ from meshbake.mesh.modes import CONVENTIONS, RAY_NORMAL_MODES, TANGENT_METHODS, 
 
 MATCH_MODES = ("auto", "by-name", "off", "fallback-all")  # bake groups (meshbake.baking.groups)
 OCCLUDER_MODES = ("all", "group")  # what ao/thickness rays meet
+HIGH_NORMAL_TEXTURE_MODES = ("use", "ignore")  # meshbake.maps.shading
 FORMATS = ("png", "exr")  # "exr": float maps as 32-bit OpenEXR (meshbake.io.exr)
 MAX_PADDING = 1024
 MAX_THREADS = 256
@@ -87,8 +88,11 @@ BAKE_OPTIONS = collect(
     Option("ray_normals", str, "averaged", "ray directions: the normals averaged over vertices sharing a "
            "position (averaged) or the mesh's own (mesh)", choices=RAY_NORMAL_MODES),
     Option("tangents", str, "mikktspace", "tangent frames the map is encoded in: mikktspace (what Blender, Unity "
-           "and Unreal recompute) or lengyel (meshbake's own, for viewers that read the GLB TANGENT)",
-           choices=TANGENT_METHODS),
+           "and Unreal recompute), lengyel (meshbake's own, for viewers that read the GLB TANGENT) or file (a glTF "
+           "low's own TANGENT, kept in the GLB)", choices=TANGENT_METHODS),
+    Option("high_normal_texture", str, "use", "the high's normal texture (glTF normalTexture, MTL norm/map_Bump): "
+           "use perturbs the high's normal with it for normal, object-normal and bent-normal; ignore bakes the "
+           "geometry alone", choices=HIGH_NORMAL_TEXTURE_MODES, maps=("normal", "object_normal", "bent_normal")),
     Option("keep_backfaces", bool, False, "accept hits on back faces of HIGH"),
     Option("threads", int, None, "threads", lo=1, hi=MAX_THREADS, metavar="N", default_help="all cores",
            in_key=False),

@@ -16,7 +16,16 @@ Contract
   ``inspect.signature(bake)``, checked by :mod:`meshbake.baking.settings`).
 - Tangents (``tangents=``): "mikktspace" (default; what Blender, Unity and
   Unreal recompute, so the map decodes right there) or "lengyel"; the low is
-  split where a vertex needs two frames (``tangent_space.split_tangent_space``).
+  split where a vertex needs two frames (``tangent_space.split_tangent_space``);
+  "file": a glTF low's own TANGENT, unsplit (also what the GLB carries).
+  ``report["low"]``: ``method``, ``file_has_tangents``, ``tangents_replaced``
+  (the low's TANGENT was there and another method's frames were baked and
+  written) and ``tangents_differ`` (how many of its vertices differ by more
+  than 1 degree or in handedness; then also a warning).
+- The high's normal texture (``high_normal_texture=``, "use"): for the maps
+  that need "shading" (normal, object_normal, bent_normal), prepared once
+  (:mod:`meshbake.maps.shading`) before any ray; ``report["high_normal_texture"]``
+  is "used", "ignored" or "none" (present when such a map is baked).
   The tangent-space map is encoded in the frame viewers rebuild per pixel:
   N and T interpolated (not normalised), B = w * cross(N, T).
 - Each band builds a :class:`meshbake.maps.samples.Samples` record of its hit
@@ -52,7 +61,7 @@ from meshbake.core import memory, validate
 from meshbake.core.errors import InputError, MeshbakeError, UsageError
 from meshbake.core.threads import default_threads
 from meshbake.io.load import load_mesh
-from meshbake.maps import MAPS
+from meshbake.maps import MAPS, shading
 from meshbake.mesh.normals import ray_normals as low_ray_normals
 from meshbake.mesh.raster import UVRasteriser
 from meshbake.mesh.tangent_space import split_tangent_space
@@ -89,6 +98,27 @@ def _prepare_low(low, settings, timer):
     timer.t.setdefault("unwrap", 0.0)
     with timer.stage("tangents"):
         return split_tangent_space(low, settings.tangents)
+
+
+def _low_tangents(low, vertex_map, frames, settings, warn) -> dict:
+    """report["low"]["tangents"]: where the frames came from and whether a glTF low's TANGENT was replaced."""
+    from meshbake.io.load import file_tangents
+
+    own = file_tangents(low)
+    out = {"method": settings.tangents, "file_has_tangents": own is not None, "tangents_replaced": False}
+    if own is None or settings.tangents == "file":
+        return out
+    theirs = own[vertex_map]
+    ok = np.isfinite(theirs).all(axis=1)
+    cos = np.sum(frames[:, :3] * theirs[:, :3], axis=1)
+    differ = ok & ((cos < np.cos(np.radians(1.0))) | (np.sign(frames[:, 3]) != np.sign(theirs[:, 3])))
+    count = len(np.unique(vertex_map[differ]))
+    out.update(tangents_replaced=True, tangents_differ=int(count))
+    if count:
+        warn.append(f"{low.metadata.get('name', 'low mesh')}: its TANGENT was replaced by "
+                    f"{'MikkTSpace' if settings.tangents == 'mikktspace' else 'Lengyel'} tangents ({count} of "
+                    f"{len(own)} vertices differ by more than 1 degree or in handedness; --tangents file keeps it)")
+    return out
 
 
 def _check_partial_uvs(low) -> None:
@@ -157,10 +187,13 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, **options) -> Ba
         decimated = low_mesh.metadata["decimate"]
         warn.extend(decimated.get("warnings", []))
     low_mesh, vertex_map, frames = _prepare_low(low_mesh, settings, timer)
+    low_tangents = _low_tangents(low_mesh, vertex_map, frames, settings, warn)
     tiles = _plan_tiles(settings, low_mesh, warn)  # before the scene: a refusal costs no casting
     if cage_mesh is not None:
         cage_mesh = _remap_cage(cage_mesh, low_mesh, vertex_map)
     prepared = {m: MAPS[m].prepare(high_mesh, settings, warn) for m in settings.maps if MAPS[m].prepare}
+    if any("shading" in MAPS[m].needs for m in settings.maps):  # the high's normal texture, once
+        prepared[shading.KEY] = shading.prepare(high_mesh, settings, warn)
     threads = settings.threads or default_threads()
     with timer.stage("scene"):
         scene = high if isinstance(high, HighScene) else HighScene.from_mesh(high_mesh)
@@ -185,6 +218,7 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, **options) -> Ba
                               prepared=prepared))
     highs = list(high) if isinstance(high, (list, tuple)) else [getattr(high, "path", high)]
     result.report["low"]["stem"] = _stem(low) if low is not None else _stem(highs[0], "_high")
+    result.report["low"].update(low_tangents)
     if low is None:
         result.report["low"]["decimated"] = decimated
     result.inputs = tuple(p for p in (*highs, low, cage) if isinstance(p, (str, os.PathLike)))

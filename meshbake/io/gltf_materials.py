@@ -17,6 +17,11 @@ Contract
   the transform of the baseColorTexture, else of the first of
   metallicRoughness, normal, occlusion, emissive textures, when it reads
   set 0 (None: none).
+- ``normalTexture`` (its own function, ``_normal_texture``): its texture, sampler,
+  ``texCoord``/KHR_texture_transform and ``scale`` (default 1) become
+  ``Material.normal_texture`` (:class:`meshbake.io.surface.NormalTexture`); a
+  reference that cannot be resolved is an ``InputError`` naming the file, the
+  material and "normalTexture", raised only when a bake decodes it.
 - Material extensions: ``KHR_texture_transform`` is read; ``KNOWN_HARMLESS``
   ones do not change the base colour; every other ``KHR_materials_*``
   (``MEANING`` lists the known ones: spec-gloss, transmission, volume, ...)
@@ -46,7 +51,7 @@ from meshbake.core.errors import InputError
 from meshbake.core.paths import uri_file
 from meshbake.mesh.uv_transform import khr_matrix, to_meshbake
 
-from .surface import DEFAULT_NAME, Material, Texture
+from .surface import DEFAULT_NAME, Material, NormalTexture, Texture
 
 _WRAP = {10497: "repeat", 33071: "clamp", 33648: "mirror"}
 IMPLEMENTED = ("KHR_texture_transform", "KHR_mesh_quantization")
@@ -83,9 +88,10 @@ def _texture_images(gltf) -> list:
     out = []
     for m in gltf.get("materials") or []:
         ref = ((m or {}).get("pbrMetallicRoughness") or {}).get("baseColorTexture")
-        t = ref.get("index") if isinstance(ref, dict) else None
-        if isinstance(t, int) and 0 <= t < len(textures) and isinstance(textures[t].get("source"), int):
-            out.append(textures[t]["source"])
+        for ref in (ref, (m or {}).get("normalTexture")):  # the normal texture: issue 19
+            t = ref.get("index") if isinstance(ref, dict) else None
+            if isinstance(t, int) and 0 <= t < len(textures) and isinstance(textures[t].get("source"), int):
+                out.append(textures[t]["source"])
     return list(dict.fromkeys(out))
 
 
@@ -205,12 +211,27 @@ class Materials:
                 material.texcoord, material.uv_matrix = texture_ref(ref)
             except MaterialError as exc:
                 material.texture_source = Texture(str(self.path), _raiser(f"{self.path}: {exc}"))
+        material.normal_texture = self._normal_texture(m.get("normalTexture"), name)
         return material
 
-    def _texture(self, t):
+    def _normal_texture(self, ref, name):
+        """The material's :class:`NormalTexture` (or None): issue 19's normal texture, kept apart."""
+        if not isinstance(ref, dict):
+            return None
+        try:
+            source, wrap = self._texture(ref.get("index"), "normalTexture")
+            texcoord, matrix = texture_ref(ref)
+            scale = ref.get("scale", 1.0)
+            if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not np.isfinite(scale):
+                raise MaterialError(f"normalTexture scale {scale!r} is not a number")
+        except MaterialError as exc:
+            return NormalTexture(Texture(str(self.path), _raiser(f"{self.path}: material {name!r}: {exc}")))
+        return NormalTexture(source, wrap, texcoord, matrix, float(scale))
+
+    def _texture(self, t, slot="baseColorTexture"):
         textures, images = self.gltf.get("textures") or [], self.gltf.get("images") or []
         if not isinstance(t, int) or not 0 <= t < len(textures):
-            raise MaterialError(f"baseColorTexture names a missing texture {t!r}")
+            raise MaterialError(f"{slot} names a missing texture {t!r}")
         tex = textures[t]
         i = tex.get("source")
         if not isinstance(i, int) or not 0 <= i < len(images):

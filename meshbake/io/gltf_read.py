@@ -6,7 +6,10 @@ Contract
   when there is no scene), in world space: ``vertices`` (N, 3) float64,
   ``faces`` (M, 3) int64, ``uv`` (N, 2) or None in the OBJ convention (v up:
   v = 1 - glTF's t), ``normals`` (N, 3) or None, ``name`` (node or mesh),
-  ``surface``: its material and ``COLOR_0`` (:mod:`meshbake.io.gltf_materials`).
+  ``surface``: its material and ``COLOR_0`` (:mod:`meshbake.io.gltf_materials`),
+  ``tangents`` (N, 4) the file's ``TANGENT`` in world space (xyz through the
+  node's matrix, unit; w = +-1, negated under a mirroring node) or None (none,
+  or not a finite VEC4 per vertex).
   UVs are kept whether or not the primitive has a material.
 - Further UV sets: TEXCOORD_1..n are kept (in ``surface.texcoords``) only when
   the primitive's material has a texture that reads them (``texCoord`` or a
@@ -76,6 +79,7 @@ class Part:
     normals: np.ndarray | None
     surface: object = None
     texcoords: dict | None = None
+    tangents: np.ndarray | None = None
 
 
 class GltfError(Exception):
@@ -393,7 +397,22 @@ def _primitive(prim, acc, world, name, materials):
             nrm = nrm @ np.linalg.pinv(lin)  # inverse transpose, row vectors
     if np.linalg.det(lin) < 0:
         faces = faces[:, ::-1]  # a mirroring transform flips the winding
-    return Part(name, vertices, np.ascontiguousarray(faces), uv, nrm, texcoords=sets)
+    return Part(name, vertices, np.ascontiguousarray(faces), uv, nrm, texcoords=sets,
+                tangents=_tangents(acc, attrs, len(v), lin))
+
+
+def _tangents(acc, attrs, n, lin):
+    """The primitive's TANGENT in world space (see the contract), or None."""
+    if "TANGENT" not in attrs:
+        return None
+    t = np.asarray(acc.get(attrs["TANGENT"]), dtype=np.float64)
+    if t.shape != (n, 4) or not np.isfinite(t).all():
+        return None
+    xyz = t[:, :3] @ lin.T
+    length = np.linalg.norm(xyz, axis=1, keepdims=True)
+    xyz = xyz / np.where(length > 0, length, 1.0)
+    w = np.where(t[:, 3] < 0, -1.0, 1.0) * (-1.0 if np.linalg.det(lin) < 0 else 1.0)
+    return np.column_stack([xyz, w])
 
 
 def _only_lines(path, skipped) -> InputError:

@@ -19,6 +19,10 @@ Contract
   the faces whose corners have no authored UVs (readers of other formats set
   the same key). No part with UVs: no UVs and no key. Kept through every
   path here (a copy, a scene, several files joined by :mod:`meshbake.baking.groups`).
+- Tangents: a glTF's ``TANGENT`` (:mod:`meshbake.io.gltf_read`) is
+  ``mesh.metadata["tangents"]``, (V, 4) float64, NaN rows for the vertices of
+  parts without one (no part with one: no key); kept through the flattening
+  and joining like the normals. :func:`file_tangents` reads it.
 - Errors: ``InputError`` with a one-line message naming the file for a
   missing, empty or undecodable file, no faces, or non-finite coordinates.
 """
@@ -123,6 +127,8 @@ def _gltf_scene(path: Path):
     for mesh, part in zip(meshes, parts):
         if part.surface is not None:
             mesh.metadata["surface"] = part.surface
+        if part.tangents is not None:
+            mesh.metadata["tangents"] = part.tangents
     return _merged(_with_parts(concatenate_meshes(meshes), meshes, [p.name for p in parts]), path.name)
 
 
@@ -178,7 +184,8 @@ def _flatten(obj, name: str) -> trimesh.Trimesh:
         return _merged(_with_parts(concatenate_meshes(geoms), geoms, [g.metadata["part_name"] for g in geoms]), name)
     if isinstance(obj, trimesh.Trimesh):
         mesh = _copy(obj)
-        mesh.metadata.update({k: obj.metadata[k] for k in ("obj_runs", "parts", "uv_missing") if k in obj.metadata})
+        keep = ("obj_runs", "parts", "uv_missing", "tangents")
+        mesh.metadata.update({k: obj.metadata[k] for k in keep if k in obj.metadata})
         _keep_surface(mesh, obj)
         return mesh
     if isinstance(obj, trimesh.PointCloud) or obj is None or not hasattr(obj, "faces"):
@@ -270,11 +277,24 @@ def concatenate_meshes(geoms) -> trimesh.Trimesh:
     mesh = _make(vertices, faces, uv, nrm)
     if missing is not None:
         mesh.metadata["uv_missing"] = missing
+    if any(file_tangents(g) is not None for g in geoms):
+        mesh.metadata["tangents"] = np.concatenate([_tangents_or_nan(g) for g in geoms])
     if any("surface" in g.metadata for g in geoms):  # every part keeps its materials
         from .surface import concatenate, surface_of
 
         mesh.metadata["surface"] = concatenate([(surface_of(g), len(g.vertices), u) for g, u in zip(geoms, uvs)])
     return mesh
+
+
+def file_tangents(mesh) -> np.ndarray | None:
+    """The (V, 4) TANGENT the file gave (NaN rows where a part had none), or None."""
+    t = mesh.metadata.get("tangents")
+    return np.asarray(t, dtype=np.float64) if t is not None and len(t) == len(mesh.vertices) else None
+
+
+def _tangents_or_nan(mesh) -> np.ndarray:
+    t = file_tangents(mesh)
+    return t if t is not None else np.full((len(mesh.vertices), 4), np.nan)
 
 
 def uv_missing(mesh) -> np.ndarray | None:

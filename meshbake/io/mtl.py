@@ -8,6 +8,11 @@ Contract
   ``map_Kd`` (the last word of the line, after any options, relative to the
   MTL) as the base-colour texture. A name no MTL defines is white. Triangles
   before the first ``usemtl`` get the name "default".
+- Normal textures (issue 19, ``_normal_texture``): ``norm`` (a normal map by
+  name) and ``map_Bump``/``bump`` (often a height map) become
+  ``Material.normal_texture``, ``-bm s`` its scale; ``map_Bump``/``bump`` only
+  when the image looks like a normal map (``NormalTexture.guessed``, the rule in
+  :func:`meshbake.io.surface.looks_like_normal_map`). ``norm`` wins over a bump.
 - ``obj_resources(obj_path)``: the MTL files an OBJ names and the texture
   files they name, for the batch hasher (what a base-colour bake reads).
 - A ``mtllib`` line may name several files (separated by spaces). A
@@ -27,7 +32,7 @@ import numpy as np
 
 from meshbake.core.errors import InputError
 
-from .surface import DEFAULT_NAME, Material, Surface, Texture
+from .surface import DEFAULT_NAME, Material, NormalTexture, Surface, Texture
 
 
 def obj_surface(obj_path, runs: dict, face_count: int, colors) -> Surface | None:
@@ -91,7 +96,7 @@ def obj_resources(obj_path, libs=None) -> list:
         if is_regular(mtl):
             for raw in mtl.read_text(encoding="utf-8", errors="replace").splitlines():
                 words = raw.split()
-                if len(words) >= 2 and words[0] == "map_Kd":
+                if len(words) >= 2 and words[0] in ("map_Kd",) + _NORMAL_KEYS:
                     out.append(mtl.parent / words[-1].replace("\\", "/"))
     return out
 
@@ -117,17 +122,33 @@ def _read_mtl(path: Path, obj_name: str, problems: list) -> dict:
             current.color[3] = _numbers(words[1:2], path)[0]
         elif key == "map_Kd" and len(words) >= 2:
             current.texture_source = _texture(path, current.name, words[-1])
+        elif key in _NORMAL_KEYS and len(words) >= 2:
+            _normal_texture(current, path, key, words)
     return out
 
 
-def _numbers(words, path):
+_NORMAL_KEYS = ("norm", "map_Bump", "bump", "map_bump")
+
+
+def _normal_texture(material, path, key, words):
+    """``norm`` / ``map_Bump`` / ``bump`` [-bm s] file: the material's normal texture (see the contract)."""
+    guessed = key != "norm"
+    if guessed and material.normal_texture is not None and not material.normal_texture.guessed:
+        return  # a norm line says more than a bump line
+    scale = 1.0
+    if "-bm" in words[1:-1]:
+        scale = float(_numbers(words[words.index("-bm") + 1:words.index("-bm") + 2], path, clip=False)[0])
+    material.normal_texture = NormalTexture(_texture(path, material.name, words[-1]), scale=scale, guessed=guessed)
+
+
+def _numbers(words, path, clip=True):
     try:
         values = np.array([float(w) for w in words])
     except ValueError:
         raise InputError(f"{path}: malformed number in {' '.join(words)!r}") from None
     if not np.isfinite(values).all():
         raise InputError(f"{path}: non-finite colour {' '.join(words)!r}")
-    return np.clip(values, 0.0, 1.0)
+    return np.clip(values, 0.0, 1.0) if clip else values
 
 
 def _texture(mtl: Path, material: str, name: str) -> Texture:

@@ -7,6 +7,14 @@ Contract
   sampler's (s, t) modes: "repeat", "clamp" or "mirror"; ``texcoord`` the UV
   set the texture reads (0: the mesh's UVs) and ``uv_matrix`` the (3, 3)
   transform applied to it first (:mod:`meshbake.mesh.uv_transform`), or None.
+- The high's normal texture (its own block below): ``Material.normal_texture``
+  a :class:`NormalTexture` or None: ``source`` (a :class:`Texture`), ``wrap``,
+  ``texcoord``, ``uv_matrix`` as above and ``scale`` (glTF ``normalTexture.scale``;
+  MTL ``-bm``); ``decoded(material)`` -> (H, W, 3) float64 raw texel values in
+  [0, 1] (data, never sRGB-decoded), an ``InputError`` naming the material and
+  the texture when it cannot be read or is not RGB. ``guessed`` (an MTL bump
+  texture, which may be a height map): None unless it looks like a normal map
+  (``looks_like_normal_map``: RGB, mean R and G within 0.15 of 0.5, mean B >= 0.6).
 - ``Texture(label, read)``: ``read()`` -> encoded image bytes (PNG, JPEG...);
   ``label`` names it in errors (the path, or "GLB image 0"). Decoded on first
   use by ``Material.texture()``: (H, W, 4) float32 linear RGBA, row 0 = the
@@ -72,6 +80,7 @@ class Material:
     texcoord: int = 0
     uv_matrix: np.ndarray | None = None
     _decoded: np.ndarray | None = field(default=None, repr=False)
+    normal_texture: NormalTexture | None = None  # the high's normal texture (see NormalTexture)
 
     def texture(self) -> np.ndarray | None:
         """(H, W, 4) float32 linear RGBA of the base-colour texture, or None."""
@@ -102,6 +111,53 @@ def _decode(tex: Texture, material: str) -> np.ndarray:
     if img.shape[2] == 4:
         rgba[..., 3] = img[..., 3]
     return rgba
+
+
+# --- the normal texture (issue 19: the high's normal texture in the normal maps) ---------------
+@dataclass
+class NormalTexture:
+    source: Texture
+    wrap: tuple = ("repeat", "repeat")
+    texcoord: int = 0
+    uv_matrix: np.ndarray | None = None
+    scale: float = 1.0
+    guessed: bool = False  # an MTL bump texture: a normal texture only if it looks like one
+    _decoded: np.ndarray | None = field(default=None, repr=False)
+
+    def decoded(self, material: str) -> np.ndarray | None:
+        """(H, W, 3) float64 raw RGB in [0, 1] (linear data, not colour); None: a guessed one that is not."""
+        if self._decoded is None:
+            slot = "bump texture" if self.guessed else "normalTexture"
+            img = _decode_data(self.source, material, slot, not self.guessed)
+            self._decoded = img if not self.guessed or looks_like_normal_map(img) else False
+        return None if self._decoded is False else self._decoded
+
+
+def looks_like_normal_map(img: np.ndarray) -> bool:
+    """The rule for an MTL bump texture: RGB (not gray) with mean near (0.5, 0.5, >= 0.6)."""
+    if img.ndim != 3 or img.shape[2] < 3:
+        return False
+    r, g, b = (float(img[..., c].mean()) for c in range(3))
+    return abs(r - 0.5) < 0.15 and abs(g - 0.5) < 0.15 and b >= 0.6
+
+
+def _decode_data(tex: Texture, material: str, slot: str, rgb: bool = True) -> np.ndarray:
+    from .png_read import read_png_bytes
+
+    try:
+        img, _ = read_png_bytes(tex.read(), tex.label)
+    except InputError as exc:
+        raise InputError(f"material {material!r}: {slot} {exc}") from None
+    except (OSError, ValueError) as exc:
+        raise InputError(f"material {material!r}: {slot} {tex.label}: cannot read ({exc})") from None
+    img = np.asarray(img, dtype=np.float64)
+    if not rgb and (img.ndim != 3 or img.shape[2] < 3):
+        return img
+    if img.ndim != 3 or img.shape[2] < 3:
+        raise InputError(f"material {material!r}: {slot} {tex.label}: a normal texture needs RGB, "
+                         f"got {1 if img.ndim == 2 else img.shape[2]} channel(s)")
+    return np.ascontiguousarray(img[..., :3])
+# --- end of the normal texture -------------------------------------------------------------------
 
 
 @dataclass

@@ -1,6 +1,7 @@
 """The tangent-space normal map: ``{stem}_normal.png``.
 
-The high's interpolated normal in the low's per-sample tangent frame
+The high's interpolated normal (perturbed by its normal texture,
+:mod:`meshbake.maps.shading`) in the low's per-sample tangent frame
 (:func:`meshbake.mesh.encode.to_tangent_space`), normalised mean over a texel's
 samples; background (0, 0, 1); RGB at ``--bit-depth`` in ``--normal-convention``;
 the GLB's normalTexture (always OpenGL, glTF's convention).
@@ -12,7 +13,7 @@ from .spec import MapSpec
 
 
 def sample(s):
-    return s.to_tangent(s.high_normal)
+    return s.to_tangent(s.shading_normal)
 
 
 def image(result, m, convention=None):
@@ -33,4 +34,4 @@ def raw_vectors(result, m, convention=None):
 
 MAP = MapSpec(name="normal", suffix="_normal.png", channels=3,
               combine="normalised", background=(0.0, 0.0, 1.0), sample=sample, image=image,
-              needs=frozenset({"high_normal", "frame"}), gltf_slot="normalTexture", exr=raw_vectors)
+              needs=frozenset({"high_normal", "frame", "shading"}), gltf_slot="normalTexture", exr=raw_vectors)

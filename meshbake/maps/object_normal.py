@@ -1,6 +1,7 @@
 """The object-space normal map: ``{stem}_normal_object.png``.
 
-The high's interpolated normal in the low's object coordinates, normalised
+The high's interpolated normal (perturbed by its normal texture,
+:mod:`meshbake.maps.shading`) in the low's object coordinates, normalised
 mean over a texel's samples; background (0, 0, 0) (mid grey); RGB
 n * 0.5 + 0.5 at ``--bit-depth``.
 """
@@ -11,7 +12,7 @@ from .spec import MapSpec, raw
 
 
 def sample(s):
-    return s.high_normal
+    return s.shading_normal
 
 
 def image(result, m, convention=None):
@@ -22,4 +23,4 @@ def image(result, m, convention=None):
 
 MAP = MapSpec(name="object_normal", suffix="_normal_object.png", channels=3,
               combine="normalised", background=0.0, sample=sample, image=image,
-              needs=frozenset({"high_normal"}), exr=raw)
+              needs=frozenset({"high_normal", "shading"}), exr=raw)

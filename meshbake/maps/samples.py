@@ -18,7 +18,11 @@ Contract
   rays of ao and bent-normal); ``counts`` collects the rays maps cast;
   ``prepared[name]`` is what map ``name``'s ``prepare`` made for the bake;
   ``interpolate(per_vertex)`` (C, N): values of the high's vertices (V, C)
-  at the hits, by the hits' barycentrics.
+  at the hits, by the hits' barycentrics (``interpolate_at(per_vertex, on)``:
+  at the hits ``on`` only).
+- ``shading_normal`` (3, N): the normal the normal maps read: ``high_normal``
+  perturbed by the high's normal texture where it has one and the bake uses it
+  (:mod:`meshbake.maps.shading`, ``prepared["shading"]``), else ``high_normal``.
 """
 
 from __future__ import annotations
@@ -66,6 +70,16 @@ class Samples:
         a, b, c = self._corners
         ng = normalised(cross(b - a, c - a))
         return ng * np.where(dot(ng, self.high_normal) < 0, -1.0, 1.0)
+
+    @cached_property
+    def shading_normal(self) -> np.ndarray:
+        stage = self.prepared.get("shading")
+        return self.high_normal if stage is None else stage.normals(self)
+
+    def interpolate_at(self, per_vertex: np.ndarray, on: np.ndarray) -> np.ndarray:
+        f = self.scene.faces[self.face[on]]
+        w = np.asarray(self.bary, dtype=np.float64)[on]
+        return (per_vertex[f[:, 0]] * w[:, :1] + per_vertex[f[:, 1]] * w[:, 1:2] + per_vertex[f[:, 2]] * w[:, 2:]).T
 
     def interpolate(self, per_vertex: np.ndarray) -> np.ndarray:
         f = self.scene.faces[self.face]

@@ -6,7 +6,8 @@ Contract
   ``--help``: the map's line in :mod:`meshbake.maps.catalogue` unless given;
   its ``options`` are declared there too), ``suffix`` (the file name after
   the stem), ``needs`` (what
-  the map reads from a sample, see :mod:`meshbake.maps.samples`),
+  the map reads from a sample, see :mod:`meshbake.maps.samples`; "shading": the
+  high's normal texture, :mod:`meshbake.maps.shading`),
   ``channels`` (1, 3 or 4), ``combine`` (how a texel's samples become its value:
   "mean", "normalised" mean of vectors, "majority" (the most frequent of
   integer labels, never a blend; ties to the smaller label) or "mask" for maps
@@ -33,7 +34,7 @@ if TYPE_CHECKING:  # annotations only: imported where used, not at start-up
 
 from .catalogue import HELP, map_options
 
-NEEDS = ("high_normal", "frame", "height", "position", "rays")
+NEEDS = ("high_normal", "frame", "height", "position", "rays", "shading")
 COMBINES = ("mean", "normalised", "majority", "mask")
 
 

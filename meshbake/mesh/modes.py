@@ -11,4 +11,4 @@ CONVENTIONS = ("opengl", "directx")  # green channel of a tangent-space map (mes
 RAY_NORMAL_MODES = ("averaged", "mesh")  # meshbake.mesh.normals.ray_normals
 UNWRAP_MODES = ("auto", "always", "never")  # meshbake.mesh.uv_unwrap.needs_unwrap
 UDIM_MODES = ("auto", "on", "off")  # meshbake.mesh.udim.plan
-TANGENT_METHODS = ("mikktspace", "lengyel")  # meshbake.mesh.tangent_space
+TANGENT_METHODS = ("mikktspace", "lengyel", "file")  # meshbake.mesh.tangent_space

@@ -4,7 +4,12 @@ Contract
 - In: a mesh with per-vertex positions, normals and UVs (OBJ convention: v runs
   up, so v = 1 is the top row of the image).
 - ``METHODS``: "mikktspace" (``meshbake.mesh.mikktspace``, the tangents Blender,
-  Unity and Unreal recompute) or "lengyel" (below, meshbake's original one).
+  Unity and Unreal recompute), "lengyel" (below, meshbake's original one) or
+  "file": the mesh's own (V, 4) ``metadata["tangents"]`` (a glTF's TANGENT, see
+  :mod:`meshbake.io.load`), xyz made unit, used as they are: no split, the
+  mesh itself, ``vertex_map`` the identity. A mesh without them on every
+  vertex (or whose vertices changed since, e.g. unwrapped) is an
+  ``InputError`` naming it.
 - ``split_tangent_space(mesh, method) -> (new_mesh, vertex_map, frames)``: the
   mesh with vertices duplicated where one vertex needs two frames, and its
   (V', 4) frames; ``new.vertices == mesh.vertices[vertex_map]``, positions,
@@ -114,7 +119,7 @@ def tangent_frames(positions, normals, uv, faces) -> np.ndarray:
 
 def check_method(method: str) -> str:
     if method not in METHODS:
-        raise UsageError(f"tangents must be {' or '.join(METHODS)}, got {method!r}")
+        raise UsageError(f"tangents must be {', '.join(METHODS)}, got {method!r}")
     return method
 
 
@@ -125,7 +130,9 @@ def tangents(mesh: trimesh.Trimesh, method: str = "mikktspace") -> np.ndarray:
     if not isinstance(mesh, trimesh.Trimesh):
         raise UsageError(f"tangents need a trimesh.Trimesh, got {type(mesh).__name__}")
     _uv_of(mesh)
-    if check_method(method) == "lengyel":
+    if check_method(method) == "file":
+        return file_frames(mesh)
+    if method == "lengyel":
         return tangent_frames(mesh.vertices, mesh.vertex_normals, _uv_of(mesh), mesh.faces)
     faces = np.asarray(mesh.faces, dtype=np.int64)
     corner = mikktspace_corners(mesh)
@@ -162,8 +169,33 @@ def _vertex_frames(corner_frames, source, normals):
     return frames
 
 
+def file_frames(mesh) -> np.ndarray:
+    """(V, 4) the mesh's own TANGENT ("file"; see the contract)."""
+    from meshbake.core.errors import InputError
+
+    name = mesh.metadata.get("name", "low mesh")
+    t = mesh.metadata.get("tangents")
+    if t is None or len(t) != len(mesh.vertices) or "unwrap_vmapping" in mesh.metadata:
+        why = "was unwrapped (its TANGENT no longer fits)" if t is not None else "has no TANGENT attribute"
+        raise InputError(f"{name}: {why}; --tangents file needs a glTF low's own tangents (use mikktspace)")
+    t = np.array(t, dtype=np.float64)
+    lost = ~np.isfinite(t).all(axis=1)
+    if lost.any():
+        raise InputError(f"{name}: {int(lost.sum())} vertices (parts without TANGENT) have no tangent; "
+                         "--tangents file needs TANGENT on every primitive (use mikktspace)")
+    length = np.linalg.norm(t[:, :3], axis=1)
+    bad = ~(length > 0)
+    t[:, :3] /= np.where(bad, 1.0, length)[:, None]
+    if bad.any():
+        t[bad, :3] = fallback_tangent(np.asarray(mesh.vertex_normals, dtype=np.float64)[bad])
+    t[:, 3] = np.where(t[:, 3] < 0, -1.0, 1.0)
+    return t
+
+
 def split_tangent_space(mesh: trimesh.Trimesh, method: str = "mikktspace"):
     """(new_mesh, vertex_map, frames): one frame per vertex, splitting vertices that need two."""
+    if check_method(method) == "file":
+        return mesh, np.arange(len(mesh.vertices)), file_frames(mesh)
     if check_method(method) == "lengyel":
         new, vertex_map = split_handedness(mesh)
         return new, vertex_map, tangents(new, "lengyel")
