@@ -179,7 +179,7 @@ def test_lengyel_option_is_the_old_method_exactly():
     old, old_map = split_handedness(mesh)
     assert np.array_equal(vmap, old_map) and np.array_equal(new.faces, old.faces)
     assert np.array_equal(frames, tangent_frames(old.vertices, old.vertex_normals, old.visual.uv, old.faces))
-    with pytest.raises(ValueError, match="mikktspace or lengyel"):
+    with pytest.raises(ValueError, match="mikktspace, lengyel or file"):
         meshbake.tangents(mesh, method="mikk")
     with pytest.raises(meshbake.UsageError, match="tangents must be one of mikktspace, lengyel"):
         meshbake.bake(mesh, mesh, size=16, tangents="blender")

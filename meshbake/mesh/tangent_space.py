@@ -119,7 +119,7 @@ def tangent_frames(positions, normals, uv, faces) -> np.ndarray:
 
 def check_method(method: str) -> str:
     if method not in METHODS:
-        raise UsageError(f"tangents must be {', '.join(METHODS)}, got {method!r}")
+        raise UsageError(f"tangents must be {', '.join(METHODS[:-1])} or {METHODS[-1]}, got {method!r}")
     return method
 
 
