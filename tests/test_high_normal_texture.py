@@ -332,3 +332,29 @@ def test_an_mtl_height_bump_map_is_not_a_normal_texture(tmp_path):
     r = bake(write_obj_plane(tmp_path / "high.obj", ["map_Bump -bm 2 n.png"], gray), maps="normal")
     assert r.report["high_normal_texture"] == "none"
     assert any("'relief'" in w and "not a normal map" in w for w in r.report["warnings"])
+
+
+def test_a_real_asset_baked_onto_itself_gives_back_its_normal_texture():
+    """Khronos NormalTangentMirrorTest (TANGENT, mirrored UVs, a 2048^2 normal texture) onto itself in its
+    own tangents: each texel is the texture at its centre (at 128^2 the mean of the 2 x 2 texels there)."""
+    from pathlib import Path
+
+    from scipy.ndimage import binary_erosion
+
+    from meshbake.io.load import load_mesh
+    from meshbake.io.png_read import read_png_bytes
+    from meshbake.io.surface import surface_of
+
+    path = Path(__file__).parent / "data" / "NormalTangentMirrorTest.glb"
+    r = meshbake.bake(path, path, size=128, samples=1, maps="normal", tangents="file", padding=0, bit_depth=16)
+    assert r.report["high_normal_texture"] == "used" and r.report["low"]["tangents_replaced"] is False
+    img = read_png_bytes(surface_of(load_mesh(path)).materials[0].normal_texture.source.read())[0][..., :3]
+    k = len(img) // 128
+    h = k // 2
+    v = sum(img[y::k, x::k] for y in (h - 1, h) for x in (h - 1, h)) / 2 - 1  # 2 * mean - 1
+    v /= np.linalg.norm(v, axis=-1, keepdims=True)
+    inner = binary_erosion(r.valid, iterations=2)
+    d = np.degrees(np.arccos(np.clip(np.sum(r.maps["normal"] * v, axis=-1), -1, 1)))[inner]
+    assert inner.sum() > 2000 and d.mean() < 0.05 and np.percentile(d, 99) < 0.5
+    mikk = meshbake.bake(path, path, size=32, samples=1, maps="normal", padding=0)
+    assert mikk.report["low"]["tangents_replaced"] is True
