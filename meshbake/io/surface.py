@@ -10,7 +10,7 @@ Contract
 - The high's normal texture (its own block below): ``Material.normal_texture``
   a :class:`NormalTexture` or None: ``source`` (a :class:`Texture`), ``wrap``,
   ``texcoord``, ``uv_matrix`` as above and ``scale`` (glTF ``normalTexture.scale``;
-  MTL ``-bm``); ``decoded(material)`` -> (H, W, 3) float64 raw texel values in
+  MTL ``-bm``); ``decoded(material)`` -> (H, W, 3) float32 raw texel values in
   [0, 1] (data, never sRGB-decoded), an ``InputError`` naming the material and
   the texture when it cannot be read or is not RGB. ``guessed`` (an MTL bump
   texture, which may be a height map): None unless it looks like a normal map
@@ -125,7 +125,7 @@ class NormalTexture:
     _decoded: np.ndarray | None = field(default=None, repr=False)
 
     def decoded(self, material: str) -> np.ndarray | None:
-        """(H, W, 3) float64 raw RGB in [0, 1] (linear data, not colour); None: a guessed one that is not."""
+        """(H, W, 3) float32 raw RGB in [0, 1] (linear data, not colour); None: a guessed one that is not."""
         if self._decoded is None:
             slot = "bump texture" if self.guessed else "normalTexture"
             img = _decode_data(self.source, material, slot, not self.guessed)
@@ -156,7 +156,7 @@ def _decode_data(tex: Texture, material: str, slot: str, rgb: bool = True) -> np
     if img.ndim != 3 or img.shape[2] < 3:
         raise InputError(f"material {material!r}: {slot} {tex.label}: a normal texture needs RGB, "
                          f"got {1 if img.ndim == 2 else img.shape[2]} channel(s)")
-    return np.ascontiguousarray(img[..., :3])
+    return np.ascontiguousarray(img[..., :3], dtype=np.float32)  # half the memory and lookup traffic
 # --- end of the normal texture -------------------------------------------------------------------
 
 
