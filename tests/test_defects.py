@@ -4,6 +4,7 @@ decimation short of its target, a merged glTF scene, the CLI's usage errors)."""
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +12,8 @@ import trimesh
 from analytic import flat_grid, heightfield_mesh
 
 import meshbake
+
+DATA = Path(__file__).resolve().parent.parent / "data"
 
 
 @pytest.fixture(scope="module")
@@ -284,3 +287,13 @@ def test_proper_two_tile_layout_still_splits(plate):
     assert r.report["udim"]["tiles"] == [1001, 1002]
     assert r.report["udim"]["reason"] == "UVs laid out as tiles"
     assert not any("not as UDIM tiles" in w for w in r.report["warnings"])
+
+
+def test_obj_uvs_just_past_the_edge_bake_as_in_0_2(tmp_path):
+    """Spot's low has 4 faces whose UVs dip below u = 0: one map, no warning, those slivers unbaked (as before)."""
+    from meshbake.mesh.udim import plan
+
+    low = meshbake.load_mesh(DATA / "spot_low.obj")
+    p = plan(low.visual.uv, low.faces, "auto", "spot_low.obj")
+    assert p.tiles == [] and not p.wrap and p.warnings == []
+    assert plan(low.visual.uv, low.faces, "auto", "spot_low.glb").wrap  # glTF: the sampler repeats

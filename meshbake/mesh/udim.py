@@ -80,7 +80,8 @@ def plan(uv, faces, mode: str = "auto", name: str = "low mesh") -> Plan:
         return Plan()
     corners = uv[np.asarray(faces)]  # (F, 3, 2)
     cell = np.floor(corners.mean(axis=1)).astype(np.int64)  # (F, 2): k, j of each face
-    if (cell == 0).all():
+    below = (cell < 0).any(axis=1)
+    if (cell[~below] == 0).all() and not _is_gltf(name):
         return Plan()  # one map in [0, 1], as without UDIM (slivers outside it are not baked)
     if mode == "auto":
         why = _not_tiles(name, uv, np.asarray(faces), cell)
@@ -112,9 +113,13 @@ def _tiles(name, corners, cell, reason) -> Plan:
     return Plan(tiles, warn, reason=reason)
 
 
+def _is_gltf(name) -> bool:
+    return Path(str(name)).suffix.lower() in (".gltf", ".glb")
+
+
 def _not_tiles(name, uv, faces, cell) -> str:
     """Why UVs outside [0, 1] are not a UDIM layout ("" when they are one)."""
-    if Path(str(name)).suffix.lower() in (".gltf", ".glb"):
+    if _is_gltf(name):
         return "in glTF UVs outside [0, 1] repeat the texture (wrapping)"
     tile = (cell[:, 0] - cell[:, 0].min()) + (cell[:, 1] - cell[:, 1].min()) * (np.ptp(cell[:, 0]) + 1)
     if len(np.unique(tile)) < 2:
