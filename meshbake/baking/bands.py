@@ -181,12 +181,12 @@ class BandBaker:
         t1 = time.perf_counter()
         scene, keep = self.scenes[g], self.settings.keep_backfaces
         low_face = pick(rec.face)
-        a = self.rays.rays(low_face, pick(rec.bary.T).T)
+        low_bary = pick(rec.bary.T).T
+        a = self.rays.rays(low_face, low_bary)
         p, n, origins, directions = a["p"], a["n"], a["origin"], a["direction"]
-        hits = scene.intersect(origins.T, directions.T, a["tmax"], keep_backfaces=keep, threads=1)
-        face, bary = hits.face, hits.bary
+        face, bary, t, cast = self.rays.first_hits(scene, a, low_face, low_bary, keep, threads=1)
         want_height = "height" in self.needs
-        h = heights(p, n, origins, directions, hits.t) if want_height else None
+        h = heights(p, n, origins, directions, t) if want_height else None
         miss = np.flatnonzero(face < 0)
         if len(miss):
             f2, b2, h2 = self.rays.second_try(scene, p[:, miss], n[:, miss], keep, threads=1)
@@ -212,11 +212,11 @@ class BandBaker:
                 map_s += time.perf_counter() - t
         with self._lock:
             c = self.counts
-            c["rays"] += len(texel) + 2 * len(miss)
+            c["rays"] += cast + 2 * len(miss)
             c["second_try"] += len(miss)
             c["hits"] += len(hit)
             group = c["groups"].setdefault(g, {"rays": 0, "samples": 0, "hits": 0})
-            group["rays"] += len(texel) + 2 * len(miss)
+            group["rays"] += cast + 2 * len(miss)
             group["samples"] += len(texel)
             group["hits"] += len(hit)
             for name, cast in s.counts.items():

@@ -11,7 +11,7 @@ Contract
   ``meshbake batch`` and their ``--help`` (``meshbake_cli.bake_cmd``).
   Adding an option = one ``Option`` here (or in the catalogue, for a map's).
 - The choices of the modes the baking package implements (``MATCH_MODES``,
-  ``OCCLUDER_MODES``, ``FORMATS``) are declared here; the mesh modes come
+  ``OCCLUDER_MODES``, ``REPROJECT_MODES``, ``FORMATS``) are declared here; the mesh modes come
   from :mod:`meshbake.mesh.modes`.
 - ``options_doc()``: the options as the ``bake`` docstring lists them,
   ``options_markdown()`` as a table for the reference page;
@@ -31,6 +31,7 @@ from meshbake.maps.catalogue import map_options
 from meshbake.mesh.modes import CONVENTIONS, RAY_NORMAL_MODES, TANGENT_METHODS, UDIM_MODES, UNWRAP_MODES, VALID_SAMPLES
 
 MATCH_MODES = ("auto", "by-name", "off", "fallback-all")  # bake groups (meshbake.baking.groups)
+REPROJECT_MODES = ("auto", "off")  # low faces that are high faces (meshbake.baking.coincident)
 OCCLUDER_MODES = ("all", "group")  # what ao/thickness rays meet
 FORMATS = ("png", "exr")  # "exr": float maps as 32-bit OpenEXR (meshbake.io.exr)
 MAX_PADDING = 1024
@@ -89,6 +90,9 @@ BAKE_OPTIONS = collect(
     Option("tangents", str, "mikktspace", "tangent frames the map is encoded in: mikktspace (what Blender, Unity "
            "and Unreal recompute) or lengyel (meshbake's own, for viewers that read the GLB TANGENT)",
            choices=TANGENT_METHODS),
+    Option("reproject", str, "auto", "low faces that are the high's own triangles (a re-unwrap, a repacked "
+           "atlas: same corners, same winding) take their hit from that triangle, no ray cast (auto), or rays "
+           "everywhere (off)", choices=REPROJECT_MODES),
     Option("keep_backfaces", bool, False, "accept hits on back faces of HIGH"),
     Option("threads", int, None, "threads", lo=1, hi=MAX_THREADS, metavar="N", default_help="all cores",
            in_key=False),

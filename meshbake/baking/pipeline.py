@@ -53,6 +53,7 @@ from meshbake.core.errors import InputError, MeshbakeError, UsageError
 from meshbake.core.threads import default_threads
 from meshbake.io.load import load_mesh
 from meshbake.maps import MAPS
+from meshbake.mesh.normals import bounding_diagonal
 from meshbake.mesh.normals import ray_normals as low_ray_normals
 from meshbake.mesh.raster import UVRasteriser
 from meshbake.mesh.tangent_space import split_tangent_space
@@ -168,23 +169,24 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, **options) -> Ba
         if _needs_whole_scene(settings, groups):
             scene.commit()  # BVH now; otherwise built only if something casts into it
     normals = low_ray_normals(low_mesh, settings.ray_normals)
+    with timer.stage("coincident"):
+        coincident = _coincident(settings, scene, low_mesh, groups)
     with timer.stage("ray_distance"):
-        face_distance = _group_distances(settings, groups, cage_mesh, low_mesh, normals, threads)
-        if face_distance is None:
-            distance, source = _ray_distance(settings, scene, low_mesh, normals, cage_mesh, threads)
-        else:
-            distance, source = float(max(groups.distances)), "auto"
+        distance, source, face_distance = _distances(settings, scene, low_mesh, normals, cage_mesh, groups,
+                                                     coincident, threads)
     extra = None
     if any("frame" in MAPS[m].needs for m in settings.maps):
         # When the ray normals are the vertex normals (smooth meshes), interpolate them once.
         same = np.array_equal(normals, np.asarray(low_mesh.vertex_normals))
         extra = {"T": frames[:, :3]} if same else {"N": low_mesh.vertex_normals, "T": frames[:, :3]}
-    rays = RaySetup(low_mesh, normals, distance if face_distance is None else face_distance, cage_mesh, extra)
+    rays = RaySetup(low_mesh, normals, distance if face_distance is None else face_distance, cage_mesh, extra,
+                    coincident=coincident)
     result = _bake_tiles(tiles, scene, low_mesh, frames, rays, settings, timer, progress, groups, threads,
                          dict(warn=warn, start=start, distance=distance, distance_source=source, high_mesh=high_mesh,
                               prepared=prepared))
     highs = list(high) if isinstance(high, (list, tuple)) else [getattr(high, "path", high)]
     result.report["low"]["stem"] = _stem(low) if low is not None else _stem(highs[0], "_high")
+    result.report["coincident_faces"] = 0.0 if coincident is None else coincident.fraction
     if low is None:
         result.report["low"]["decimated"] = decimated
     result.inputs = tuple(p for p in (*highs, low, cage) if isinstance(p, (str, os.PathLike)))
@@ -347,6 +349,28 @@ def _group_distances(settings, groups, cage_mesh, low_mesh, normals, threads):
 
     per_face, groups.distances = group_distances(groups, groups.scenes, low_mesh, normals, threads)
     return per_face
+
+
+def _coincident(settings, scene, low_mesh, groups):
+    """The low faces that are the high's own triangles (meshbake.baking.coincident), or None."""
+    if settings.reproject == "off":
+        return None
+    from .coincident import match_faces
+
+    found = match_faces(low_mesh.vertices, low_mesh.faces, scene.vertices, scene.faces)
+    if found is not None and groups.grouped:
+        found.restrict(groups)
+    return found if found is not None and found.fraction > 0 else None
+
+
+def _distances(settings, scene, low_mesh, normals, cage_mesh, groups, coincident, threads):
+    """(ray distance, its source, per-face distances or None)."""
+    if coincident is not None and coincident.fraction == 1.0:  # no ray is cast: the distance is not used
+        return settings.ray_distance or 1e-3 * bounding_diagonal(low_mesh.vertices), "coincident", None
+    face_distance = _group_distances(settings, groups, cage_mesh, low_mesh, normals, threads)
+    if face_distance is not None:
+        return float(max(groups.distances)), "auto", face_distance
+    return (*_ray_distance(settings, scene, low_mesh, normals, cage_mesh, threads), None)
 
 
 def _ray_distance(settings, scene, low_mesh, normals, cage_mesh, threads):

@@ -18,6 +18,9 @@ Contract
   ray distance), and its point and normal are the right answer; inward the
   back-face rule applies as for the first ray.
 - Height = signed distance from p to the hit measured along n.
+- A low face that is one of the high's own triangles (re-projection,
+  :mod:`meshbake.baking.coincident`) casts no ray: its samples hit the same
+  point of that triangle (``first_hits``), height 0.
 - Auto ray distance: rays from a few thousand points on the low along +n
   and -n find the nearest high surface (any facing); d is 1.5 times the
   99th percentile of those distances, at least 0.1 % of the low's
@@ -76,7 +79,8 @@ class RaySetup:
     so a band gathers its face corners once.
     """
 
-    def __init__(self, low, normals, distance: float, cage=None, extra=None):
+    def __init__(self, low, normals, distance: float, cage=None, extra=None, coincident=None):
+        self.coincident = coincident  # meshbake.baking.coincident.Coincident: faces that take their own hit
         self.table = CornerTable(low.faces, p=low.vertices, n=normals,
                                  c=None if cage is None else cage.vertices, **(extra or {}))
         self.has_cage = cage is not None
@@ -105,6 +109,23 @@ class RaySetup:
         # Past p by as much as the cage is in front of it (the ray distance where they touch).
         a["tmax"] = 2.0 * np.where(flat, d, length)
         return a
+
+    def first_hits(self, scene, a, low_face, bary, keep_backfaces, threads=None):
+        """(face, bary (N, 3), t, rays cast) of the rays ``a``; a sample on a coincident low face hits the
+        same point of its high face (t: from the ray's origin to p) and casts no ray."""
+        if self.coincident is None:
+            hits = scene.intersect(a["origin"].T, a["direction"].T, a["tmax"], keep_backfaces=keep_backfaces,
+                                   threads=threads)
+            return hits.face, hits.bary, hits.t, len(low_face)
+        face, hb = self.coincident.hits(low_face, bary)
+        span = a["origin"] - a["p"]
+        t = np.sqrt(dot(span, span)).astype(np.float32)
+        cast = np.flatnonzero(face < 0)
+        if len(cast):
+            hits = scene.intersect(a["origin"][:, cast].T, a["direction"][:, cast].T, a["tmax"][cast],
+                                   keep_backfaces=keep_backfaces, threads=threads)
+            face[cast], hb[cast], t[cast] = hits.face, hits.bary, hits.t
+        return face, hb.astype(np.float32), t, len(cast)
 
     def second_try(self, scene, p, n, keep_backfaces, threads=None):
         """Nearest hit from p along +n and -n (channel-major p, n): face, bary (N, 3), height."""

@@ -1,0 +1,113 @@
+"""Re-projection: low faces that are the high's own triangles take their hit from that triangle, no ray cast.
+
+Contract
+- A low face *coincides* with a high face when each of its three corners lies
+  within ``TOLERANCE`` (1e-5 of the larger bounding-box diagonal) of that high
+  face's corners, in the same winding (any rotation of the corners). This is
+  the case of a re-unwrap, a repacked atlas or a re-export of the same
+  triangles; a LOD's faces (moved corners) do not coincide and are baked by rays.
+- ``match_faces(low_vertices, low_faces, high_vertices, high_faces)`` ->
+  :class:`Coincident` or None (no low face coincides): ``face`` (F_low,) the
+  high face or -1; ``corner`` (F_low, 3): low corner k is high corner
+  ``corner[f, k]``. High faces of exactly the same corners and winding (a
+  duplicated layer) match the first of them; a two-sided card's back faces
+  (reversed winding) match their own side.
+- ``Coincident.hits(low_face, bary)`` -> (high face (N,), high bary (N, 3)):
+  the same surface point on the matched face (-1 where the low face has no
+  match). In the bake (:mod:`meshbake.baking.bands`) those samples are hits
+  at height 0 and cast no ray; the rest cast as usual. So a re-projection
+  equals sampling the high at the same surface points, which rays cannot
+  promise where two sides of a card share their place (both hit at the same
+  t, and the back-face rule cannot tell them apart).
+- ``restrict(groups)``: matches into a high face outside the low face's bake
+  group are dropped (those samples cast rays in their group's scene).
+- The report: ``coincident_faces`` (fraction of low faces matched);
+  ``ray_distance_source`` is "coincident" when every low face matched (no ray
+  was cast and the ray distance is unused), else as without this.
+- The ``reproject`` option ("auto" (default): as above; "off": rays everywhere).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+TOLERANCE = 1e-5
+
+
+@dataclass
+class Coincident:
+    face: np.ndarray  # (F_low,) int64 high face or -1
+    corner: np.ndarray  # (F_low, 3) int8 high corner of each low corner
+
+    @property
+    def fraction(self) -> float:
+        return float(np.mean(self.face >= 0)) if len(self.face) else 0.0
+
+    def hits(self, low_face, bary):
+        """(high face (N,), high barycentrics (N, 3)) of samples on ``low_face`` at ``bary`` (N, 3)."""
+        face = self.face[low_face]
+        out = np.empty_like(bary)
+        rows = np.arange(len(low_face))[:, None]
+        out[rows, self.corner[low_face]] = bary  # low corner k -> high corner corner[f, k]
+        return face, out
+
+    def restrict(self, groups) -> None:
+        """Drop matches into high faces outside the low face's bake group."""
+        for g, high_faces in enumerate(groups.high_faces):
+            if high_faces is None:
+                continue
+            low = np.flatnonzero((groups.low_group == g) & (self.face >= 0))
+            self.face[low[~np.isin(self.face[low], high_faces)]] = -1
+        self.face[groups.low_group < 0] = -1
+
+
+def _diagonal(v) -> float:
+    return float(np.linalg.norm(v.max(axis=0) - v.min(axis=0))) if len(v) else 0.0
+
+
+def _position_ids(low_vertices, high_vertices, tol):
+    """(low ids (V_low,), high ids (V_high,)): one id per distinct high position; a low vertex takes the id of
+    the nearest within ``tol`` (-1 if none)."""
+    from scipy.spatial import cKDTree
+
+    unique, high_ids = np.unique(high_vertices, axis=0, return_inverse=True)
+    dist, nearest = cKDTree(unique).query(low_vertices, distance_upper_bound=tol)
+    return np.where(np.isfinite(dist), nearest, -1), high_ids.ravel()
+
+
+def _canonical(ids):
+    """(the corner ids rotated so the smallest is first, the rotation r: canonical slot j is corner (j + r) % 3)."""
+    r = np.argmin(ids, axis=1)
+    order = (r[:, None] + np.arange(3)) % 3
+    return np.take_along_axis(ids, order, axis=1), r
+
+
+def match_faces(low_vertices, low_faces, high_vertices, high_faces) -> Coincident | None:
+    """The coincident faces (see the module contract), or None when none coincide."""
+    low_vertices = np.asarray(low_vertices, dtype=np.float64)
+    high_vertices = np.asarray(high_vertices, dtype=np.float64)
+    low_faces, high_faces = np.asarray(low_faces, np.int64), np.asarray(high_faces, np.int64)
+    if not len(low_faces) or not len(high_faces):
+        return None
+    tol = TOLERANCE * max(_diagonal(low_vertices), _diagonal(high_vertices), 1e-30)
+    low_ids, high_ids = _position_ids(low_vertices, high_vertices, tol)
+    lk, lr = _canonical(low_ids[low_faces])
+    hk, hr = _canonical(high_ids[high_faces])
+    ok = (lk[:, 0] >= 0) & (lk[:, 0] != lk[:, 1]) & (lk[:, 1] != lk[:, 2]) & (lk[:, 0] != lk[:, 2])
+    if not ok.any():
+        return None
+    # One integer per key (rows ranked by np.unique: no overflow however many positions), then a sorted
+    # search of the low keys among the high ones.
+    _, rank = np.unique(np.concatenate([hk, lk]), axis=0, return_inverse=True)
+    rank = rank.ravel()
+    hkey, lkey = rank[:len(hk)], rank[len(hk):]
+    order = np.argsort(hkey, kind="stable")  # stable: duplicates match the first
+    pos = np.clip(np.searchsorted(hkey[order], lkey), 0, len(order) - 1)
+    found = ok & (hkey[order][pos] == lkey)
+    face = np.where(found, order[pos], -1)
+    if not found.any():
+        return None
+    corner = ((np.arange(3)[None] - lr[:, None]) % 3 + hr[np.maximum(face, 0)][:, None]) % 3
+    return Coincident(face=face.astype(np.int64), corner=corner.astype(np.int8))
