@@ -225,3 +225,31 @@ def test_cli_bakes_source_onto_target(torus, tmp_path):
     idx, inner, truth = truth_at_texels(loaded, uv, faces, 64)
     err = np.abs(img.reshape(-1, img.shape[-1])[idx, :3] * 255 - truth * 255).max(1)[inner]
     assert err.mean() < 1.5
+
+
+def test_rendered_low_with_its_base_colour_looks_like_the_high(torus, tmp_path):
+    """meshbake's preview, same camera: the high with its own texture against the low with its baked
+    base colour (and against the low untextured)."""
+    from meshbake.core.errors import MeshbakeError
+    from meshbake.preview import render
+    from meshbake.preview.renderer import get_context
+
+    try:
+        get_context()
+    except MeshbakeError as exc:
+        pytest.skip(str(exc))
+    src, _, _, low, _ = torus
+    files = meshbake.bake(src, low, size=256, samples=4, maps="base-color", padding=8).save(tmp_path, "torus")
+    kw = dict(mode="phong", eye=(0.4, -2.6, 2.2), target=(0.0, 0.6, 0.0), size=(192, 192), with_coverage=True)
+    ref, c_ref = render(src, albedo=src.parent / "tex.png", **kw)
+    baked, c_baked = render(files["glb"], albedo=files["base_color"], **kw)
+    plain, _ = render(files["glb"], **kw)
+    mask = c_ref | c_baked
+    assert c_ref.mean() > 0.2 and (c_ref == c_baked).mean() > 0.999
+
+    def rmse(img):
+        return float(np.sqrt(np.mean((img.astype(np.float64) - ref.astype(np.float64))[mask] ** 2)))
+
+    e_baked, e_plain = rmse(baked), rmse(plain)
+    print(f"torus render RMSE vs the high: baked base colour {e_baked:.2f}, untextured {e_plain:.2f} (of 255)")
+    assert e_baked < 2.0 and e_baked < 0.1 * e_plain, (e_baked, e_plain)
