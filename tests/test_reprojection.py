@@ -195,7 +195,8 @@ def test_match_faces_rule():
     pick = np.arange(len(high_f))
     rolled = np.stack([np.roll(f, k) for f, k in zip(high_f, pick % 3)])  # rotated corners
     split = np.arange(3 * len(rolled))  # every corner its own vertex, as after a re-unwrap
-    low_v = high_v[rolled.ravel()] + 1e-7 * rng.standard_normal((len(split), 3))
+    # Moved within the tolerance, as another file's rounding moves them (split copies of a vertex alike).
+    low_v = (high_v + 1e-7 * rng.standard_normal(high_v.shape))[rolled.ravel()]
     low_f = split.reshape(-1, 3).copy()
     low_f[0] = low_f[0, ::-1]  # reversed: the back of face 0
     low_v[3 * 1] += 0.01  # face 1 moved (a LOD's corner)

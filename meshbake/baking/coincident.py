@@ -3,7 +3,8 @@
 Contract
 - A low face *coincides* with a high face when each of its three corners lies
   within ``TOLERANCE`` (1e-5 of the larger bounding-box diagonal) of that high
-  face's corners, in the same winding (any rotation of the corners). This is
+  face's corners, in the same winding (any rotation of the corners); corners
+  of the low at one place are exact copies (as a file's split vertices are). This is
   the case of a re-unwrap, a repacked atlas or a re-export of the same
   triangles; a LOD's faces (moved corners) do not coincide and are baked by rays.
 - ``match_faces(low_vertices, low_faces, high_vertices, high_faces)`` ->
@@ -67,14 +68,27 @@ def _diagonal(v) -> float:
     return float(np.linalg.norm(v.max(axis=0) - v.min(axis=0))) if len(v) else 0.0
 
 
+def _row_ids(rows):
+    """One id per distinct row of ``rows`` (N, 3), equal rows the same id (a lexsort: no row-wise np.unique)."""
+    order = np.lexsort(rows.T[::-1])
+    ordered = rows[order]
+    ids = np.empty(len(rows), dtype=np.int64)
+    ids[order] = np.concatenate([[0], np.cumsum(np.any(ordered[1:] != ordered[:-1], axis=1))])
+    return ids
+
+
 def _position_ids(low_vertices, high_vertices, tol):
-    """(low ids (V_low,), high ids (V_high,)): one id per distinct high position; a low vertex takes the id of
-    the nearest within ``tol`` (-1 if none)."""
+    """(low ids (V_low,), high ids (V_high,)): one id per distinct low position; a high vertex takes the id of
+    the nearest low position within ``tol`` (-1 if none). The tree is the low's, usually the smaller mesh:
+    a LOD against a dense high costs one query per high vertex into a small tree."""
     from scipy.spatial import cKDTree
 
-    unique, high_ids = np.unique(high_vertices, axis=0, return_inverse=True)
-    dist, nearest = cKDTree(unique).query(low_vertices, distance_upper_bound=tol)
-    return np.where(np.isfinite(dist), nearest, -1), high_ids.ravel()
+    low_ids = _row_ids(low_vertices)
+    first = np.full(int(low_ids.max()) + 1, -1, dtype=np.int64)
+    first[low_ids[::-1]] = np.arange(len(low_ids))[::-1]  # a vertex at each distinct position
+    dist, nearest = cKDTree(low_vertices[first], balanced_tree=False, compact_nodes=False).query(
+        high_vertices, distance_upper_bound=tol)
+    return low_ids, np.where(np.isfinite(dist), np.minimum(nearest, len(first) - 1), -1)
 
 
 def _canonical(ids):
@@ -94,20 +108,23 @@ def match_faces(low_vertices, low_faces, high_vertices, high_faces) -> Coinciden
     tol = TOLERANCE * max(_diagonal(low_vertices), _diagonal(high_vertices), 1e-30)
     low_ids, high_ids = _position_ids(low_vertices, high_vertices, tol)
     lk, lr = _canonical(low_ids[low_faces])
-    hk, hr = _canonical(high_ids[high_faces])
-    ok = (lk[:, 0] >= 0) & (lk[:, 0] != lk[:, 1]) & (lk[:, 1] != lk[:, 2]) & (lk[:, 0] != lk[:, 2])
+    ok = (lk[:, 0] != lk[:, 1]) & (lk[:, 1] != lk[:, 2]) & (lk[:, 0] != lk[:, 2])
     if not ok.any():
         return None
-    # One integer per key (rows ranked by np.unique: no overflow however many positions), then a sorted
-    # search of the low keys among the high ones.
-    _, rank = np.unique(np.concatenate([hk, lk]), axis=0, return_inverse=True)
-    rank = rank.ravel()
+    # Only the high faces whose corners are all at low corners can match.
+    candidates = np.flatnonzero((high_ids[high_faces] >= 0).all(axis=1))
+    if not len(candidates):
+        return None
+    hk, hr = _canonical(high_ids[high_faces[candidates]])
+    # One integer per key (rows ranked together), then a sorted search of the low keys among the high ones.
+    rank = _row_ids(np.concatenate([hk, lk]))
     hkey, lkey = rank[:len(hk)], rank[len(hk):]
     order = np.argsort(hkey, kind="stable")  # stable: duplicates match the first
     pos = np.clip(np.searchsorted(hkey[order], lkey), 0, len(order) - 1)
     found = ok & (hkey[order][pos] == lkey)
-    face = np.where(found, order[pos], -1)
     if not found.any():
         return None
-    corner = ((np.arange(3)[None] - lr[:, None]) % 3 + hr[np.maximum(face, 0)][:, None]) % 3
+    at = order[pos]
+    face = np.where(found, candidates[at], -1)
+    corner = ((np.arange(3)[None] - lr[:, None]) % 3 + hr[at][:, None]) % 3
     return Coincident(face=face.astype(np.int64), corner=corner.astype(np.int8))
