@@ -7,6 +7,15 @@ Contract
   ``baseColorTexture`` (its texture's image and sampler wrap modes: 10497
   repeat (the default), 33071 clamp, 33648 mirror). A primitive without a
   material gets "default", white.
+- The rest of the material (``_pbr``, read into the same record):
+  ``metallicFactor`` / ``roughnessFactor`` (default 1) and
+  ``metallicRoughnessTexture`` (B metallic, G roughness, linear),
+  ``emissiveFactor`` (default 0) x ``KHR_materials_emissive_strength``'s
+  ``emissiveStrength`` and ``emissiveTexture`` (sRGB), ``occlusionTexture``
+  (R, linear) with its ``strength``, ``alphaMode``, ``alphaCutoff``,
+  ``doubleSided``. A bad factor is an ``InputError`` naming the material; a
+  texture reference that cannot be resolved becomes a texture whose read
+  raises it (only a bake of a map reading that slot fails).
 - Texture references (``textureInfo``): ``texCoord`` and ``KHR_texture_transform``
   (offset, rotation, scale, and its own ``texCoord``, which overrides) become
   ``Material.texcoord`` and ``Material.uv_matrix`` (:mod:`meshbake.mesh.uv_transform`).
@@ -46,7 +55,7 @@ from meshbake.core.errors import InputError
 from meshbake.core.paths import uri_file
 from meshbake.mesh.uv_transform import khr_matrix, to_meshbake
 
-from .surface import DEFAULT_NAME, Material, Texture
+from .surface import DEFAULT_NAME, Material, Texture, TextureRef
 
 _WRAP = {10497: "repeat", 33071: "clamp", 33648: "mirror"}
 IMPLEMENTED = ("KHR_texture_transform", "KHR_mesh_quantization")
@@ -65,7 +74,7 @@ class MaterialError(Exception):
 
 
 def image_files(path, gltf) -> list:
-    """The image files beside the glTF that a base-colour texture reads."""
+    """The image files beside the glTF that a material texture reads."""
     out = []
     images = gltf.get("images") or []
     for i in _texture_images(gltf):
@@ -82,10 +91,11 @@ def _texture_images(gltf) -> list:
     textures = gltf.get("textures") or []
     out = []
     for m in gltf.get("materials") or []:
-        ref = ((m or {}).get("pbrMetallicRoughness") or {}).get("baseColorTexture")
-        t = ref.get("index") if isinstance(ref, dict) else None
-        if isinstance(t, int) and 0 <= t < len(textures) and isinstance(textures[t].get("source"), int):
-            out.append(textures[t]["source"])
+        for group, key in _SLOTS if isinstance(m, dict) else ():
+            ref = _slot(m, group, key)
+            t = ref.get("index") if ref else None
+            if isinstance(t, int) and 0 <= t < len(textures) and isinstance(textures[t].get("source"), int):
+                out.append(textures[t]["source"])
     return list(dict.fromkeys(out))
 
 
@@ -205,12 +215,48 @@ class Materials:
                 material.texcoord, material.uv_matrix = texture_ref(ref)
             except MaterialError as exc:
                 material.texture_source = Texture(str(self.path), _raiser(f"{self.path}: {exc}"))
+        self._pbr(material, m, pbr)
         return material
 
-    def _texture(self, t):
+    def _pbr(self, material: Material, m: dict, pbr: dict) -> None:
+        """Metallic-roughness, emissive, occlusion and alpha of glTF material ``m`` into ``material``."""
+        name = material.name
+        material.metallic = _number(pbr, "metallicFactor", 1.0, name)
+        material.roughness = _number(pbr, "roughnessFactor", 1.0, name)
+        mr = self._ref(pbr.get("metallicRoughnessTexture"), "metallicRoughnessTexture", 2, False)
+        material.metallic_texture = mr
+        material.roughness_texture = None if mr is None else TextureRef(mr.source, mr.wrap, mr.texcoord,
+                                                                        mr.uv_matrix, 1, False)
+        emissive = np.asarray(m.get("emissiveFactor", (0, 0, 0)), dtype=np.float64)
+        if emissive.shape != (3,) or not np.isfinite(emissive).all():
+            raise MaterialError(f"material {name!r}: emissiveFactor must be 3 numbers")
+        strength = (m.get("extensions") or {}).get("KHR_materials_emissive_strength") or {}
+        material.emissive = np.clip(emissive, 0.0, 1.0) * _number(strength, "emissiveStrength", 1.0, name, None)
+        material.emissive_texture = self._ref(m.get("emissiveTexture"), "emissiveTexture", None, True)
+        material.occlusion_texture = self._ref(m.get("occlusionTexture"), "occlusionTexture", 0, False)
+        occlusion = m.get("occlusionTexture") if isinstance(m.get("occlusionTexture"), dict) else {}
+        material.occlusion_strength = _number(occlusion, "strength", 1.0, name)
+        mode = m.get("alphaMode", "OPAQUE")
+        material.alpha_mode = mode if mode in ("OPAQUE", "MASK", "BLEND") else "OPAQUE"
+        material.alpha_cutoff = _number(m, "alphaCutoff", 0.5, name, None)
+        material.double_sided = m.get("doubleSided") is True
+
+    def _ref(self, ref, slot: str, channel, srgb: bool):
+        """A :class:`TextureRef` of a ``textureInfo`` (None when absent); unresolvable: raises when read."""
+        if not isinstance(ref, dict):
+            return None
+        try:
+            source, wrap = self._texture(ref.get("index"), slot)
+            texcoord, matrix = texture_ref(ref)
+        except MaterialError as exc:
+            return TextureRef(Texture(f"{self.path} {slot}", _raiser(f"{self.path}: {slot}: {exc}")),
+                              channel=channel, srgb=srgb)
+        return TextureRef(source, wrap, texcoord, matrix, channel, srgb)
+
+    def _texture(self, t, slot="baseColorTexture"):
         textures, images = self.gltf.get("textures") or [], self.gltf.get("images") or []
         if not isinstance(t, int) or not 0 <= t < len(textures):
-            raise MaterialError(f"baseColorTexture names a missing texture {t!r}")
+            raise MaterialError(f"{slot} names a missing texture {t!r}")
         tex = textures[t]
         i = tex.get("source")
         if not isinstance(i, int) or not 0 <= i < len(images):
@@ -240,6 +286,14 @@ class Materials:
         if not isinstance(view, int) or not 0 <= view < len(self.acc.views):
             raise MaterialError(f"image {i} has neither a URI nor a valid bufferView")
         return Texture(f"{self.path.name} image {i}", lambda: bytes(self.acc._view(view)[0]))
+
+
+def _number(holder, key, default, material, hi=1.0) -> float:
+    """A factor of a material in [0, hi] (hi None: >= 0), or MaterialError naming the material."""
+    value = holder.get(key, default) if isinstance(holder, dict) else default
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value) or value < 0:
+        raise MaterialError(f"material {material!r}: {key} must be a number >= 0, got {value!r}")
+    return float(value if hi is None else min(value, hi))
 
 
 def _raiser(message):

@@ -6,7 +6,12 @@ Contract
   name, in order of first use, from the ``mtllib`` files (paths relative to
   the OBJ): ``Kd`` r g b (linear) and ``d`` (alpha) as the colour factor,
   ``map_Kd`` (the last word of the line, after any options, relative to the
-  MTL) as the base-colour texture. A name no MTL defines is white. Triangles
+  MTL) as the base-colour texture; the PBR extension's ``Pm`` / ``Pr``
+  (metallic, roughness factors; absent: 1, but metallic 0 when the
+  material has neither ``Pm`` nor ``map_Pm``), ``Ke`` (emissive,
+  linear) and ``map_Pm`` / ``map_Pr`` (linear, R channel), ``map_Ke``
+  (sRGB), times their factor as glTF does (``_pbr_line``). A name no MTL
+  defines is white. Triangles
   before the first ``usemtl`` get the name "default".
 - ``obj_resources(obj_path)``: the MTL files an OBJ names and the texture
   files they name, for the batch hasher (what a base-colour bake reads).
@@ -91,7 +96,7 @@ def obj_resources(obj_path, libs=None) -> list:
         if is_regular(mtl):
             for raw in mtl.read_text(encoding="utf-8", errors="replace").splitlines():
                 words = raw.split()
-                if len(words) >= 2 and words[0] == "map_Kd":
+                if len(words) >= 2 and words[0] in _TEXTURE_KEYS:
                     out.append(mtl.parent / words[-1].replace("\\", "/"))
     return out
 
@@ -100,7 +105,7 @@ def _read_mtl(path: Path, obj_name: str, problems: list) -> dict:
     if not path.is_file():
         problems.append(f"{obj_name}: material library {path.name} not found; its materials are white")
         return {}
-    out, current = {}, None
+    out, current, seen = {}, None, {}
     for raw in path.read_text(encoding="utf-8", errors="replace").splitlines():
         words = raw.strip().split()
         if not words or words[0].startswith("#"):
@@ -117,7 +122,37 @@ def _read_mtl(path: Path, obj_name: str, problems: list) -> dict:
             current.color[3] = _numbers(words[1:2], path)[0]
         elif key == "map_Kd" and len(words) >= 2:
             current.texture_source = _texture(path, current.name, words[-1])
+        elif key in _PBR and len(words) >= 2:
+            _pbr_line(current, key, words, path)
+            seen.setdefault(current.name, set()).add(key)
+    _dielectric_unless_said(out, seen)
     return out
+
+
+_PBR = ("Pm", "Pr", "Ke", "map_Pm", "map_Pr", "map_Ke")
+_TEXTURE_KEYS = ("map_Kd", "map_Pm", "map_Pr", "map_Ke")
+
+
+def _dielectric_unless_said(materials: dict, seen: dict) -> None:
+    """Without ``Pm`` or ``map_Pm`` an MTL material is not metal (a texture alone is its value: factor 1)."""
+    for name, m in materials.items():
+        if not {"Pm", "map_Pm"} & seen.get(name, set()):
+            m.metallic = 0.0
+
+
+def _pbr_line(material: Material, key: str, words: list, path: Path) -> None:
+    """One ``Pm``/``Pr``/``Ke`` factor or ``map_Pm``/``map_Pr``/``map_Ke`` texture line into ``material``."""
+    from .surface import TextureRef
+
+    if key == "Ke":
+        material.emissive = _numbers(words[1:4], path) if len(words) >= 4 else np.repeat(_numbers(words[1:2], path), 3)
+    elif key in ("Pm", "Pr"):
+        setattr(material, "metallic" if key == "Pm" else "roughness", float(_numbers(words[1:2], path)[0]))
+    else:
+        slot = {"map_Pm": "metallic", "map_Pr": "roughness", "map_Ke": "emissive"}[key]
+        ref = TextureRef(_texture(path, material.name, words[-1]), channel=None if slot == "emissive" else 0,
+                         srgb=slot == "emissive")
+        setattr(material, f"{slot}_texture", ref)
 
 
 def _numbers(words, path):

@@ -7,6 +7,21 @@ Contract
   sampler's (s, t) modes: "repeat", "clamp" or "mirror"; ``texcoord`` the UV
   set the texture reads (0: the mesh's UVs) and ``uv_matrix`` the (3, 3)
   transform applied to it first (:mod:`meshbake.mesh.uv_transform`), or None.
+- PBR fields (``Material.pbr``-style, glTF's defaults): ``metallic``,
+  ``roughness`` (factors, 1), ``metallic_texture`` / ``roughness_texture``
+  (:class:`TextureRef`; glTF: one image, B resp. G; MTL ``map_Pm`` /
+  ``map_Pr``: R), ``emissive`` (3,) linear factor (0; glTF's
+  ``emissiveFactor`` x ``KHR_materials_emissive_strength``, MTL ``Ke``),
+  ``emissive_texture`` (sRGB), ``occlusion_texture`` (R) and
+  ``occlusion_strength`` (1), ``alpha_mode`` ("OPAQUE", "MASK", "BLEND"),
+  ``alpha_cutoff`` (0.5), ``double_sided`` (False). ``Material.ref(slot)``:
+  the :class:`TextureRef` of a slot ("base_color", "metallic", "roughness",
+  "emissive", "occlusion") or None.
+- ``TextureRef(source, wrap, texcoord, uv_matrix, channel, srgb)``: one
+  texture reference: its :class:`Texture`, sampler wraps, UV set and
+  transform, the channel a scalar slot reads (None: RGBA), whether texels
+  are sRGB colour (decoded to linear) or linear data. ``decoded(material)``:
+  (H, W, 4) float32, cached on the Texture per encoding.
 - ``Texture(label, read)``: ``read()`` -> encoded image bytes (PNG, JPEG...);
   ``label`` names it in errors (the path, or "GLB image 0"). Decoded on first
   use by ``Material.texture()``: (H, W, 4) float32 linear RGBA, row 0 = the
@@ -61,6 +76,25 @@ def linear_to_srgb(c):
 class Texture:
     label: str
     read: object  # () -> bytes
+    _cache: dict = field(default_factory=dict, repr=False)  # {srgb: decoded (H, W, 4)}
+
+    def decoded(self, material: str, srgb: bool = True) -> np.ndarray:
+        if srgb not in self._cache:
+            self._cache[srgb] = _decode(self, material, srgb)
+        return self._cache[srgb]
+
+
+@dataclass
+class TextureRef:
+    source: Texture
+    wrap: tuple = ("repeat", "repeat")
+    texcoord: int = 0
+    uv_matrix: np.ndarray | None = None
+    channel: int | None = None
+    srgb: bool = False
+
+    def decoded(self, material: str) -> np.ndarray:
+        return self.source.decoded(material, self.srgb)
 
 
 @dataclass
@@ -71,18 +105,33 @@ class Material:
     wrap: tuple = ("repeat", "repeat")
     texcoord: int = 0
     uv_matrix: np.ndarray | None = None
-    _decoded: np.ndarray | None = field(default=None, repr=False)
+    metallic: float = 1.0
+    roughness: float = 1.0
+    metallic_texture: TextureRef | None = None
+    roughness_texture: TextureRef | None = None
+    emissive: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    emissive_texture: TextureRef | None = None
+    occlusion_texture: TextureRef | None = None
+    occlusion_strength: float = 1.0
+    alpha_mode: str = "OPAQUE"
+    alpha_cutoff: float = 0.5
+    double_sided: bool = False
 
     def texture(self) -> np.ndarray | None:
         """(H, W, 4) float32 linear RGBA of the base-colour texture, or None."""
         if self.texture_source is None:
             return None
-        if self._decoded is None:
-            self._decoded = _decode(self.texture_source, self.name)
-        return self._decoded
+        return self.texture_source.decoded(self.name, True)
+
+    def ref(self, slot: str) -> TextureRef | None:
+        """The texture reference of ``slot`` (see the contract), or None."""
+        if slot == "base_color":
+            return None if self.texture_source is None else \
+                TextureRef(self.texture_source, self.wrap, self.texcoord, self.uv_matrix, None, True)
+        return getattr(self, f"{slot}_texture")
 
 
-def _decode(tex: Texture, material: str) -> np.ndarray:
+def _decode(tex: Texture, material: str, srgb: bool = True) -> np.ndarray:
     from .png_read import read_png_bytes
 
     try:
@@ -98,7 +147,7 @@ def _decode(tex: Texture, material: str) -> np.ndarray:
     if img.shape[2] in (1, 2):  # gray (+ alpha)
         img = np.concatenate([np.repeat(img[..., :1], 3, axis=2), img[..., 1:]], axis=2)
     rgba = np.ones(img.shape[:2] + (4,), dtype=np.float32)
-    rgba[..., :3] = srgb_to_linear(img[..., :3])
+    rgba[..., :3] = srgb_to_linear(img[..., :3]) if srgb else img[..., :3]
     if img.shape[2] == 4:
         rgba[..., 3] = img[..., 3]
     return rgba

@@ -8,7 +8,8 @@ Contract
   mirror), times the material's colour factor; where it has none, the high's
   vertex colours interpolated by the hit's barycentrics (times the factor);
   else the material's colour factor.
-- Textures are read through :func:`meshbake.mesh.uv_transform.lookup`: the UV set
+- Textures are read through :mod:`meshbake.maps.textures` (shared by every
+  texture slot) and :func:`meshbake.mesh.uv_transform.lookup`: the UV set
   the material names (``texcoord``; set 0 is the mesh's UVs unless the
   surface holds the raw set, see :mod:`meshbake.io.gltf_read`) through its
   ``uv_matrix`` (KHR_texture_transform).
@@ -35,92 +36,25 @@ from .spec import MapSpec
 def prepare(high, settings, warn):
     import numpy as np
 
-    from meshbake.io.surface import check_required, surface_of
+    from meshbake.io.surface import surface_of
 
-    surface = surface_of(high)
-    check_required(surface)
-    warn.extend(surface.problems)
-    sets, missing = _uv_sets(high, surface)
-    textured = [i for i, m in enumerate(surface.materials) if m.texture_source is not None]
-    notes = [_no_set(surface, textured, sets)] + [_missing_parts(high, surface, textured, missing)]
-    textured = [i for i in textured if surface.materials[i].texcoord in sets]
-    fallback = "; ".join(n for n in notes if n) or None
-    warn.extend(n for n in notes if n)
-    textures = {}
-    for i in textured:
-        m = surface.materials[i]
-        textures[i] = (m.texture(), m.wrap, m.texcoord, m.uv_matrix, missing.get(m.texcoord))
-    return {"face_material": surface.face_material, "colors": surface.colors, "sets": sets, "fallback": fallback,
-            "factor": np.array([m.color for m in surface.materials], dtype=np.float64), "textures": textures}
+    from .textures import prepare_slot
 
-
-def _uv_sets(high, surface) -> tuple:
-    """({set: (V, 2) UVs}, {set: (F,) bool no-such-UVs or absent}) the textures of ``high`` may read."""
-    import numpy as np
-
-    from meshbake.io.load import uv_missing
-
-    uv = getattr(high.visual, "uv", None)
-    sets = {k: v for k, (v, _) in surface.texcoords.items()}
-    missing = {k: m for k, (_, m) in surface.texcoords.items() if m is not None}
-    if uv is not None and len(uv) == len(high.vertices):
-        sets.setdefault(0, np.asarray(uv, dtype=np.float64))
-        own = uv_missing(high)
-        if own is not None:
-            missing[0] = own | missing[0] if 0 in missing else own
-    return sets, missing
-
-
-def _no_set(surface, textured, sets):
-    lost = [i for i in textured if surface.materials[i].texcoord not in sets]
-    if not lost:
-        return None
-    names = ", ".join(repr(surface.materials[i].name) for i in lost)
-    what = "no UVs" if all(surface.materials[i].texcoord == 0 for i in lost) else "not the UV sets they read"
-    return (f"the high has {what}: base colour of textured material(s) {names} is their "
-            f"{'vertex' if surface.colors is not None else 'material'} colour instead")
-
-
-def _missing_parts(high, surface, textured, missing):
-    import numpy as np
-
-    from meshbake.io.parts import face_parts
-
-    on = [i for i in textured if surface.materials[i].texcoord in missing]
-    if not on:
-        return None
-    faces = np.zeros(len(surface.face_material), bool)
-    for i in on:
-        faces |= missing[surface.materials[i].texcoord] & (surface.face_material == i)
-    if not faces.any():
-        return None
-    labels, names = face_parts(high)
-    parts = [names[j] or "(unnamed)" for j in np.unique(labels[faces])]
-    shown = ", ".join(repr(p) for p in parts[:3]) + (f" and {len(parts) - 3} more" if len(parts) > 3 else "")
-    return (f"high part(s) {shown} have no UVs for their texture: there the base colour is the "
-            f"{'vertex' if surface.colors is not None else 'material'} colour instead")
+    state = prepare_slot(high, "base_color", "base colour", warn, strict=False)
+    state["colors"] = surface_of(high).colors
+    state["factor"] = np.array([m.color for m in state["materials"]], dtype=np.float64)
+    return state
 
 
 def sample(s):
-    import numpy as np
-
-    from meshbake.mesh.uv_transform import lookup
+    from .textures import texels
 
     st = s.prepared["base_color"]
-    mat = st["face_material"][s.face]
-    out = st["factor"][mat].T.copy()  # (4, N)
+    out = st["factor"][st["face_material"][s.face]].T.copy()  # (4, N)
     if st["colors"] is not None:
         out *= s.interpolate(st["colors"])
-    at = {}
-    for i, (texture, wrap, k, matrix, missing) in st["textures"].items():  # one pass per textured material: few
-        hit = mat == i
-        if missing is not None:
-            hit &= ~missing[s.face]
-        on = np.flatnonzero(hit)
-        if len(on):
-            if k not in at:
-                at[k] = s.interpolate(st["sets"][k])
-            out[:, on] = st["factor"][i][:, None] * lookup(texture, wrap, k, matrix, lambda k: at[k][:, on])
+    for i, on, values in texels(s, st):
+        out[:, on] = st["factor"][i][:, None] * values
     return out
 
 

@@ -1,0 +1,128 @@
+"""Sampling the high's material textures at the hits: one function for every texture slot.
+
+Contract
+- ``prepare_slot(high, slot, what, warn, strict)`` -> the state a map keeps
+  for one slot of :meth:`meshbake.io.surface.Material.ref` ("base_color",
+  "metallic", "roughness", "emissive", "occlusion"): ``face_material`` (F,),
+  ``sets`` {UV set: (V, 2)}, ``textures`` {material index: (decoded (H, W, 4)
+  texture, wrap, texcoord, uv matrix, (F,) bool missing or None, channel)}
+  and ``fallback`` (the warning, or None). Decoding happens here, before any
+  ray: a texture that cannot be read is an ``InputError`` naming the
+  material and the texture, only for the maps that read that slot. A
+  required material extension meshbake does not implement is an error too
+  (:func:`meshbake.io.surface.check_required`); the surface's problems
+  (an unimplemented extension on a material) are warnings, each once.
+- UV sets: the mesh's UVs (set 0) and the sets of ``surface.texcoords``.
+  A high without the set a texture reads, or parts of it without set 0
+  (``uv_missing``): a warning naming the materials / parts, and there the
+  slot takes its material factor. With ``strict``, a texture reading a set
+  >= 1 that (some of) the primitives with it lack is an ``InputError``
+  naming the material, the slot and the set (``what`` names the slot).
+- ``texels(s, state)``: yields (material index, sample indices, (C, n)
+  texels: the RGBA, or the slot's channel as (1, n)) per textured material
+  of the hits in ``s``, bilinear through :func:`meshbake.mesh.uv_transform.lookup`.
+  Interpolated UVs and lookups are shared in ``s.shared`` by every slot of
+  the band (glTF's metallic and roughness read one image once).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from meshbake.core.errors import InputError
+
+
+def prepare_slot(high, slot: str, what: str, warn: list, strict: bool = True) -> dict:
+    from meshbake.io.surface import check_required, surface_of
+
+    surface = surface_of(high)
+    check_required(surface)
+    warn.extend(p for p in surface.problems if p not in warn)
+    sets, missing = uv_sets(high, surface)
+    refs = {i: r for i, r in ((i, m.ref(slot)) for i, m in enumerate(surface.materials)) if r is not None}
+    if strict:
+        _check_sets(surface, refs, what)
+    notes = [_no_set(surface, refs, sets, what), _missing_parts(high, surface, refs, missing, what)]
+    fallback = "; ".join(n for n in notes if n) or None
+    warn.extend(n for n in notes if n)
+    textures = {i: (r.decoded(surface.materials[i].name), r.wrap, r.texcoord, r.uv_matrix, missing.get(r.texcoord),
+                    r.channel) for i, r in refs.items() if r.texcoord in sets}
+    return {"face_material": surface.face_material, "sets": sets, "textures": textures, "fallback": fallback,
+            "materials": surface.materials}
+
+
+def uv_sets(high, surface) -> tuple:
+    """({set: (V, 2) UVs}, {set: (F,) bool no-such-UVs or absent}) the textures of ``high`` may read."""
+    from meshbake.io.load import uv_missing
+
+    uv = getattr(high.visual, "uv", None)
+    sets = {k: v for k, (v, _) in surface.texcoords.items()}
+    missing = {k: m for k, (_, m) in surface.texcoords.items() if m is not None}
+    if uv is not None and len(uv) == len(high.vertices):
+        sets.setdefault(0, np.asarray(uv, dtype=np.float64))
+        own = uv_missing(high)
+        if own is not None:
+            missing[0] = own | missing[0] if 0 in missing else own
+    return sets, missing
+
+
+def _check_sets(surface, refs, what):
+    for i, r in refs.items():
+        lacking = r.texcoord >= 1 and (r.texcoord not in surface.texcoords or (
+            surface.texcoords[r.texcoord][1] is not None
+            and (surface.texcoords[r.texcoord][1] & (surface.face_material == i)).any()))
+        if lacking:
+            raise InputError(f"material {surface.materials[i].name!r}: its {what} texture ({r.source.label}) "
+                             f"reads TEXCOORD_{r.texcoord}, which the high's primitives with it do not have")
+
+
+def _fallback(surface) -> str:
+    return "vertex" if surface.colors is not None else "material"
+
+
+def _no_set(surface, refs, sets, what):
+    lost = [i for i, r in refs.items() if r.texcoord not in sets]
+    if not lost:
+        return None
+    names = ", ".join(repr(surface.materials[i].name) for i in lost)
+    which = "no UVs" if all(refs[i].texcoord == 0 for i in lost) else "not the UV sets they read"
+    instead = f"{_fallback(surface)} colour" if what == "base colour" else "factor"
+    return f"the high has {which}: {what} of textured material(s) {names} is their {instead} instead"
+
+
+def _missing_parts(high, surface, refs, missing, what):
+    from meshbake.io.parts import face_parts
+
+    on = [i for i, r in refs.items() if r.texcoord in missing]
+    faces = np.zeros(len(surface.face_material), bool)
+    for i in on:
+        faces |= missing[refs[i].texcoord] & (surface.face_material == i)
+    if not faces.any():
+        return None
+    labels, names = face_parts(high)
+    parts = [names[j] or "(unnamed)" for j in np.unique(labels[faces])]
+    shown = ", ".join(repr(p) for p in parts[:3]) + (f" and {len(parts) - 3} more" if len(parts) > 3 else "")
+    instead = f"{_fallback(surface)} colour" if what == "base colour" else "material factor"
+    return f"high part(s) {shown} have no UVs for their texture: there the {what} is the {instead} instead"
+
+
+def texels(s, state):
+    """(material index, sample indices, (C, n) texels) per textured material of the hits in ``s``."""
+    from meshbake.mesh.uv_transform import lookup
+
+    mat = state["face_material"][s.face]
+    at, seen = s.shared.setdefault("texcoords", {}), s.shared.setdefault("texels", {})
+    for i, (texture, wrap, k, matrix, missing, channel) in state["textures"].items():  # few materials
+        hit = mat == i
+        if missing is not None:
+            hit &= ~missing[s.face]
+        on = np.flatnonzero(hit)
+        if not len(on):
+            continue
+        key = (i, id(texture), wrap, k, id(matrix))
+        if key not in seen:
+            if k not in at:
+                at[k] = s.interpolate(state["sets"][k])
+            seen[key] = lookup(texture, wrap, k, matrix, lambda k: at[k][:, on])
+        values = seen[key]
+        yield i, on, values if channel is None else values[channel:channel + 1]
