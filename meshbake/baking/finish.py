@@ -93,6 +93,7 @@ def _warnings(warn, counts, rasteriser, miss_texels, chart_texels, all_texels):
 
 def finish(acc, baker, rasteriser, settings, low, frames, timer, warn, start, *, distance,
            distance_source, high_mesh, prepared=None):
+    from .material import material_entry
     from .result import BakeResult
 
     width, height = settings.size
@@ -126,6 +127,7 @@ def finish(acc, baker, rasteriser, settings, low, frames, timer, warn, start, *,
         "low": {"vertices": len(low.vertices), "faces": len(low.faces),
                 "unwrapped": "unwrap_vmapping" in low.metadata},
         "maps": {},
+        "material": material_entry(settings, high_mesh),
         "warnings": _warnings(warn, counts, rasteriser, miss_texels, int(covered.sum()), covered.size),
     }
     for name, values in maps.items():

@@ -14,7 +14,14 @@ Contract
   8-bit grayscale (white = no hit).
 - The GLB's material textures are the maps with a glTF slot: its
   normalTexture is the tangent-space map in glTF's own (OpenGL, green = +B)
-  convention, whatever convention the PNG was asked in.
+  convention, whatever convention the PNG was asked in. Its occlusionTexture
+  is what ``report["material"]["occlusion"]`` says (ao, the high's
+  occlusion texture or their product, 8-bit); with metallic-roughness also
+  baked, occlusion and metallic-roughness are one ORM texture, written once
+  as ``{stem}_orm.png`` (:mod:`meshbake.baking.material`) and used by both
+  slots. alphaMode / alphaCutoff / doubleSided come from the high's material
+  the report names (``material.source``). UDIM bakes: the ORM of the first
+  tile (the one the GLB shows).
 """
 
 from __future__ import annotations
@@ -32,6 +39,8 @@ from meshbake.io.png import encode_png, quantise
 from meshbake.maps import MAPS
 from meshbake.maps.spec import range_image
 
+from .material import ORM_SUFFIX, glb_material, occlusion_values, orm_image, orm_wanted
+
 FILE_SUFFIX = {name: spec.suffix for name, spec in MAPS.items()}
 
 
@@ -47,6 +56,8 @@ def output_files(out_dir, stem: str, maps, file_format: str = "png") -> dict:
     out = Path(out_dir)
     stem = output_stem(stem)
     files = {name: out / f"{stem}{map_suffix(name, file_format)}" for name in maps}
+    if orm_wanted(maps):
+        files["orm"] = out / f"{stem}{ORM_SUFFIX}"
     files["glb"] = out / f"{stem}.glb"
     files["report"] = out / f"{stem}_report.json"
     return files
@@ -85,7 +96,7 @@ def height_image(height: np.ndarray, lo: float, hi: float) -> tuple:
     return range_image(height, lo, hi, "height")
 
 
-def _encoded_maps(result) -> dict:
+def _encoded_maps(result, occlusion=None) -> dict:
     """({name: PNG bytes}, {glTF slot: PNG bytes}); a slot shares the map's bytes when they are the same."""
     out, slots = {}, {}
     exr = getattr(result.settings, "format", "png") == "exr"
@@ -109,7 +120,20 @@ def _encoded_maps(result) -> dict:
                 gl_img, gl_bits, _ = map_image(result, name, "opengl")
                 same = gl_bits == bits and np.array_equal(gl_img, img)
                 slots[slot] = png if same else encode_png(gl_img, bit_depth=gl_bits)
-    return out, slots
+    return out, _material_slots(result, slots, occlusion)
+
+
+def _material_slots(result, slots: dict, occlusion) -> dict:
+    """The occlusion the report names in occlusionTexture, and the ORM (``slots["orm"]``) when there is one."""
+    if occlusion is None:
+        return slots
+    if orm_wanted(result.maps):
+        slots["orm"] = slots["occlusionTexture"] = slots["metallicRoughnessTexture"] = \
+            encode_png(quantise(orm_image(result.maps, occlusion), 8), bit_depth=8)
+    elif occlusion != "baked" or "occlusion_texture" in result.maps:  # else the ao PNG itself
+        values = np.clip(occlusion_values(result.maps, occlusion), 0.0, 1.0)
+        slots["occlusionTexture"] = encode_png(quantise(values, 8), bit_depth=8)
+    return slots
 
 
 def save_result(result, out_dir, stem: str = "bake") -> dict:
@@ -127,8 +151,11 @@ def save_result(result, out_dir, stem: str = "bake") -> dict:
     files, textures = {}, None
     for tile in tiles or [None]:
         r = result if tile is None else result.tiles[tile]
-        encoded, slots = _encoded_maps(r)
+        encoded, slots = _encoded_maps(r, (result.report.get("material") or {}).get("occlusion"))
         textures = slots if textures is None else textures  # the GLB shows the first tile
+        if "orm" in slots and "orm" not in files:
+            files["orm"] = write_bytes(planned["orm"], slots["orm"])
+            result.report["material"]["orm"] = files["orm"].name
         for name in r.maps:
             key = name if tile is None else f"{name}.{tile}"
             files[key] = path = write_bytes(planned[key], encoded[name])
@@ -138,8 +165,10 @@ def save_result(result, out_dir, stem: str = "bake") -> dict:
         for name in result.maps:
             result.report["maps"].setdefault(name, {})["file"] = files[f"{name}.{tiles[0]}"].name
     low = result.low
-    glb = write_glb(planned["glb"], low.vertices, low.vertex_normals, low.visual.uv,
-                    result.tangents, low.faces, textures=textures, name=stem, parts=_glb_parts(low))
+    textures = {k: v for k, v in textures.items() if k != "orm"}
+    glb = write_glb(planned["glb"], low.vertices, low.vertex_normals, low.visual.uv, result.tangents, low.faces,
+                    textures=textures, name=stem, parts=_glb_parts(low),
+                    material=glb_material(result.report.get("material")))
     files["glb"] = glb
     result.report["glb"] = glb.name
     timings, write = result.report["timings_s"], round(time.perf_counter() - t0, 4)

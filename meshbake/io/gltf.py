@@ -10,8 +10,12 @@
     whose ``normalTexture`` is the embedded PNG (image with bufferView + mimeType
     "image/png", a texture, a sampler with linear filtering and repeat wrapping) when
     ``normal_texture_png`` (bytes) is given.  ``textures`` {material slot: PNG bytes}
-    fills more slots the same way ("normalTexture", "occlusionTexture"; an
-    occlusionTexture is read from its red channel), one image and texture each.
+    fills more slots the same way ("normalTexture", "occlusionTexture" (read from
+    its red channel), "baseColorTexture" (factor 1), "metallicRoughnessTexture"
+    (factors 1), "emissiveTexture" (emissiveFactor [1, 1, 1]: the texture holds
+    the product)), one image and texture per distinct PNG: slots given the same
+    bytes (an ORM texture) share one. ``material`` {glTF key: value} adds
+    properties to the material (alphaMode, alphaCutoff, doubleSided).
     glTF's texcoord t runs DOWNWARD, so TEXCOORD_0 = (u, 1 - v).  The handedness w is
     NOT changed by that flip (see the comment in ``encode_glb``).
     Normals and tangent xyz are normalised to unit length in float32 (the validator
@@ -33,7 +37,8 @@
     "TANGENT" (those present; float32, TEXCOORD_0 exactly as stored, i.e. t downward),
     "indices" (F,3) int64 (sequential when the primitive has none), "normal_texture_png"
     (the raw bytes of the material's normalTexture image, or None), "occlusion_texture_png"
-    (likewise for its occlusionTexture) and "node_matrix"
+    (likewise for its occlusionTexture; "base_color_texture_png",
+    "metallic_roughness_texture_png", "emissive_texture_png" for those) and "node_matrix"
     (4x4 float64 world transform of the first node holding the mesh, composed up the
     node hierarchy from matrix or TRS; identity when no node holds it).
     Documents, buffers, accessors (strided views, sparse, normalized ints) and images are
@@ -62,7 +67,9 @@ _ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
 _FLOAT, _U16, _U32 = 5126, 5123, 5125
 _LINEAR, _LINEAR_MIPMAP_LINEAR, _REPEAT = 9729, 9987, 10497
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-_SLOTS = ("normalTexture", "occlusionTexture", "baseColorTexture")  # material texture slots, in image order
+# material texture slots, in image order; the pbrMetallicRoughness ones go there
+_SLOTS = ("normalTexture", "occlusionTexture", "baseColorTexture", "metallicRoughnessTexture", "emissiveTexture")
+_PBR_SLOTS = ("baseColorTexture", "metallicRoughnessTexture")
 
 
 # ----------------------------------------------------------------------------- writing
@@ -84,7 +91,7 @@ def _unit(v: np.ndarray, fallback) -> np.ndarray:
 
 
 def encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png=None, name="meshbake",
-               textures=None, parts=None) -> bytes:
+               textures=None, parts=None, material=None) -> bytes:
     if not np.isfinite(np.asarray(positions)).all():  # never write inf or NaN
         from meshbake.core.errors import MeshbakeError
 
@@ -170,6 +177,7 @@ def encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png=None
                                         "SCALAR", _ELEMENT_ARRAY_BUFFER)}
         meshes.append({"name": part_name, "primitives": [prim]})
         nodes.append({"mesh": len(meshes) - 1, "name": part_name})
+    extra = dict(material or {})
     material = {
         "name": name,
         "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.8, 0.8, 1.0],
@@ -185,19 +193,9 @@ def encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png=None
         "accessors": accessors,
         "bufferViews": views,
     }
+    material.update(extra)
     if textures:
-        # No target: images are not GPU vertex/index buffers (the validator flags one if set).
-        doc["images"] = [{"bufferView": add_view(bytes(textures[slot])), "mimeType": "image/png"}
-                         for slot in _SLOTS if slot in textures]
-        # Trilinear minification keeps a distant normal map from aliasing; repeat suits tiling UVs.
-        doc["samplers"] = [{"magFilter": _LINEAR, "minFilter": _LINEAR_MIPMAP_LINEAR,
-                            "wrapS": _REPEAT, "wrapT": _REPEAT}]
-        doc["textures"] = [{"sampler": 0, "source": i} for i in range(len(doc["images"]))]
-        for i, slot in enumerate(slot for slot in _SLOTS if slot in textures):
-            if slot == "baseColorTexture":  # the baked colour is the colour: factor 1
-                material["pbrMetallicRoughness"].update(baseColorFactor=[1.0, 1.0, 1.0, 1.0], baseColorTexture={"index": i})
-            else:
-                material[slot] = {"index": i}
+        _add_textures(doc, material, textures, add_view)
     doc["buffers"] = [{"byteLength": offset}]
 
     js = json.dumps(doc, separators=(",", ":")).encode("utf-8")
@@ -209,10 +207,37 @@ def encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png=None
                      struct.pack("<II", len(bin_chunk), _CHUNK_BIN), bin_chunk])
 
 
+def _add_textures(doc, material, textures, add_view) -> None:
+    """Images, one sampler and textures for the slots, one image per distinct PNG; the material's references."""
+    pngs, index = [], {}
+    for slot in (slot for slot in _SLOTS if slot in textures):
+        png = bytes(textures[slot])
+        if png not in index:
+            index[png] = len(pngs)
+            pngs.append(png)
+        ref = {"index": index[png]}
+        if slot in _PBR_SLOTS:  # the baked texture is the value: factors 1
+            pbr = material["pbrMetallicRoughness"]
+            pbr[slot] = ref
+            if slot == "baseColorTexture":
+                pbr["baseColorFactor"] = [1.0, 1.0, 1.0, 1.0]
+            else:
+                pbr.update(metallicFactor=1.0, roughnessFactor=1.0)
+        else:
+            material[slot] = ref
+        if slot == "emissiveTexture":
+            material["emissiveFactor"] = [1.0, 1.0, 1.0]
+    # No target: images are not GPU vertex/index buffers (the validator flags one if set).
+    doc["images"] = [{"bufferView": add_view(png), "mimeType": "image/png"} for png in pngs]
+    # Trilinear minification keeps a distant normal map from aliasing; repeat suits tiling UVs.
+    doc["samplers"] = [{"magFilter": _LINEAR, "minFilter": _LINEAR_MIPMAP_LINEAR, "wrapS": _REPEAT, "wrapT": _REPEAT}]
+    doc["textures"] = [{"sampler": 0, "source": i} for i in range(len(pngs))]
+
+
 def write_glb(path: str | os.PathLike, positions, normals, uvs, tangents, faces,
-              normal_texture_png=None, name="meshbake", textures=None, parts=None) -> Path:
+              normal_texture_png=None, name="meshbake", textures=None, parts=None, material=None) -> Path:
     """Encode with ``encode_glb`` and write atomically; returns the path."""
-    data = encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png, name, textures, parts)
+    data = encode_glb(positions, normals, uvs, tangents, faces, normal_texture_png, name, textures, parts, material)
     return write_bytes(path, data)
 
 
@@ -254,8 +279,10 @@ def _parse(path: Path) -> dict:
     material = doc["materials"][prim["material"]] if "material" in prim else {}
     for slot, key in (("normalTexture", "normal_texture_png"), ("occlusionTexture", "occlusion_texture_png")):
         out[key] = _texture_bytes(path, doc, acc, material.get(slot))
-    base = (material.get("pbrMetallicRoughness") or {}).get("baseColorTexture")
-    out["base_color_texture_png"] = _texture_bytes(path, doc, acc, base)
+    pbr = material.get("pbrMetallicRoughness") or {}
+    out["base_color_texture_png"] = _texture_bytes(path, doc, acc, pbr.get("baseColorTexture"))
+    out["metallic_roughness_texture_png"] = _texture_bytes(path, doc, acc, pbr.get("metallicRoughnessTexture"))
+    out["emissive_texture_png"] = _texture_bytes(path, doc, acc, material.get("emissiveTexture"))
 
     nodes = doc.get("nodes", [])
     parent = {c: p for p, node in enumerate(nodes) for c in node.get("children", [])}

@@ -30,6 +30,9 @@ HELP = {
     "curvature": "mean curvature, 16-bit, 0.5 = flat, range K in the PNG and report",
     "base_color": "the high's base colour (texture, vertex colours or material), 8-bit sRGB RGBA",
     "material_id": "one flat colour per material of the high, named in the report",
+    "metallic_roughness": "the high's metallic-roughness (G roughness, B metallic, R 1), 8-bit linear",
+    "emissive": "the high's emissive colour x factor x strength, 8-bit sRGB (float with --format exr)",
+    "occlusion_texture": "the high's own occlusion texture (R, with its strength), 8-bit, 1 = open",
 }
 
 OPTIONS = collect(
@@ -44,6 +47,9 @@ OPTIONS = collect(
     Option("curvature_range", float, None, "the curvature written as white (and minus it as black), "
            "1/object units", positive=True, maps=("curvature",), metavar="K",
            default_help="the 99th percentile of |curvature|"),
+    Option("occlusion", str, "multiply", "with ao and occlusion-texture both baked, the GLB's occlusion: the baked "
+           "ao (baked), the high's texture (texture) or their product (multiply)",
+           choices=("baked", "texture", "multiply"), maps=("occlusion_texture",)),
 )
 assert all(set(o.maps) <= set(HELP) for o in OPTIONS.values())
 

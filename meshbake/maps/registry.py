@@ -14,17 +14,20 @@ from . import (
     base_color,
     bent_normal,
     curvature,
+    emissive,
     height,
     material_id,
+    metallic_roughness,
     misses,
     normal,
     object_normal,
+    occlusion_texture,
     position,
     thickness,
 )
 from .catalogue import HELP
 
 _MODULES = (normal, object_normal, height, misses, ao, bent_normal, thickness, position, curvature, base_color,
-            material_id)
+            material_id, metallic_roughness, emissive, occlusion_texture)
 MAPS = {m.MAP.name: m.MAP for m in _MODULES}
 assert tuple(MAPS) == tuple(HELP), "meshbake.maps.catalogue.HELP and the map modules differ"
