@@ -21,8 +21,8 @@ Contract
 - ``texels(s, state)``: yields (material index, sample indices, (C, n)
   texels: the RGBA, or the slot's channel as (1, n)) per textured material
   of the hits in ``s``, bilinear through :func:`meshbake.mesh.uv_transform.lookup`.
-  Interpolated UVs and lookups are shared in ``s.shared`` by every slot of
-  the band (glTF's metallic and roughness read one image once).
+  A scalar slot reads its channel alone; interpolated UVs and lookups are
+  shared in ``s.shared`` by every slot of the band.
 """
 
 from __future__ import annotations
@@ -119,10 +119,10 @@ def texels(s, state):
         on = np.flatnonzero(hit)
         if not len(on):
             continue
-        key = (i, id(texture), wrap, k, id(matrix))
+        key = (i, id(texture), wrap, k, id(matrix), channel)
         if key not in seen:
             if k not in at:
                 at[k] = s.interpolate(state["sets"][k])
-            seen[key] = lookup(texture, wrap, k, matrix, lambda k: at[k][:, on])
-        values = seen[key]
-        yield i, on, values if channel is None else values[channel:channel + 1]
+            seen[key] = lookup(texture, wrap, k, matrix, lambda k: at[k][:, on],
+                               None if channel is None else (channel,))
+        yield i, on, seen[key]

@@ -81,8 +81,8 @@ def _wrapped(i, n, mode):
     return np.mod(i, n)
 
 
-def bilinear(texture, uv, wrap=("repeat", "repeat")) -> np.ndarray:
-    """(C, N) bilinear samples of an (H, W, C) texture (row 0 = v 1) at (2, N) UVs.
+def bilinear(texture, uv, wrap=("repeat", "repeat"), channels=None) -> np.ndarray:
+    """(C, N) bilinear samples of an (H, W, C) texture (row 0 = v 1) at (2, N) UVs (only ``channels``: (len, N)).
 
     One flat gather per channel and float32 weights: 2-3x faster than gathering (N, C) rows.
     """
@@ -97,8 +97,9 @@ def bilinear(texture, uv, wrap=("repeat", "repeat")) -> np.ndarray:
     xa, xb = _wrapped(x0, w, wrap[0]), _wrapped(x0 + 1, w, wrap[0])
     ya, yb = _wrapped(y0, h, wrap[1]) * w, _wrapped(y0 + 1, h, wrap[1]) * w
     a, b, c, d = ya + xa, ya + xb, yb + xa, yb + xb
-    out = np.empty((flat.shape[1], len(x)), dtype=np.float64)
-    for k in range(flat.shape[1]):
+    channels = range(flat.shape[1]) if channels is None else channels
+    out = np.empty((len(channels), len(x)), dtype=np.float64)
+    for row, k in enumerate(channels):
         ch = flat[:, k]
-        out[k] = (ch[a] * (1 - fx) + ch[b] * fx) * (1 - fy) + (ch[c] * (1 - fx) + ch[d] * fx) * fy
+        out[row] = (ch[a] * (1 - fx) + ch[b] * fx) * (1 - fy) + (ch[c] * (1 - fx) + ch[d] * fx) * fy
     return out

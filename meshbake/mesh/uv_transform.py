@@ -13,7 +13,8 @@ Contract
 - ``lookup(texture, wrap, texcoord, matrix, uv_at)``: (C, N) bilinear samples
   of a texture slot: ``uv_at(texcoord)`` gives the (2, N) UVs of that set at
   the samples, ``matrix`` (meshbake convention, or None) is applied, then
-  :func:`meshbake.mesh.interp.bilinear`. Every texture a map reads goes through
+  :func:`meshbake.mesh.interp.bilinear` (``channels``: only those rows).
+  Every texture a map reads goes through
   it (today the base colour; metallic-roughness, emissive, occlusion and
   normal textures would too).
 """
@@ -48,5 +49,5 @@ def apply(m, uv: np.ndarray) -> np.ndarray:
     return m[:2, :2] @ uv + m[:2, 2:3]
 
 
-def lookup(texture, wrap, texcoord: int, matrix, uv_at) -> np.ndarray:
-    return bilinear(texture, apply(matrix, uv_at(texcoord)), wrap)
+def lookup(texture, wrap, texcoord: int, matrix, uv_at, channels=None) -> np.ndarray:
+    return bilinear(texture, apply(matrix, uv_at(texcoord)), wrap, channels)
