@@ -47,8 +47,12 @@ def prepare_slot(high, slot: str, what: str, warn: list, strict: bool = True) ->
     warn.extend(n for n in notes if n)
     textures = {i: (r.decoded(surface.materials[i].name), r.wrap, r.texcoord, r.uv_matrix, missing.get(r.texcoord),
                     r.channel) for i, r in refs.items() if r.texcoord in sets}
+    from meshbake.mesh.interp import CornerTable
+
+    used = {t[2] for t in textures.values()}
+    table = CornerTable(high.faces, **{f"uv{k}": v for k, v in sets.items() if k in used}) if used else None
     return {"face_material": surface.face_material, "sets": sets, "textures": textures, "fallback": fallback,
-            "materials": surface.materials}
+            "materials": surface.materials, "uv_table": table}
 
 
 def uv_sets(high, surface) -> tuple:
@@ -121,8 +125,8 @@ def texels(s, state):
             continue
         key = (i, id(texture), wrap, k, id(matrix), channel)
         if key not in seen:
-            if k not in at:
-                at[k] = s.interpolate(state["sets"][k])
+            if k not in at:  # float32 corner table: a third of the time of Samples.interpolate
+                at[k] = state["uv_table"].at(s.face, s.bary)[f"uv{k}"].astype(np.float64)
             seen[key] = lookup(texture, wrap, k, matrix, lambda k: at[k][:, on],
                                None if channel is None else (channel,))
         yield i, on, seen[key]
