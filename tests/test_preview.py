@@ -265,7 +265,7 @@ def test_no_opengl_library_error(monkeypatch):
         raise RuntimeError("eglGetDisplay failed")
 
     monkeypatch.setattr(R, "_CONTEXT", None)
-    monkeypatch.setattr(R, "_create_context", broken)
+    monkeypatch.setattr(R, "create_context", broken)
     with pytest.raises(MeshbakeError, match=r"^OpenGL is not available \(egl backend: eglGetDisplay failed\)"):
         render(flat_grid(2), mode="phong", size=(8, 8))
 
@@ -296,7 +296,12 @@ def test_cli_renders_png(plate, tmp_path):
     assert img.shape == (64, 96, 3) and img.std() > 0.05
 
 
-def test_cli_errors(plate, tmp_path, monkeypatch):
+NO_GL = ("import meshbake.preview.renderer as r\n"
+         "def _no_gl(backend):\n    raise RuntimeError('no EGL display')\n"
+         "r.create_context = _no_gl\n")
+
+
+def test_cli_errors(plate, tmp_path, monkeypatch, child_patch):
     _, files = plate
     (tmp_path / "bad.png").write_bytes(b"\x89PNG\r\n\x1a\n not really")
     bare = tmp_path / "bare.ply"
@@ -306,15 +311,14 @@ def test_cli_errors(plate, tmp_path, monkeypatch):
         (("--normal-map", tmp_path / "missing.png", "--out", out), {}, 1, ("missing.png", "no such file")),
         (("--normal-map", tmp_path / "bad.png", "--out", out), {}, 1, ("bad.png", "not a decodable image")),
         (("--mode", "pom", "--out", out), {}, 1, ("needs a height map",)),
-        (("--mode", "normal", "--out", out), {"MESHBAKE_PREVIEW_BACKEND": "none"}, 1,
-         ("OpenGL is not available",)),
+        (("--mode", "normal", "--out", out), child_patch(NO_GL), 1, ("OpenGL is not available",)),
         (("--window",), {"DISPLAY": "", "WAYLAND_DISPLAY": ""}, 1,
          ("no display available for --window; use -o FILE.png to render headless",)),
         (("--eye", "1,2", "--out", out), {}, 2, ("--eye", "X,Y,Z")),
         ((), {}, 2, ("-o FILE.png",)),
     ]
     for args, env, code, needles in cases:
-        if "MESHBAKE_PREVIEW_BACKEND" in env:  # read once per process, with its GL context: a new process
+        if "PYTHONPATH" in env:  # the GL context is made once per process: a new process without GL
             assert_one_line_error(run_cli_process("preview", files["glb"], *args, env=env), code, *needles)
             continue
         with monkeypatch.context() as m:  # the display is looked for on each --window: this process will do

@@ -53,8 +53,8 @@ def check_installed() -> None:
         raise MeshbakeError(NEEDS_EXTRA) from None
 
 
-def _create_context(backend: str):
-    """Make a standalone context (the factory tests may replace)."""
+def create_context(backend: str):
+    """Make a standalone context (tests replace this factory to play a machine without OpenGL)."""
     import moderngl
 
     kwargs = {} if backend == "default" else {"backend": backend}
@@ -68,13 +68,11 @@ def get_context():
         return _CONTEXT
     backend = os.environ.get("MESHBAKE_PREVIEW_BACKEND", "").strip().lower()
     backend = backend or ("egl" if sys.platform.startswith("linux") else "default")
-    if backend == "none":
-        raise MeshbakeError("OpenGL is not available (MESHBAKE_PREVIEW_BACKEND=none)")
     if backend not in ("egl", "x11", "default"):
-        raise UsageError(f"MESHBAKE_PREVIEW_BACKEND must be egl, x11, default or none, got {backend!r}")
+        raise UsageError(f"MESHBAKE_PREVIEW_BACKEND must be egl, x11 or default, got {backend!r}")
     check_installed()
     try:
-        _CONTEXT = _create_context(backend)
+        _CONTEXT = create_context(backend)
     except MeshbakeError:
         raise
     except Exception as exc:  # no libEGL, no driver, no GL 3.3: all the same to a user
