@@ -58,7 +58,7 @@ def check_paths(args, stem: str) -> None:
     from meshbake.core.paths import check_output_folder, check_outputs
 
     check_output_folder(args.out)
-    check_outputs(output_files(args.out, stem, normalise_maps(args.maps), args.format).values(),
+    check_outputs(output_files(args.out, stem, normalise_maps(args.maps), args.format, args.qa).values(),
                   [args.high, *args.more_high, args.low, args.cage])
 
 

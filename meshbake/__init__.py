@@ -40,9 +40,20 @@ _API = {  # public name -> the module that defines it
 _PACKAGES = ("batch", "preview", "maps", "baking", "core", "io", "mesh", "remesh", "height")
 
 
+def _join_layers(name) -> None:
+    """The one join across the layers, made here at the API root: ``bake(qa=True)``'s rendered error is the
+    preview's (above baking, which cannot import it)."""
+    if name == "bake":
+        from meshbake.baking import qa
+        from meshbake.preview.qa import rendered_error
+
+        qa.RENDER = rendered_error
+
+
 def __getattr__(name):
     if name in _API:
         value = getattr(import_module(_API[name]), name)
+        _join_layers(name)
     elif name in _PACKAGES:
         value = import_module(f"{__name__}.{name}")
     else:

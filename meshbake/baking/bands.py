@@ -8,7 +8,12 @@ Contract
   samples and hands it to every requested map, then adds the values to the
   ``Accumulator``. ``counts`` holds rays, hits, samples and per-group figures.
 - ``Accumulator``: per-texel sums (or majority labels) of every sampling map,
-  plus ``covered`` (samples) and ``hits`` per texel.
+  plus ``covered`` (samples) and ``hits`` per texel, and the QA's per-texel
+  figures (:mod:`meshbake.baking.qa`): ``near`` (hit samples whose hit came
+  within 10% of either end of the ray, or past its far end: found by the
+  second try), ``skew`` (the sum over samples of the angle in degrees between
+  the ray and the low face's normal) and ``face`` (a low face covering the
+  texel, -1 where none).
 - ``Timer``: wall seconds per stage, so the stages add up to the total. The
   bands run concurrently: each band's thread seconds per stage (rasterise,
   cast, map_rays: the rays ao / bent-normal / thickness cast themselves,
@@ -32,6 +37,8 @@ from meshbake.maps.vote import majority
 from .groups import ungrouped
 from .rays import heights
 
+NEAR_LIMIT = 0.10  # a hit within this fraction of the ray length from either end is "near the limit"
+
 
 class Accumulator:
     """Per-texel sums over the samples of each texel (bands write disjoint rows).
@@ -44,11 +51,24 @@ class Accumulator:
         self.width = width
         self.covered = np.zeros(n, dtype=np.int32)
         self.hits = np.zeros(n, dtype=np.int32)
+        self.near = np.zeros(n, dtype=np.int32)
+        self.skew = np.zeros(n, dtype=np.float64)
+        self.face = np.full(n, -1, dtype=np.int32)
         self.sums = {name: np.zeros((n, MAPS[name].channels), dtype=MAPS[name].accumulate)
                      for name in maps if MAPS[name].sample is not None}
         for name in maps:
             if MAPS[name].combine == "majority":
                 self.sums[name][:] = -1
+
+    def add_qa(self, row0, row1, texel, near, skew, face):
+        """The QA figures of a band's samples: ``near`` (bool), ``skew`` (degrees), ``face`` (low face) per sample."""
+        base = row0 * self.width
+        count = (row1 - row0) * self.width
+        local = texel - base
+        sl = slice(base, base + count)
+        self.near[sl] += np.bincount(local[near], minlength=count).astype(np.int32)
+        self.skew[sl] += np.bincount(local, weights=skew, minlength=count)
+        self.face[texel] = face
 
     def add(self, row0, row1, texel, hit, values):
         """``values``: {map: (channels, hits) per hit sample} of texels in rows [row0, row1)."""
@@ -129,6 +149,7 @@ class BandBaker:
         self.settings, self.acc, self.timer = settings, acc, timer
         self.prepared = prepared or {}
         # After the split every vertex of a (non-degenerate) face has the face's handedness.
+        self.face_normal = np.asarray(low.face_normals, dtype=np.float64)  # the QA's skew
         self.face_w = np.where(frames[faces, 3].sum(axis=1) < 0, -1.0, 1.0).astype(np.float32)
         self.specs = [MAPS[m] for m in settings.maps if MAPS[m].sample is not None]
         self.needs = set().union(*(spec.needs for spec in self.specs))
@@ -142,13 +163,14 @@ class BandBaker:
         t0 = time.perf_counter()
         rec = self.rasteriser.band(row0, row1)
         t1 = time.perf_counter()
-        texels, hits, values, cast_s, map_s = [], [], [], 0.0, 0.0
+        texels, hits, values, qa, cast_s, map_s = [], [], [], [], 0.0, 0.0
         for g, idx in self.groups.split(rec.face):  # one part of the band per bake group
             if g < 0:
                 continue  # a low part left as background: not covered
             pick = (lambda x: x) if idx is None else (lambda x, i=idx: x[..., i])
-            texel, hit, vals, dt, dm = self._run_group(g, rec, pick)
+            texel, hit, vals, q, dt, dm = self._run_group(g, rec, pick)
             hits.append(hit + sum(len(t) for t in texels))
+            qa.append(q)
             texels.append(texel)
             values.append(vals)
             cast_s, map_s = cast_s + dt, map_s + dm
@@ -157,6 +179,8 @@ class BandBaker:
         merged = values[0] if len(values) == 1 else {
             k: np.concatenate([v[k] for v in values if k in v], axis=-1) for k in set().union(*values)}
         self.acc.add(row0, row1, texel, hit, merged)
+        if qa:
+            self.acc.add_qa(row0, row1, texel, *(np.concatenate(parts) for parts in zip(*qa)))
         t3 = time.perf_counter()
         with self._lock:
             self.timer.add_thread("rasterise", t1 - t0)
@@ -176,8 +200,8 @@ class BandBaker:
         c["overlap_faces"] = sorted(set(c["overlap_faces"]) | set(stats.get("overlapping_faces", ())))[:8]
 
     def _run_group(self, g, rec, pick):
-        """(texels, indices of hit samples, {map: values}, seconds casting, seconds of the maps' own rays)
-        of one group's samples."""
+        """(texels, indices of hit samples, {map: values}, (near, skew, low face) per sample, seconds casting,
+        seconds of the maps' own rays) of one group's samples."""
         t1 = time.perf_counter()
         scene, keep = self.scenes[g], self.settings.keep_backfaces
         low_face = pick(rec.face)
@@ -188,10 +212,12 @@ class BandBaker:
         want_height = "height" in self.needs
         h = heights(p, n, origins, directions, hits.t) if want_height else None
         miss = np.flatnonzero(face < 0)
+        qa = self._qa(hits, a["tmax"], directions, low_face)
         if len(miss):
             f2, b2, h2 = self.rays.second_try(scene, p[:, miss], n[:, miss], keep, threads=1)
             face, bary = face.copy(), np.array(bary)
             face[miss], bary[miss] = f2, b2
+            qa[0][miss] = f2 >= 0  # found past the ray's far end: the ray distance was too short there
             if want_height:
                 h[miss] = h2
         t2 = time.perf_counter()
@@ -221,4 +247,12 @@ class BandBaker:
             group["hits"] += len(hit)
             for name, cast in s.counts.items():
                 c["map_rays"][name] = c["map_rays"].get(name, 0) + cast
-        return texel, hit, values, t2 - t1, map_s
+        return texel, hit, values, qa, t2 - t1, map_s
+
+    def _qa(self, hits, tmax, directions, low_face):
+        """(near-limit, skew in degrees, low face) per sample of the first ray (see the module contract)."""
+        t = np.where(hits.face >= 0, hits.t, np.nan)
+        near = (t < NEAR_LIMIT * tmax) | (t > (1.0 - NEAR_LIMIT) * tmax)
+        fn = self.face_normal[low_face]
+        cos = -(directions[0] * fn[:, 0] + directions[1] * fn[:, 1] + directions[2] * fn[:, 2])
+        return near, np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))), low_face

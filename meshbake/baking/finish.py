@@ -14,7 +14,8 @@ Contract
   all texels), misses (chart texels with no hit), ray_distance (and its
   source), map_rays (rays the maps cast themselves, per map), maps (per map
   its file once saved, and its own entry: min/max for height, ...),
-  mesh counts and warnings; high_normal_texture (meshbake.maps.shading) when a map reads it.
+  mesh counts and warnings; qa (:func:`meshbake.baking.qa.figures`, also ``BakeResult.qa["figures"]``,
+  the same dict, with its images in ``BakeResult.qa["images"]``); high_normal_texture (meshbake.maps.shading) when a map reads it.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from meshbake.core.errors import MeshbakeError
 from meshbake.maps import MAPS
 
 from .pad import apply_padding, padding_plan
+from .qa import figures as qa_figures_of
 
 _BAND = 1 << 20  # texels combined per step: contiguous rows, small temporaries at 8192^2
 
@@ -109,6 +111,7 @@ def finish(acc, baker, rasteriser, settings, low, frames, timer, warn, start, *,
     maps = _maps(acc, width, height, plan, settings.maps)
     timer.add("pad", time.perf_counter() - t0)
     miss_texels = int((covered & ~hit).sum())
+    qa_figures, qa_images = qa_figures_of(acc, low, settings.size)
     timings = timer.report(start)
     report = {
         "settings": settings.as_dict(),
@@ -126,6 +129,7 @@ def finish(acc, baker, rasteriser, settings, low, frames, timer, warn, start, *,
         "low": {"vertices": len(low.vertices), "faces": len(low.faces),
                 "unwrapped": "unwrap_vmapping" in low.metadata},
         "maps": {},
+        "qa": qa_figures,
         "warnings": _warnings(warn, counts, rasteriser, miss_texels, int(covered.sum()), covered.size),
     }
     if "shading" in (prepared or {}):  # the high's normal texture (meshbake.maps.shading)
@@ -135,4 +139,5 @@ def finish(acc, baker, rasteriser, settings, low, frames, timer, warn, start, *,
         if spec.report is not None:
             state = () if spec.prepare is None else ((prepared or {}).get(name),)
             report["maps"][name] = spec.report(values, plan[2], *state)
-    return BakeResult(maps=maps, low=low, tangents=frames, report=report, valid=plan[2], settings=settings)
+    return BakeResult(maps=maps, low=low, tangents=frames, report=report, valid=plan[2], settings=settings,
+                      qa={"figures": qa_figures, "images": qa_images})

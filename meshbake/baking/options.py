@@ -108,6 +108,10 @@ BAKE_OPTIONS = collect(
            "else one map, UVs wrapped; on: whenever UVs leave [0, 1]; off bakes [0, 1] only", choices=UDIM_MODES),
     Option("format", str, "png", "png, or exr: float maps as 32-bit OpenEXR with raw values (needs meshbake[exr])",
            choices=FORMATS),
+    Option("qa", bool, False, "write {stem}_qa.png, a one-page bake QA sheet: each map, the misses, near-limit hits "
+           "(within 10% of either end of the ray), skew, texel density and a rendered error heat map of the low with "
+           "its maps against the high from 6 views (needs the preview extra and OpenGL; skipped with a note without); "
+           "the report's qa figures are always there"),
 )
 
 OPTIONS = {**BAKE_OPTIONS, **MAP_OPTIONS}

@@ -4,7 +4,8 @@ Contract
 - Files in ``out_dir``: one PNG per baked map, ``{stem}`` + the map's suffix
   (``{stem}_normal.png``, ``{stem}_normal_object.png``, ``{stem}_height.png``,
   ``{stem}_misses.png``, ...; see :data:`meshbake.maps.MAPS`), ``{stem}.glb``
-  and ``{stem}_report.json``. Each goes to a temporary name first and is
+  and ``{stem}_report.json`` (and ``{stem}_qa.png``, the QA sheet, for a ``qa=True`` bake:
+  :mod:`meshbake.baking.qa`). Each goes to a temporary name first and is
   renamed into place, so an interrupted run leaves no half-written file.
 - PNGs are linear data: no gamma, sRGB or ICC chunk. Each map's module says
   how it is written (channels, bit depth, value range and text chunks):
@@ -42,11 +43,13 @@ def stem_of(path, suffix: str = "_low") -> str:
     return stem[:-n] if stem.lower().endswith(suffix) and len(stem) > n else stem
 
 
-def output_files(out_dir, stem: str, maps, file_format: str = "png") -> dict:
+def output_files(out_dir, stem: str, maps, file_format: str = "png", qa: bool = False) -> dict:
     """{name: path} of every file ``save_result`` writes for these maps (checked before any work)."""
     out = Path(out_dir)
     stem = output_stem(stem)
     files = {name: out / f"{stem}{map_suffix(name, file_format)}" for name in maps}
+    if qa:
+        files["qa"] = out / f"{stem}_qa.png"
     files["glb"] = out / f"{stem}.glb"
     files["report"] = out / f"{stem}_report.json"
     return files
@@ -113,7 +116,8 @@ def _encoded_maps(result) -> dict:
 
 
 def save_result(result, out_dir, stem: str = "bake") -> dict:
-    planned = output_files(out_dir, stem, result.maps, getattr(result.settings, "format", "png"))
+    sheet = result.qa.get("sheet")
+    planned = output_files(out_dir, stem, result.maps, getattr(result.settings, "format", "png"), sheet is not None)
     tiles = sorted(result.tiles)
     if tiles:  # UDIM: {stem}_normal.1001.png, ... (meshbake.mesh.udim)
         from meshbake.mesh.udim import tile_path
@@ -137,6 +141,9 @@ def save_result(result, out_dir, stem: str = "bake") -> dict:
     if tiles:
         for name in result.maps:
             result.report["maps"].setdefault(name, {})["file"] = files[f"{name}.{tiles[0]}"].name
+    if sheet is not None:
+        files["qa"] = write_bytes(planned["qa"], encode_png(sheet, bit_depth=8))
+        result.report["qa"]["sheet"] = files["qa"].name
     low = result.low
     glb = write_glb(planned["glb"], low.vertices, low.vertex_normals, low.visual.uv,
                     result.tangents, low.faces, textures=textures, name=stem, parts=_glb_parts(low))

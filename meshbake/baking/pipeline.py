@@ -255,6 +255,11 @@ def _bake_tiles(tiles, scene, low_mesh, frames, rays, settings, timer, progress,
             total = group_counts.setdefault(g, dict.fromkeys(c, 0))
             total.update({k: total[k] + v for k, v in c.items()})
     result = combine(results) if tiles.tiles else results[None]
+    if settings.qa:  # the rendered error and the sheet (meshbake.baking.qa)
+        from . import qa
+
+        with timer.stage("qa"):
+            qa.run(result, info["high_mesh"])
     if tiles.tiles:
         result.report["udim"]["reason"] = tiles.reason
     if groups.grouped:

@@ -2,6 +2,8 @@
 
 Contract
 - ``BakeResult.maps``: {name: float array}, row 0 = top of the image (see :mod:`meshbake.baking.pipeline`).
+- ``qa``: {"figures": the report's qa, "images": {name: (H, W) array}, "sheet": (H, W, 3) uint8 with
+  ``qa=True``} (:mod:`meshbake.baking.qa`).
 - ``save(out_dir, stem=None) -> {name: path}``: the maps, the GLB and the report
   (:mod:`meshbake.baking.output`), and the low when the bake made it (``decimate=N``).
 """
@@ -25,6 +27,7 @@ class BakeResult:
     settings: BakeSettings = field(default_factory=BakeSettings)
     inputs: tuple = ()  # the input file paths, which save() never overwrites
     tiles: dict = field(default_factory=dict)  # UDIM: {tile: BakeResult}, this result the first's
+    qa: dict = field(default_factory=dict)  # figures, images (and with qa=True the sheet): meshbake.baking.qa
 
     def save(self, out_dir, stem: str | None = None) -> dict:
         """Write the maps, the GLB and the report into ``out_dir`` (and a decimated low); returns {name: path}."""

@@ -148,7 +148,8 @@ def _overwrites_input(out_dir: Path, stem: str, settings: dict, inputs: InputFil
     from meshbake.baking.output import output_files
 
     try:
-        inputs.check(output_files(out_dir, stem, settings["maps"], settings.get("format", "png")).values())
+        inputs.check(output_files(out_dir, stem, settings["maps"], settings.get("format", "png"),
+                                  settings.get("qa", False)).values())
     except UsageError as exc:
         return str(exc)
     return None

@@ -7,7 +7,8 @@ Contract
 - ``bake_task(task) -> result`` bakes one asset and saves it; it never raises.
   The result dict: id, status ("baked" or "failed"), reason (the one-line
   message of a failure), timings_s, rays, samples, hit_fraction, coverage,
-  warnings, outputs (file names), wall_s, pid, host.
+  warnings, outputs (file names), wall_s, pid, host, qa (the bake report's qa figures: always, the sheet
+  and its renders only with qa = true).
 - ``run_local(tasks, workers, on_result)``: a ProcessPoolExecutor with
   ``max_tasks_per_child=1`` (a fresh process per asset; "forkserver" with
   meshbake preloaded where available, else "spawn"). A worker that dies (a
@@ -86,7 +87,8 @@ def _bake_task(task: dict, t0: float) -> dict:
             "rays": int(r["rays"]), "samples": int(r.get("samples", 0)), "hit_fraction": float(r["hit_fraction"]),
             "coverage": float(r["coverage"]), "warnings": list(r["warnings"]),
             "outputs": sorted(p.name for p in files.values()), "wall_s": round(time.perf_counter() - t0, 4),
-            "pid": os.getpid(), "host": socket.gethostname(), **({"groups": r["groups"]} if "groups" in r else {})}
+            "pid": os.getpid(), "host": socket.gethostname(), "qa": r["qa"],
+            **({"groups": r["groups"]} if "groups" in r else {})}
 
 
 def crash_reason(exitcode: int) -> str:

@@ -13,7 +13,8 @@ Contract
   unpaired) and assets (sorted by id), each with id, status ("baked",
   "failed", "skipped", "unpaired"), reason (why it was baked, the error, or
   why it was skipped), input files, outputs, timings_s, wall_s, rays,
-  samples, hit_fraction, coverage, warnings and settings (and groups: the
+  samples, hit_fraction, coverage, warnings, settings, qa (the bake QA figures, always; the
+  sheet and the rendered error only with --qa) (and groups: the
   bake groups of an asset whose parts matched by name, as in its report).
 - ``write(out, report)`` writes ``OUT/batch_report.json`` atomically.
 - ``summary_table(report)`` and ``plan_table(plan)`` are plain-text tables.
@@ -92,7 +93,7 @@ def entry(job, status: str, reason: str | None, result: dict | None = None, outp
         e["trigger"] = job.reason  # why it had to be baked (new, low changed, ...)
     if result is not None:
         for key in ("timings_s", "wall_s", "rays", "samples", "hit_fraction", "coverage", "warnings", "host",
-                    "pid", "groups"):
+                    "pid", "groups", "qa"):
             if key in result:
                 e[key] = result[key]
     e.setdefault("warnings", [])
