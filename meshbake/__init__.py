@@ -19,9 +19,10 @@ The packages, from the bottom up (a package imports only those below it):
     io       readers and writers: OBJ, MTL, PLY, STL, glTF/GLB, PNG, EXR
     remesh   subdivision and decimation (pymeshlab, GPL, only behind remesh.meshlab)
     height   height maps to normals and back, displacement
+    preview  the OpenGL preview (and the QA's rendered error)
     maps     one module per baked map and the registry MAPS
     baking   the pipeline: settings, rasterise, rays, bands, finish, pad, groups, output
-    preview  the OpenGL preview;  batch: many assets, locally or on Dask
+    batch    many assets, locally or on Dask
 """
 
 from importlib import import_module
@@ -40,20 +41,9 @@ _API = {  # public name -> the module that defines it
 _PACKAGES = ("batch", "preview", "maps", "baking", "core", "io", "mesh", "remesh", "height")
 
 
-def _join_layers(name) -> None:
-    """The one join across the layers, made here at the API root: ``bake(qa=True)``'s rendered error is the
-    preview's (above baking, which cannot import it)."""
-    if name == "bake":
-        from meshbake.baking import qa
-        from meshbake.preview.qa import rendered_error
-
-        qa.RENDER = rendered_error
-
-
 def __getattr__(name):
     if name in _API:
         value = getattr(import_module(_API[name]), name)
-        _join_layers(name)
     elif name in _PACKAGES:
         value = import_module(f"{__name__}.{name}")
     else:

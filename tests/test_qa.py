@@ -129,12 +129,12 @@ def test_flipped_green_doubles_the_rendered_error(tmp_path):
 
 
 def test_without_opengl_the_sheet_has_a_note_and_the_bake_goes_on(tmp_path, monkeypatch):
-    from meshbake.baking import qa
+    from meshbake.preview import qa as preview_qa
 
     def broken(*args):
         raise MeshbakeError("OpenGL is not available (test)")
 
-    monkeypatch.setattr(qa, "RENDER", broken)
+    monkeypatch.setattr(preview_qa, "rendered_error", broken)
     r = meshbake.bake(heightfield_mesh(32), flat_grid(2), size=32, samples=1, maps=("normal",), qa=True)
     assert r.report["qa"]["rendered_error"] == {"skipped": "OpenGL is not available (test)"}
     files = r.save(tmp_path, "plate")

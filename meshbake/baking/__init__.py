@@ -4,5 +4,5 @@ settings -> (load, unwrap, tangents) -> raster (texels) -> raycast / rays (the h
 where rays start and go) -> bands (per-texel records through the maps) -> finish (average, encode)
 -> pad -> output (PNG/EXR, GLB, report); groups (bake groups) and budget (memory) beside them;
 ``pipeline.bake`` runs it and returns a ``result.BakeResult``. May import: meshbake.core, mesh, io,
-remesh, height, maps.
+remesh, height, preview (only for ``qa``, inside a function), maps.
 """

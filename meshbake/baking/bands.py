@@ -212,7 +212,7 @@ class BandBaker:
         want_height = "height" in self.needs
         h = heights(p, n, origins, directions, t) if want_height else None
         miss = np.flatnonzero(face < 0)
-        qa = self._qa(hits, a["tmax"], directions, low_face)
+        qa = self._qa(face, t, a["tmax"], directions, low_face)
         if len(miss):
             f2, b2, h2 = self.rays.second_try(scene, p[:, miss], n[:, miss], keep, threads=1)
             face, bary = face.copy(), np.array(bary)
@@ -249,9 +249,9 @@ class BandBaker:
                 c["map_rays"][name] = c["map_rays"].get(name, 0) + cast
         return texel, hit, values, qa, t2 - t1, map_s
 
-    def _qa(self, hits, tmax, directions, low_face):
+    def _qa(self, face, t, tmax, directions, low_face):
         """(near-limit, skew in degrees, low face) per sample of the first ray (see the module contract)."""
-        t = np.where(hits.face >= 0, hits.t, np.nan)
+        t = np.where(face >= 0, t, np.nan)
         near = (t < NEAR_LIMIT * tmax) | (t > (1.0 - NEAR_LIMIT) * tmax)
         fn = self.face_normal[low_face]
         cos = -(directions[0] * fn[:, 0] + directions[1] * fn[:, 1] + directions[2] * fn[:, 2])

@@ -15,14 +15,10 @@ Contract
   texels), ``density_p5`` / ``density_p95`` (over the low's surface: each
   face weighted by its 3D area, so a small chart counts as much as the
   surface it covers).
-- ``add_rendered(qa, rendered)``: the rendered error (``render(low, ...)`` of
-  :mod:`meshbake.preview.qa`, given by the caller: this layer cannot import
-  the preview) into ``qa``: per view mean/p99 in the figures, the heat maps
+- ``add_rendered(qa, rendered)``: the rendered error
+  (:func:`meshbake.preview.qa.rendered_error`) into ``qa``: per view mean/p99 in the figures, the heat maps
   in the images; a note instead when OpenGL is unavailable.
-- ``RENDER``: the rendered error function, None until the package root
-  (``meshbake/__init__``, which joins the layers) sets it to
-  :func:`meshbake.preview.qa.rendered_error` when ``meshbake.bake`` is first
-  used. ``run(result, high) `` (``qa=True``): the rendered error (or the note
+- ``run(result, high) `` (``qa=True``): the rendered error (or the note
   why not: no renderer, no OpenGL) and the sheet into ``result.qa``.
 - ``sheet(result) -> (H, W, 3) uint8``: one labelled page (PIL): each baked
   map, then the QA images (misses, near-limit, skew, density, the rendered
@@ -105,21 +101,18 @@ def add_rendered(qa: dict, rendered) -> None:
         qa["images"][f"error {view}"] = r["heat"]
 
 
-RENDER = None  # meshbake.preview.qa.rendered_error, set by the package root (see the module contract)
 RENDER_SIZE = 128  # pixels per view
 
 
 def run(result, high) -> None:
     """The rendered error and the sheet of a ``qa=True`` bake, into ``result.qa``."""
     from meshbake.core.errors import MeshbakeError
+    from meshbake.preview.qa import rendered_error  # imports no GL until it renders
 
-    if RENDER is None:
-        rendered = "the preview renderer is not loaded (bake through meshbake.bake)"
-    else:
-        try:
-            rendered = RENDER(high, result.low, result.tangents, result.maps.get("normal"), RENDER_SIZE)
-        except MeshbakeError as exc:  # no OpenGL, no preview extra: a note, never a failed bake
-            rendered = " ".join(str(exc).split())
+    try:
+        rendered = rendered_error(high, result.low, result.tangents, result.maps.get("normal"), RENDER_SIZE)
+    except MeshbakeError as exc:  # no OpenGL, no preview extra: a note, never a failed bake
+        rendered = " ".join(str(exc).split())
     add_rendered(result.qa, rendered)
     result.qa["sheet"] = sheet(result)
 

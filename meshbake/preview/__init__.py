@@ -6,8 +6,8 @@ normal, parallax, pom, displacement, and compare (all of them in a labelled grid
 See ``renderer`` (GL and the contract), ``scene`` (inputs, tangents, height units),
 ``camera`` and ``window``. Importing this package does not import moderngl.
 
-May import: meshbake.core, mesh, io, remesh, height (not baking or batch). moderngl comes
-from the `preview` extra.
+May import: meshbake.core, mesh, io, remesh, height (not maps, baking or batch: baking imports
+the preview for the QA's rendered error, inside a function). moderngl comes from the `preview` extra.
 """
 
 from .renderer import MODES, TECHNIQUES, render
