@@ -133,12 +133,16 @@ def _mp_context():
 
 
 def _stop(pool, procs) -> None:
-    """Leave no worker behind: first tell the pool to stop (so it starts no replacement for a worker that
-    ends: one still starting when this process left would fail noisily), then terminate and reap them."""
+    """Leave no worker behind: tell the pool to start nothing more (it replaces each worker that ends: one
+    still starting when this process left would fail noisily, or bake on, holding our stdout), terminate the
+    workers, wait for the pool's manager (after it no worker can appear), then terminate any that did."""
     pool.shutdown(wait=False, cancel_futures=True)
     for p in list(procs.values()):
         p.terminate()
+    pool.shutdown(wait=True)
     for p in list(procs.values()):
+        if p.is_alive():
+            p.terminate()
         p.join(10)
 
 
