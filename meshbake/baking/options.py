@@ -45,6 +45,18 @@ def _parse_size(value):
     return parse_size(value)
 
 
+SKEW_MODES = ("auto", "off")  # or the path of a grey PNG (meshbake.baking.skew)
+
+
+def _parse_skew(value):
+    if not isinstance(value, str) or not value.strip():
+        raise UsageError(f"skew must be auto, off or the path of a grey PNG, got {value!r}")
+    if value in SKEW_MODES or value.lower().endswith(".png"):
+        return value
+    raise UsageError(f"skew must be auto, off or the path of a grey .png (0 = face normal, 1 = averaged), "
+                     f"got {value!r}")
+
+
 def normalise_maps(maps) -> tuple:
     """A comma string or list of map names, either spelling -> registry names, each once."""
     from meshbake.maps import MAPS  # the map modules (numpy): only when checking
@@ -87,6 +99,11 @@ BAKE_OPTIONS = collect(
            choices=UNWRAP_MODES),
     Option("ray_normals", str, "averaged", "ray directions: the normals averaged over vertices sharing a "
            "position (averaged) or the mesh's own (mesh)", choices=RAY_NORMAL_MODES),
+    Option("skew", str, "auto", "skew correction: rays leave along the low's face normal and bend to the averaged "
+           "normal only within one ray distance of a hard edge (auto: on a low with hard edges, i.e. split normals "
+           "at shared positions; a smooth low bakes as with off), off, or MAP.png: a grey map in the low's UVs at "
+           "the map size, 0 = face normal, 1 = averaged. Not with a cage", parse=_parse_skew,
+           metavar="auto|off|MAP.png"),
     Option("tangents", str, "mikktspace", "tangent frames the map is encoded in: mikktspace (what Blender, Unity "
            "and Unreal recompute), lengyel (meshbake's own, for viewers that read the GLB TANGENT) or file (a glTF "
            "low's own TANGENT, kept in the GLB)", choices=TANGENT_METHODS),

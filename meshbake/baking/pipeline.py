@@ -171,14 +171,15 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, **options) -> Ba
         validate.mesh_source("high", h, extra=(HighScene,))
     if low is not None:
         validate.mesh_source("low", low)
-    if cage is not None:
+    auto_cage = isinstance(cage, str) and cage == "auto"  # built here (meshbake.baking.reach)
+    if cage is not None and not auto_cage:
         validate.mesh_source("cage", cage)
-    _check_low_source(low, decimate, cage, options.get("unwrap", OPTIONS["unwrap"].default))
+    _check_low_source(low, decimate, None if auto_cage else cage, options.get("unwrap", OPTIONS["unwrap"].default))
     settings = make_settings(**options)
     check_memory(settings, high)
     start = time.perf_counter()
     timer, warn = Timer(), settings.unused_options()
-    high_mesh, low_mesh, cage_mesh = _load_inputs(high, low, cage, timer, warn, progress)
+    high_mesh, low_mesh, cage_mesh = _load_inputs(high, low, None if auto_cage else cage, timer, warn, progress)
     if low_mesh is None:
         from meshbake.remesh.decimate import decimate as decimate_mesh
 
@@ -186,6 +187,7 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, **options) -> Ba
             low_mesh = decimate_mesh(high_mesh, faces=decimate)
         decimated = low_mesh.metadata["decimate"]
         warn.extend(decimated.get("warnings", []))
+    loaded_low = low_mesh
     low_mesh, vertex_map, frames = _prepare_low(low_mesh, settings, timer)
     low_tangents = _low_tangents(low_mesh, vertex_map, frames, settings, warn)
     tiles = _plan_tiles(settings, low_mesh, warn)  # before the scene: a refusal costs no casting
@@ -207,21 +209,39 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, **options) -> Ba
             distance, source = _ray_distance(settings, scene, low_mesh, normals, cage_mesh, threads)
         else:
             distance, source = float(max(groups.distances)), "auto"
+        base = distance
+        vertex_distance, made_cage, rule = None, None, None
+        if face_distance is None and cage_mesh is None and (auto_cage or settings.ray_distance is None):
+            vertex_distance, made_cage, rule = _detail_reach(high_mesh, low_mesh, normals, distance, auto_cage,
+                                                             threads)
+        if made_cage is not None:
+            cage_mesh, vertex_distance = made_cage, None
+            distance, source = _ray_distance(settings, scene, low_mesh, normals, cage_mesh, threads)[0], "auto cage"
+        elif vertex_distance is not None:
+            distance = float(vertex_distance.max())
+    skew = None if cage_mesh is not None else _plan_skew(settings, low_mesh, normals, base)
     extra = None
     if any("frame" in MAPS[m].needs for m in settings.maps):
         # When the ray normals are the vertex normals (smooth meshes), interpolate them once.
         same = np.array_equal(normals, np.asarray(low_mesh.vertex_normals))
         extra = {"T": frames[:, :3]} if same else {"N": low_mesh.vertex_normals, "T": frames[:, :3]}
-    rays = RaySetup(low_mesh, normals, distance if face_distance is None else face_distance, cage_mesh, extra)
+    rays = RaySetup(low_mesh, normals, distance if face_distance is None else face_distance, cage_mesh, extra,
+                    vertex_distance=vertex_distance, skew=skew)
     result = _bake_tiles(tiles, scene, low_mesh, frames, rays, settings, timer, progress, groups, threads,
                          dict(warn=warn, start=start, distance=distance, distance_source=source, high_mesh=high_mesh,
                               prepared=prepared))
     highs = list(high) if isinstance(high, (list, tuple)) else [getattr(high, "path", high)]
     result.report["low"]["stem"] = _stem(low) if low is not None else _stem(highs[0], "_high")
     result.report["low"].update(low_tangents)
+    result.report["ray_distance_rule"] = rule or _DISTANCE_RULES[source]
+    result.report["skew"] = _skew_report(settings, skew, cage_mesh, base)
+    if made_cage is not None:
+        from .reach import cage_for_file
+
+        result.cage = cage_for_file(made_cage, loaded_low, vertex_map, low_mesh.metadata.get("unwrap_vmapping"))
     if low is None:
         result.report["low"]["decimated"] = decimated
-    result.inputs = tuple(p for p in (*highs, low, cage) if isinstance(p, (str, os.PathLike)))
+    result.inputs = tuple(p for p in (*highs, low, None if auto_cage else cage) if isinstance(p, (str, os.PathLike)))
     return result
 
 
@@ -381,6 +401,39 @@ def _group_distances(settings, groups, cage_mesh, low_mesh, normals, threads):
 
     per_face, groups.distances = group_distances(groups, groups.scenes, low_mesh, normals, threads)
     return per_face
+
+
+_DISTANCE_RULES = {"user": "given", "cage": "the largest cage-to-low distance; each ray runs from the cage "
+                   "to as far past the low", "auto": "1.5 x p99 of the low's probe distances to the high",
+                   "auto cage": "an automatic cage: the low pushed along its averaged normals by 1.25 x the "
+                   "farthest high point around each vertex"}
+
+
+def _detail_reach(high_mesh, low_mesh, normals, base, auto_cage, threads):
+    """(per-vertex ray distance or None, the automatic cage or None, the rule reported)."""
+    from . import reach
+
+    far = reach.vertex_reach(high_mesh, low_mesh, threads)
+    if auto_cage:
+        return None, reach.auto_cage(low_mesh, normals, far, base), None
+    d = reach.vertex_distances(base, far)
+    return d, None, None if d is None else reach.RULE
+
+
+def _plan_skew(settings, low_mesh, normals, band):
+    from .skew import plan_skew
+
+    return plan_skew(low_mesh, normals, settings.skew, band, settings.size)
+
+
+def _skew_report(settings, skew, cage_mesh, band) -> dict:
+    if skew is None:
+        why = ("a cage gives the directions" if cage_mesh is not None else
+               "off" if settings.skew == "off" else "no hard edges on the low")
+        return {"mode": settings.skew, "applied": False, "reason": why}
+    return {"mode": settings.skew, "applied": True, "band": band,
+            "rule": "painted map" if skew.segments is None else
+            "averaged normal at hard edges, face normal from one band in (smoothstep)"}
 
 
 def _ray_distance(settings, scene, low_mesh, normals, cage_mesh, threads):

@@ -11,6 +11,11 @@ Contract
 - With a cage (same topology as the low): the ray starts at the cage point
   at the same face and barycentrics and runs toward p, on to as far beyond
   p as the cage is in front of it.
+- A ray distance per low vertex (``vertex_distance``, from
+  :mod:`meshbake.baking.reach`) is interpolated over each face and replaces d.
+- Skew (``skew``, a :class:`meshbake.baking.skew.Skew`; not with a cage): n is
+  the skewed direction instead (the face's own normal, bending to the averaged
+  one near hard edges); heights are measured along it.
 - The second try for a missed ray: from p along +n and along -n, up to 2 d
   or a quarter of the low's bounding-box diagonal each way (whichever is
   longer), nearest hit wins. Outward (+n) a hit from behind counts: it means
@@ -76,13 +81,20 @@ class RaySetup:
     so a band gathers its face corners once.
     """
 
-    def __init__(self, low, normals, distance: float, cage=None, extra=None):
+    def __init__(self, low, normals, distance: float, cage=None, extra=None, vertex_distance=None, skew=None):
+        side = None
+        if skew is not None and cage is None:  # meshbake.baking.skew: a cage gives the directions itself
+            from .skew import side_normals
+
+            side = side_normals(low, normals)
+        self.skew = None if side is None else skew
         self.table = CornerTable(low.faces, p=low.vertices, n=normals,
-                                 c=None if cage is None else cage.vertices, **(extra or {}))
+                                 c=None if cage is None else cage.vertices, m=side, d=vertex_distance,
+                                 **(extra or {}))
         self.has_cage = cage is not None
         # One distance, or one per low face (each bake group its own: meshbake.baking.groups).
         self.face_distance = None if np.ndim(distance) == 0 else np.asarray(distance, dtype=np.float64)
-        self.distance = float(np.max(distance))
+        self.distance = float(np.max(distance if vertex_distance is None else vertex_distance))
         # The second try reaches past the ray distance: misses are where d was too short.
         self.retry_reach = max(2.0 * self.distance, 0.25 * bounding_diagonal(low.vertices))
 
@@ -91,8 +103,14 @@ class RaySetup:
         a = self.table.at(face, bary)
         a.setdefault("N", a["n"])  # the unnormalised interpolation, as a viewer's N
         a["n"] = normalised(a["n"])
+        if self.skew is not None:
+            from .skew import skewed
+
+            skewed(a, self.skew, face, bary)
         p, n = a["p"], a["n"]
         d = self.distance if self.face_distance is None else self.face_distance[face]
+        if "d" in a:  # a ray distance per low vertex (meshbake.baking.reach), interpolated
+            d = a.pop("d")[0]
         if not self.has_cage:
             a["origin"], a["direction"] = p + d * n, -n
             a["tmax"] = np.broadcast_to(np.asarray(2.0 * d, dtype=np.float32), p.shape[1:]).copy()

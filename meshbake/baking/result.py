@@ -3,7 +3,9 @@
 Contract
 - ``BakeResult.maps``: {name: float array}, row 0 = top of the image (see :mod:`meshbake.baking.pipeline`).
 - ``save(out_dir, stem=None) -> {name: path}``: the maps, the GLB and the report
-  (:mod:`meshbake.baking.output`), and the low when the bake made it (``decimate=N``).
+  (:mod:`meshbake.baking.output`), the low when the bake made it (``decimate=N``) as
+  ``{stem}_low.obj``, and the cage when the bake made it (``cage="auto"``) as
+  ``{stem}_cage.obj`` (the low's vertices and UVs as loaded, so ``cage=`` takes it back).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ class BakeResult:
     settings: BakeSettings = field(default_factory=BakeSettings)
     inputs: tuple = ()  # the input file paths, which save() never overwrites
     tiles: dict = field(default_factory=dict)  # UDIM: {tile: BakeResult}, this result the first's
+    cage: object = None  # the automatic cage (cage="auto"), in the topology of the low as loaded
 
     def save(self, out_dir, stem: str | None = None) -> dict:
         """Write the maps, the GLB and the report into ``out_dir`` (and a decimated low); returns {name: path}."""
@@ -32,9 +35,13 @@ class BakeResult:
 
         if stem is None:
             stem = self.report["low"].get("stem") or "bake"
-        if "decimated" not in self.report["low"]:
+        made = {}  # meshes made here, which the user needs with the maps
+        if "decimated" in self.report["low"]:
+            made["low"] = self.low
+        if self.cage is not None:
+            made["cage"] = self.cage
+        if not made:
             return save_result(self, out_dir, stem)
-        # The low was made here (decimate=N): the user needs it with the maps.
         from pathlib import Path
 
         from meshbake.core.paths import check_outputs
@@ -42,8 +49,11 @@ class BakeResult:
 
         from .output import output_stem
 
-        low_path = Path(out_dir) / f"{output_stem(stem)}_low.obj"
-        check_outputs([low_path], self.inputs)
-        self.report["low"]["file"] = low_path.name
+        paths = {k: Path(out_dir) / f"{output_stem(stem)}_{k}.obj" for k in made}
+        check_outputs(list(paths.values()), self.inputs)
+        if "low" in paths:
+            self.report["low"]["file"] = paths["low"].name
+        if "cage" in paths:
+            self.report["cage_file"] = paths["cage"].name
         files = save_result(self, out_dir, stem)
-        return {"low": write_mesh(low_path, self.low), **files}
+        return {**{k: write_mesh(paths[k], made[k]) for k in made}, **files}

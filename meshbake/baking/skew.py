@@ -1,0 +1,175 @@
+"""Skew correction: ray directions that leave straight up from a face and bend only at its hard edges.
+
+Contract
+- Hard edge: an edge of the low (its ends matched by position) where the two
+  faces' corner normals differ by more than ``HARD_DEGREES`` at either end
+  (split normals at shared positions). A hard vertex: one whose own normal is
+  more than ``HARD_DEGREES`` from the normal averaged over its position.
+- ``plan_skew(low, normals, mode, band, size)`` -> a :class:`Skew`, or None
+  when the rays stay as before: ``mode`` "off"; "auto" on a low without hard
+  edges (smooth lows bake bit for bit as with "off").
+- ``Skew.direction(face, bary, p, n_avg, n_side)``: the unit ray direction of
+  channel-major samples. ``n_side`` is the face's own normal interpolated (the
+  low's vertex normal at hard vertices, the averaged one elsewhere), ``n_avg``
+  the averaged one. Direction = normalise(lerp(n_side, n_avg, w)).
+  "auto": w = 1 - smoothstep(0, band, s), s = the sample's distance (object
+  units) to the nearest hard edge of its face or of the faces sharing a smooth
+  edge with it (so the two triangles of a quad agree); band = the base ray
+  distance (the auto one before details are added, or the one given). At the
+  edge both sides use the averaged normal (seamless), from one band in they
+  leave along the face's own normal (details land straight above the face).
+- "MAP.png": w = the map's grey value (0 = face normal, 1 = averaged) at the
+  texel of the sample's UV (wrapped into [0, 1]); the map must be greyscale
+  (L, I;16, I, or RGB(A) with equal channels) and exactly the bake's size:
+  ``InputError`` naming the file otherwise, before anything is cast or written.
+- With a cage there is no skew: the cage gives the directions.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from meshbake.core.errors import InputError
+from meshbake.mesh.interp import normalised
+from meshbake.mesh.normals import position_groups
+
+HARD_DEGREES = 1.0
+_COS = np.cos(np.radians(HARD_DEGREES))
+
+
+def side_normals(low, averaged) -> np.ndarray:
+    """Per vertex: its own normal where it is hard, the averaged one elsewhere."""
+    own = np.asarray(low.vertex_normals, dtype=np.float64)
+    smooth = np.sum(own * averaged, axis=1) >= _COS
+    return np.where(smooth[:, None], averaged, own)
+
+
+def hard_edges(faces, vertices, vertex_normals):
+    """(hard (F, 3) bool: face edge k (corner k -> k+1) is hard, neighbour (F, 3): the face across a smooth
+    edge, -1 if none)."""
+    faces = np.asarray(faces)
+    group = position_groups(vertices)
+    va, vb = faces, np.roll(faces, -1, axis=1)
+    ga, gb = group[va].ravel(), group[vb].ravel()
+    swap = ga > gb
+    lo, hi = np.where(swap, gb, ga), np.where(swap, ga, gb)
+    na = np.where(swap[:, None], vertex_normals[vb.ravel()], vertex_normals[va.ravel()])
+    nb = np.where(swap[:, None], vertex_normals[va.ravel()], vertex_normals[vb.ravel()])
+    key = lo.astype(np.int64) * (int(group.max()) + 1) + hi
+    order = np.argsort(key, kind="stable")
+    k = key[order]
+    start = np.r_[True, k[1:] != k[:-1]]
+    first = order[np.maximum.accumulate(np.where(start, np.arange(len(k)), 0))]  # the key's first face-edge
+    differ = (np.sum(na[order] * na[first], axis=1) < _COS) | (np.sum(nb[order] * nb[first], axis=1) < _COS)
+    run = np.cumsum(start) - 1
+    hard_key = np.bincount(run, weights=differ, minlength=run[-1] + 1) > 0 if len(k) else np.zeros(0, bool)
+    hard = np.zeros(len(key), dtype=bool)
+    hard[order] = hard_key[run]
+    neighbour = np.full(len(key), -1, dtype=np.int64)
+    pair = np.flatnonzero(~start[1:] & ~hard[order][1:])  # consecutive face-edges of one smooth key
+    a, b = order[pair], order[pair + 1]
+    neighbour[a], neighbour[b] = b // 3, a // 3
+    return hard.reshape(-1, 3), neighbour.reshape(-1, 3)
+
+
+def _segments(faces, vertices, hard, neighbour):
+    """Per face, the hard edges of itself and its smooth neighbours: (F, K, 3) ends a, b and (F, K) mask."""
+    faces = np.asarray(faces)
+    candidates = np.concatenate([np.arange(len(faces))[:, None], neighbour], axis=1)  # (F, 4)
+    ok = candidates >= 0
+    cand = np.where(ok, candidates, 0)
+    mask = (hard[cand] & ok[:, :, None]).reshape(len(faces), -1)  # (F, 12)
+    ends_a = vertices[faces[cand]].reshape(len(faces), -1, 3)
+    ends_b = vertices[np.roll(faces, -1, axis=1)[cand]].reshape(len(faces), -1, 3)
+    k = max(int(mask.sum(axis=1).max()) if len(faces) else 0, 1)
+    order = np.argsort(~mask, axis=1, kind="stable")[:, :k]  # hard slots first
+    pick = lambda x: np.take_along_axis(x, order[:, :, None] if x.ndim == 3 else order, axis=1)  # noqa: E731
+    return pick(ends_a).astype(np.float32), pick(ends_b).astype(np.float32), pick(mask)
+
+
+class Skew:
+    """Ray directions of samples (see the module contract)."""
+
+    def __init__(self, low, band: float, segments=None, weights=None):
+        self.band = float(band)
+        self.segments = segments
+        self.weights = weights  # (H, W) float32 in [0, 1]: a painted skew map
+        self.uv = None if weights is None else np.asarray(low.visual.uv, dtype=np.float64)
+        self.faces = np.asarray(low.faces)
+
+    def weight(self, face, bary, p) -> np.ndarray:
+        if self.weights is not None:
+            return self._painted(face, bary)
+        a, b, mask = (x[face] for x in self.segments)  # (N, K, 3), (N, K)
+        q = p.T[:, None, :]
+        ab = b - a
+        t = np.clip(np.sum((q - a) * ab, axis=2) / np.maximum(np.sum(ab * ab, axis=2), 1e-30), 0.0, 1.0)
+        gap = q - (a + t[:, :, None] * ab)
+        s = np.sqrt(np.where(mask, np.sum(gap * gap, axis=2), np.inf)).min(axis=1)
+        x = np.clip(s / self.band, 0.0, 1.0)
+        return (1.0 - x * x * (3.0 - 2.0 * x)).astype(np.float32)
+
+    def _painted(self, face, bary):
+        uv = np.einsum("nk,nkc->nc", np.asarray(bary, dtype=np.float64), self.uv[self.faces[face]])
+        h, w = self.weights.shape
+        uv = np.mod(uv, 1.0)
+        col = np.clip((uv[:, 0] * w).astype(np.int64), 0, w - 1)
+        row = np.clip(((1.0 - uv[:, 1]) * h).astype(np.int64), 0, h - 1)
+        return self.weights[row, col]
+
+    def direction(self, face, bary, p, n_avg, n_side):
+        w = self.weight(face, bary, p)
+        out = normalised(n_side + w * (n_avg - n_side))
+        return out
+
+
+def load_skew_map(path, size) -> np.ndarray:
+    """The painted skew map as (H, W) float32 in [0, 1]; InputError naming the file otherwise."""
+    from PIL import Image
+
+    try:
+        with Image.open(path) as im:
+            im.load()
+            mode, image = im.mode, im
+            arr = np.asarray(image)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{path}: cannot read the skew map ({exc})") from None
+    if mode in ("L", "LA"):
+        grey = arr[..., 0] if arr.ndim == 3 else arr
+        grey = grey.astype(np.float32) / 255.0
+    elif mode.startswith("I"):
+        grey = arr.astype(np.float32) / (65535.0 if arr.max(initial=0) > 255 or mode == "I;16" else 255.0)
+    elif mode in ("RGB", "RGBA") and np.array_equal(arr[..., 0], arr[..., 1]) and np.array_equal(arr[..., 0],
+                                                                                                   arr[..., 2]):
+        grey = arr[..., 0].astype(np.float32) / 255.0
+    else:
+        raise InputError(f"{path}: the skew map must be greyscale (0 = face normal, 1 = averaged), got {mode}")
+    width, height = size
+    if grey.shape != (height, width):
+        raise InputError(f"{path}: the skew map is {grey.shape[1]}x{grey.shape[0]}, the bake is {width}x{height}; "
+                         "paint it at the map size")
+    return np.clip(grey, 0.0, 1.0)
+
+
+def plan_skew(low, averaged, mode: str, band: float, size):
+    """A Skew for this low, or None when the rays stay as they were (see the module contract)."""
+    if mode == "off":
+        return None
+    if mode != "auto":
+        if not Path(mode).is_file():
+            raise InputError(f"{mode}: no such skew map")
+        return Skew(low, band, weights=load_skew_map(mode, size))
+    vertices = np.asarray(low.vertices, dtype=np.float64)
+    hard, neighbour = hard_edges(low.faces, vertices, np.asarray(low.vertex_normals, dtype=np.float64))
+    if not hard.any():
+        return None
+    return Skew(low, max(band, 1e-12), segments=_segments(low.faces, vertices, hard, neighbour))
+
+
+def skewed(a, skew, face, bary):
+    """Replace a["n"] (channel-major) by the skewed direction; a["m"] holds the side normals."""
+    a["n"] = skew.direction(face, bary, a["p"], a["n"], normalised(a.pop("m")))
+    return a
+
