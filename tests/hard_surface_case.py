@@ -153,3 +153,71 @@ def point_uv(index, p):
     axis, sign = FACES[index]
     ia, ib = in_plane(axis)
     return face_uv(index, p[:, ia], p[:, ib])
+
+
+def _edge_normal(normal, f, p, size):
+    """The object normal on face f's side of edge points p: the first two texels in, extrapolated to the edge."""
+    uv = point_uv(f, p)
+    inward = np.sign(island_origin(f) + ISLAND / 2 - uv) * (np.abs(island_origin(f) + ISLAND / 2 - uv) > 0.1)
+    values, dist = [], []
+    for k in (0.5, 1.5):
+        q = uv + inward * k / size
+        col = np.clip((q[:, 0] * size).astype(int), 0, size - 1)
+        row = np.clip(((1 - q[:, 1]) * size).astype(int), 0, size - 1)
+        centre = np.stack([(col + 0.5) / size, 1 - (row + 0.5) / size], axis=1)
+        dist.append(np.abs(np.sum((centre - uv) * inward, axis=1)) * size)  # texels from the edge
+        values.append(normal[row, col])
+    slope = (values[0] - values[1]) / np.maximum(dist[1] - dist[0], 1e-6)[:, None]
+    n = values[0] + slope * dist[0][:, None]
+    return n / np.linalg.norm(n, axis=1, keepdims=True)
+
+
+def measure(result, size, samples=4):
+    """The issue's figures of a bake of this case (object_normal and height maps):
+    per detail (centre offset in texels, IoU), edge p90 degrees, misses, flat interior p99 degrees."""
+    height, normal = result.maps["height"], result.maps["object_normal"]
+    out = {"details": [], "misses": int(result.report["misses"])}
+    for d in DETAILS:
+        lo, hi = footprint_uv(d)
+        truth = coverage(lo, hi, size, samples)
+        index = FACES.index(d[:2])
+        top = d[4] + d[5] + (HALF - HIGH_HALF)  # the detail's top above the high's flat face
+        c = (np.arange(size) + 0.5) / size
+        near = ((c[None, :] > lo[0] - 0.03) & (c[None, :] < hi[0] + 0.03)
+                & (1 - c[:, None] > lo[1] - 0.03) & (1 - c[:, None] < hi[1] + 0.03))  # this detail only
+        got = np.where(near, np.clip((height + (HALF - HIGH_HALF)) / top, 0.0, 1.0), 0.0)
+        rows, cols = np.mgrid[0:size, 0:size]
+
+        def centre(w):
+            return np.array([(w * cols).sum(), (w * rows).sum()]) / max(w.sum(), 1e-12)
+
+        iou = np.minimum(got, truth).sum() / max(np.maximum(got, truth).sum(), 1e-12)
+        out["details"].append({"offset_texels": float(np.linalg.norm(centre(got) - centre(truth))),
+                               "iou": float(iou)})
+    angles = []
+    t = np.linspace(0.02, 0.98, 200)
+    for i, j in edges():
+        p = edge_points(i, j, t)
+        sides = [_edge_normal(normal, f, p, size) for f in (i, j)]
+        cos = np.clip(np.sum(sides[0] * sides[1], axis=1), -1, 1)
+        angles.append(np.degrees(np.arccos(cos)))
+    out["edge_p90_deg"] = float(np.percentile(np.concatenate(angles), 90))
+    flat = []
+    band = RADIUS + 0.1  # the rounded edge and the skew band
+    for index, (axis, sign) in enumerate(FACES):
+        ia, ib = in_plane(axis)
+        c = (np.arange(size) + 0.5) / size
+        u, v = np.meshgrid(c, 1.0 - c)
+        o = island_origin(index)
+        a = ((u - o[0]) / ISLAND * 2 - 1) * sign * HALF
+        b = ((v - o[1]) / ISLAND * 2 - 1) * HALF
+        keep = (np.abs(a) < HALF - band) & (np.abs(b) < HALF - band)
+        for d in DETAILS:
+            if d[:2] == (axis, sign):
+                keep &= ~((np.abs(a - d[2][0]) < d[3] + 0.05) & (np.abs(b - d[2][1]) < d[3] + 0.05))
+        want = np.zeros(3)
+        want[axis] = sign
+        cos = np.clip(normal[keep] @ want, -1, 1)
+        flat.append(np.degrees(np.arccos(cos)))
+    out["flat_p99_deg"] = float(np.percentile(np.concatenate(flat), 99))
+    return out

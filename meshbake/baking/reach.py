@@ -17,9 +17,11 @@ Contract
   each face, so a ray starts above the farthest part of the high over its
   neighbourhood (``RULE`` is the report's wording).
 - ``auto_cage(low, normals, reach, base)``: the low's vertices pushed along the
-  averaged normals by max(``MARGIN`` * reach, base / 4) + 0.1 % of the low's
-  diagonal (the rays of a cage reach as far inside as the cage is outside, so
-  reach counts both sides): a trimesh of the low's faces.
+  averaged normals so that every face around a vertex moves out by
+  max(``MARGIN`` * reach, base / 4) + 0.1 % of the low's diagonal (divided by
+  the smallest cosine between the averaged normal and those faces' normals,
+  at least 0.25; the rays of a cage reach as far inside as the cage is outside,
+  so reach counts both sides): a trimesh of the low's faces.
 - ``cage_for_file(cage, original, vertex_map)``: that cage on the vertices of
   the low as loaded (before the UV-unwrap and tangent split), with its UVs, so
   the written ``{stem}_cage.obj`` has the low's topology and can be given back
@@ -78,6 +80,13 @@ def auto_cage(low, normals, reach, base):
     import trimesh
 
     push = np.maximum(MARGIN * reach, base / 4) + 1e-3 * bounding_diagonal(low.vertices)
+    # Along the averaged normal, far enough that every face around the vertex moves out by ``push``.
+    faces = np.asarray(low.faces)
+    group = position_groups(low.vertices)
+    cos = np.ones(group.max() + 1)
+    face_cos = np.sum(np.asarray(low.face_normals)[:, None, :] * np.asarray(normals)[faces], axis=2)
+    np.minimum.at(cos, group[faces].ravel(), face_cos.ravel())
+    push = push / np.clip(cos[group], 0.25, 1.0)
     vertices = np.asarray(low.vertices, dtype=np.float64) + push[:, None] * np.asarray(normals)
     return trimesh.Trimesh(vertices=vertices, faces=low.faces, process=False)
 

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from meshbake.core.errors import InputError
-from meshbake.mesh.interp import normalised
+from meshbake.mesh.interp import dot, normalised
 from meshbake.mesh.normals import position_groups
 
 HARD_DEGREES = 1.0
@@ -75,40 +75,71 @@ def hard_edges(faces, vertices, vertex_normals):
 
 
 def _segments(faces, vertices, hard, neighbour):
-    """Per face, the hard edges of itself and its smooth neighbours: (F, K, 3) ends a, b and (F, K) mask."""
+    """Per face, the hard edges of itself and its smooth neighbours: (F, K, 3) starts, unit directions, (F, K)
+    lengths and mask; and (F, 3) the altitude over each own edge that is hard or leads to a hard one (else inf)."""
     faces = np.asarray(faces)
-    candidates = np.concatenate([np.arange(len(faces))[:, None], neighbour], axis=1)  # (F, 4)
+    n_faces = len(faces)
+    candidates = np.concatenate([np.arange(n_faces)[:, None], neighbour], axis=1)  # (F, 4)
     ok = candidates >= 0
     cand = np.where(ok, candidates, 0)
-    mask = (hard[cand] & ok[:, :, None]).reshape(len(faces), -1)  # (F, 12)
-    ends_a = vertices[faces[cand]].reshape(len(faces), -1, 3)
-    ends_b = vertices[np.roll(faces, -1, axis=1)[cand]].reshape(len(faces), -1, 3)
-    k = max(int(mask.sum(axis=1).max()) if len(faces) else 0, 1)
+    mask = (hard[cand] & ok[:, :, None]).reshape(n_faces, -1)  # (F, 12)
+    ends_a = vertices[faces[cand]].reshape(n_faces, -1, 3)
+    ends_b = vertices[np.roll(faces, -1, axis=1)[cand]].reshape(n_faces, -1, 3)
+    k = max(int(mask.sum(axis=1).max()) if n_faces else 0, 1)
     order = np.argsort(~mask, axis=1, kind="stable")[:, :k]  # hard slots first
-    pick = lambda x: np.take_along_axis(x, order[:, :, None] if x.ndim == 3 else order, axis=1)  # noqa: E731
-    return pick(ends_a).astype(np.float32), pick(ends_b).astype(np.float32), pick(mask)
+    a = np.take_along_axis(ends_a, order[:, :, None], axis=1)
+    span = np.take_along_axis(ends_b, order[:, :, None], axis=1) - a
+    length = np.linalg.norm(span, axis=2)
+    e = span / np.maximum(length, 1e-30)[:, :, None]
+    tri = vertices[faces]
+    double_area = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    edge_len = np.linalg.norm(np.roll(tri, -1, axis=1) - tri, axis=2)  # edge k: corner k -> k + 1
+    leads = hard | (np.where(neighbour >= 0, hard.any(axis=1)[np.maximum(neighbour, 0)], False))
+    reach = np.where(leads, double_area[:, None] / np.maximum(edge_len, 1e-30), np.inf)
+    def channel_major(x):  # (F, K, 3) -> (K, 3, F)
+        return np.ascontiguousarray(np.moveaxis(x, 0, -1), dtype=np.float32)
+
+    mask = np.take_along_axis(mask, order, axis=1)
+    # reach by bary column: corner c faces edge c + 1 (corners c + 1 -> c + 2).
+    return (channel_major(a), channel_major(e), np.ascontiguousarray(length.T, dtype=np.float32),
+            np.ascontiguousarray(mask.T)), np.ascontiguousarray(np.roll(reach, -1, axis=1), dtype=np.float32)
 
 
 class Skew:
     """Ray directions of samples (see the module contract)."""
 
-    def __init__(self, low, band: float, segments=None, weights=None):
+    def __init__(self, low, band: float, segments=None, weights=None, reach=None):
         self.band = float(band)
         self.segments = segments
+        self.reach = reach  # (F, 3): altitude of corner k+2 over edge k where a hard edge may lie beyond, else inf
         self.weights = weights  # (H, W) float32 in [0, 1]: a painted skew map
         self.uv = None if weights is None else np.asarray(low.visual.uv, dtype=np.float64)
         self.faces = np.asarray(low.faces)
 
-    def weight(self, face, bary, p) -> np.ndarray:
+    def weight(self, face, bary, p):
+        """(indices of the samples with w > 0, their w)."""
         if self.weights is not None:
-            return self._painted(face, bary)
-        a, b, mask = (x[face] for x in self.segments)  # (N, K, 3), (N, K)
-        q = p.T[:, None, :]
-        ab = b - a
-        t = np.clip(np.sum((q - a) * ab, axis=2) / np.maximum(np.sum(ab * ab, axis=2), 1e-30), 0.0, 1.0)
-        gap = q - (a + t[:, :, None] * ab)
-        s = np.sqrt(np.where(mask, np.sum(gap * gap, axis=2), np.inf)).min(axis=1)
-        x = np.clip(s / self.band, 0.0, 1.0)
+            w = self._painted(face, bary)
+            near = np.flatnonzero(w > 0)
+            return near, w[near]
+        b = np.asarray(bary, dtype=np.float32)
+        # A lower bound of the distance to any hard edge in reach: to the own face's edges that are hard or lead
+        # to a face with hard edges (a corner's bary x its altitude over the opposite edge). Most samples stop here.
+        r = self.reach[face]
+        bound = np.minimum(np.minimum(b[:, 0] * r[:, 0], b[:, 1] * r[:, 1]), b[:, 2] * r[:, 2])
+        near = np.flatnonzero(bound < self.band)
+        return near, self._near(face[near], p[:, near])
+
+    def _near(self, face, p):
+        starts, dirs, lengths, masks = self.segments  # (K, 3, F), (K, 3, F), (K, F), (K, F)
+        best = np.full(len(face), np.inf, dtype=np.float32)
+        for a, e, length, mask in zip(starts, dirs, lengths, masks):
+            r = p - a[:, face]
+            along = dot(r, e[:, face])
+            t = np.clip(along, 0.0, length[face])
+            gap2 = dot(r, r) - 2.0 * t * along + t * t
+            best = np.minimum(best, np.where(mask[face], gap2, np.inf))
+        x = np.clip(np.sqrt(np.maximum(best, 0.0)) / self.band, 0.0, 1.0)
         return (1.0 - x * x * (3.0 - 2.0 * x)).astype(np.float32)
 
     def _painted(self, face, bary):
@@ -119,10 +150,15 @@ class Skew:
         row = np.clip(((1.0 - uv[:, 1]) * h).astype(np.int64), 0, h - 1)
         return self.weights[row, col]
 
-    def direction(self, face, bary, p, n_avg, n_side):
-        w = self.weight(face, bary, p)
-        out = normalised(n_side + w * (n_avg - n_side))
-        return out
+    def direction(self, face, bary, p, n_avg, side):
+        """Unit ray directions (3, N); ``side`` the interpolated side normals, not yet normalised."""
+        near, w = self.weight(face, bary, p)
+        out = side
+        if len(near):
+            n_side = normalised(side[:, near])
+            out = side.copy()
+            out[:, near] = n_side + w * (n_avg[:, near] - n_side)
+        return normalised(out)
 
 
 def load_skew_map(path, size) -> np.ndarray:
@@ -165,11 +201,12 @@ def plan_skew(low, averaged, mode: str, band: float, size):
     hard, neighbour = hard_edges(low.faces, vertices, np.asarray(low.vertex_normals, dtype=np.float64))
     if not hard.any():
         return None
-    return Skew(low, max(band, 1e-12), segments=_segments(low.faces, vertices, hard, neighbour))
+    segments, reach = _segments(low.faces, vertices, hard, neighbour)
+    return Skew(low, max(band, 1e-12), segments=segments, reach=reach)
 
 
 def skewed(a, skew, face, bary):
     """Replace a["n"] (channel-major) by the skewed direction; a["m"] holds the side normals."""
-    a["n"] = skew.direction(face, bary, a["p"], a["n"], normalised(a.pop("m")))
+    a["n"] = skew.direction(face, bary, a["p"], a["n"], a.pop("m"))
     return a
 
