@@ -155,7 +155,9 @@ def _load_inputs(high, low, cage, timer, warn, progress=None):
     warn.extend(dict.fromkeys(str(w.message) for w in caught))  # a file loaded twice warns once
     if cage_mesh is not None and (cage_mesh.faces.shape != low_mesh.faces.shape
                                   or not np.array_equal(cage_mesh.faces, low_mesh.faces)):
-        raise UsageError("cage must have the same topology as the low mesh (same vertices and faces)")
+        raise UsageError(f"{cage_mesh.metadata.get('name', 'cage')}: the cage must have the same topology as the low "
+                         f"mesh (same vertices and faces; it has {len(cage_mesh.faces):,} faces, the low "
+                         f"{len(low_mesh.faces):,})")
     return high_mesh, low_mesh, cage_mesh
 
 
