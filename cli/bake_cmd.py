@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from .common import add_common, info, show_progress
 
-CAGE_HELP = "cage mesh (same topology as LOW): rays start on it and run toward LOW (default: none)"
+CAGE_HELP = ("cage mesh (same topology as LOW): rays start on it and run toward LOW; auto: LOW pushed out along its "
+             "averaged normals just past the high, written as {stem}_cage.obj (default: none)")
 
 
 def add_bake_options(p) -> None:

@@ -221,6 +221,10 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, **options) -> Ba
             distance, source = _ray_distance(settings, scene, low_mesh, normals, cage_mesh, threads)[0], "auto cage"
         elif vertex_distance is not None:
             distance = float(vertex_distance.max())
+    if auto_cage and made_cage is None:
+        warn.append("--cage auto is not built for bake groups (--match): each group's own ray distance is used")
+    if cage_mesh is not None and settings.skew not in ("auto", "off"):
+        warn.append(f"{settings.skew}: the skew map has no effect with a cage (the cage gives the directions)")
     skew = None if cage_mesh is not None else _plan_skew(settings, low_mesh, normals, base)
     extra = None
     if any("frame" in MAPS[m].needs for m in settings.maps):
