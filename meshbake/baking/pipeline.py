@@ -53,13 +53,13 @@ import inspect
 import os
 import time
 import warnings
-from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
 from meshbake.core import memory, validate
 from meshbake.core.errors import InputError, MeshbakeError, UsageError
-from meshbake.core.threads import default_threads
+from meshbake.core.threads import default_threads, wait_all
 from meshbake.io.load import load_mesh
 from meshbake.maps import MAPS, shading
 from meshbake.mesh.normals import bounding_diagonal
@@ -313,22 +313,12 @@ def _cast_map(uv, scene, low_mesh, frames, rays, settings, timer, progress, grou
     pool = ThreadPoolExecutor(max_workers=threads)
     try:
         with timer.parallel():  # the bands' wall time, shared among their stages
-            _wait_all([pool.submit(baker.run, band) for band in bands])
+            wait_all([pool.submit(baker.run, band) for band in bands])  # wakes for Ctrl-C / SIGTERM
     finally:  # on Ctrl-C / SIGTERM, bands not yet started are dropped, not run to the end
         pool.shutdown(wait=True, cancel_futures=True)
         if bar is not None:
             bar.close()
     return rasteriser, baker
-
-
-def _wait_all(futures) -> None:
-    """Wait for every band, waking often: a Ctrl-C or SIGTERM is handled by this (the main) thread
-    only when it wakes, and a band of a large map can take seconds."""
-    pending = set(futures)
-    while pending:
-        done, pending = wait(pending, timeout=0.1, return_when=FIRST_EXCEPTION)
-        for f in done:
-            f.result()  # a band's error ends the bake
 
 
 def _plan_tiles(settings, low_mesh, warn):

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from meshbake.core.threads import default_threads
+from meshbake.core.threads import default_threads, in_order
 from meshbake.io.load import load_mesh
 from meshbake.mesh.interp import CornerTable, normalised
 
@@ -162,7 +162,8 @@ def _over_chunks(n, work, threads=None, progress=None):
     threads = threads or default_threads()
     serial = threads == 1 or n <= _CHUNK
     with contextlib.nullcontext() if serial else ThreadPoolExecutor(threads) as pool:
-        for sl, _ in zip(chunks, map(work, chunks) if serial else pool.map(work, chunks)):
+        done = map(work, chunks) if serial else in_order([pool.submit(work, c) for c in chunks])
+        for sl, _ in zip(chunks, done):
             if progress is not None:
                 progress(sl.stop - sl.start)
 
