@@ -12,6 +12,7 @@ def add_bake_options(p) -> None:
     """The bake options, one flag per declared option (meshbake.baking.options), plus --cage;
     also the defaults of ``meshbake batch``. Builds no numpy: only the declarations are read."""
     from meshbake.baking.options import OPTIONS
+    from meshbake.baking.presets import PRESET_OPTIONS
 
     groups = {}
     for o in OPTIONS.values():
@@ -20,7 +21,10 @@ def add_bake_options(p) -> None:
             if o.exclusive not in groups:
                 groups[o.exclusive] = p.add_mutually_exclusive_group()
             target = groups[o.exclusive]
-        target.add_argument(o.flag, **o.argparse_kwargs())
+        kw = o.argparse_kwargs()
+        if o.name in PRESET_OPTIONS:  # absent stays unset: --preset may set it, a flag given wins
+            kw["default"] = None
+        target.add_argument(o.flag, **kw)
         if o.name == "ray_distance":  # where rays start: along the normals, or on a cage
             target.add_argument("--cage", default=None, metavar="CAGE", help=CAGE_HELP)
 
@@ -53,13 +57,14 @@ def add_parser(sub) -> None:
 
 
 def check_paths(args, stem: str) -> None:
-    """Before any work: -o is a folder, and no output would overwrite an input."""
-    from meshbake.baking.options import normalise_maps
+    """Before any work: the options are valid, -o is a folder, and no output would overwrite an input."""
     from meshbake.baking.output import output_files
+    from meshbake.baking.settings import make_settings
     from meshbake.core.paths import check_output_folder, check_outputs
 
+    settings = make_settings(**bake_kwargs(args))
     check_output_folder(args.out)
-    check_outputs(output_files(args.out, stem, normalise_maps(args.maps), args.format, args.qa).values(),
+    check_outputs(output_files(args.out, stem, settings.maps, settings.format, settings.qa, settings).values(),
                   [args.high, *args.more_high, args.low, args.cage])
 
 

@@ -12,10 +12,8 @@ Contract
   occlusion) and ``orm`` (the ORM file's name when occlusion and
   metallic-roughness are both baked, else None).
 - ``orm_wanted(maps)``: whether a bake of these maps writes ``{stem}_orm.png``.
-- ``occlusion_values(maps, occlusion)``: (H, W) occlusion of the chosen
-  source from ``BakeResult.maps``.
-- ``orm_image(maps, occlusion)``: (H, W, 3) R occlusion, G roughness, B
-  metallic in [0, 1] (written 8-bit linear).
+- The ORM itself (R occlusion, G roughness, B metallic, 8-bit linear) is
+  packed by :mod:`meshbake.baking.packing`, the one packer.
 """
 
 from __future__ import annotations
@@ -49,18 +47,6 @@ def material_entry(settings, high_mesh, stem: str | None = None) -> dict:
     if m.alpha_mode == "MASK":
         entry["alpha_cutoff"] = float(m.alpha_cutoff)
     return entry
-
-
-def occlusion_values(maps: dict, occlusion: str) -> np.ndarray:
-    if occlusion == "multiply":
-        return maps["ao"] * maps["occlusion_texture"]
-    return maps["ao"] if occlusion == "baked" else maps["occlusion_texture"]
-
-
-def orm_image(maps: dict, occlusion: str) -> np.ndarray:
-    out = np.array(maps["metallic_roughness"], dtype=np.float64)
-    out[..., 0] = occlusion_values(maps, occlusion)
-    return np.clip(out, 0.0, 1.0)
 
 
 def glb_material(entry: dict | None) -> dict:

@@ -30,6 +30,8 @@ from meshbake.maps.catalogue import OPTIONS as MAP_OPTIONS
 from meshbake.maps.catalogue import map_options
 from meshbake.mesh.modes import CONVENTIONS, RAY_NORMAL_MODES, TANGENT_METHODS, UDIM_MODES, UNWRAP_MODES, VALID_SAMPLES
 
+from .presets import PRESETS
+
 MATCH_MODES = ("auto", "by-name", "off", "fallback-all")  # bake groups (meshbake.baking.groups)
 REPROJECT_MODES = ("auto", "off")  # low faces that are high faces (meshbake.baking.coincident)
 OCCLUDER_MODES = ("all", "group")  # what ao/thickness rays meet
@@ -38,6 +40,12 @@ FORMATS = ("png", "exr")  # "exr": float maps as 32-bit OpenEXR (meshbake.io.exr
 MAX_PADDING = 1024
 MAX_THREADS = 256
 MAX_UNWRAP_TIMEOUT = 86400.0
+
+
+def _parse_pack(value):
+    from .packing import parse_pack
+
+    return parse_pack(value)
 
 
 def _parse_size(value):
@@ -90,11 +98,23 @@ BAKE_OPTIONS = collect(
     Option("maps", str, ("normal", "object_normal"), "comma list of: " + "; ".join(map(_map_line, MAP_HELP)),
            parse=normalise_maps, metavar="LIST", default_help="normal,object-normal", accepts=(list, str),
            accepts_help="a list or a comma string"),
+    Option("preset", str, None, "engine preset: sets --normal-convention (unreal: directx, the others opengl), "
+           "--tangents mikktspace and --pack (gltf, unreal, godot: orm; unity: unity-mask; blender: none); an option "
+           "given explicitly wins; the GLB stays glTF's (OpenGL normals, ORM) whatever the preset",
+           choices=tuple(PRESETS), default_help="none: each option's own default"),
     Option("ray_distance", float, None, "rays start D outside the low along its normal and run 2D inward",
            positive=True, metavar="D", default_help="auto, from how far apart the meshes are", exclusive="rays"),
     Option("padding", int, 16, "texels of edge padding around charts", lo=0, hi=MAX_PADDING, metavar="N"),
     Option("normal_convention", str, "opengl", "green = +bitangent (opengl) or -bitangent (directx)",
-           choices=CONVENTIONS),
+           choices=CONVENTIONS, default_help="opengl, or the --preset's"),
+    Option("pack", str, None, "packed texture: orm ({stem}_orm.png: R occlusion, G roughness, B metallic), "
+           "unity-mask ({stem}_mask.png: R metallic, G occlusion, B detail mask, A smoothness = 1 - roughness), "
+           "none, or a channel spec such as r=ao,g=roughness,b=metallic,a=none ({stem}_pack.png; sources ao, "
+           "occlusion, occlusion-texture, roughness, metallic, smoothness, detail, height, thickness, curvature, "
+           "none); a channel whose map is not baked takes its neutral value (occlusion 1, metallic 0, roughness 1, "
+           "detail 1) with a warning", parse=_parse_pack, metavar="orm|unity-mask|none|SPEC",
+           default_help="the --preset's, else none (the GLB's {stem}_orm.png is still written when "
+           "metallic-roughness and an occlusion are baked)"),
     Option("bit_depth", int, 8, "bit depth of the normal, object-normal, bent-normal and ao PNGs", choices=(8, 16)),
     Option("unwrap", str, "auto", "UV-unwrap LOW with xatlas: auto (when it has no UVs), always, never",
            choices=UNWRAP_MODES),
@@ -107,7 +127,8 @@ BAKE_OPTIONS = collect(
            metavar="auto|off|MAP.png"),
     Option("tangents", str, "mikktspace", "tangent frames the map is encoded in: mikktspace (what Blender, Unity "
            "and Unreal recompute), lengyel (meshbake's own, for viewers that read the GLB TANGENT) or file (a glTF "
-           "low's own TANGENT, kept in the GLB)", choices=TANGENT_METHODS),
+           "low's own TANGENT, kept in the GLB)", choices=TANGENT_METHODS,
+           default_help="mikktspace, or the --preset's"),
     Option("high_normal_texture", str, "use", "the high's normal texture (glTF normalTexture, MTL norm/map_Bump): "
            "use perturbs the high's normal with it for normal, object-normal and bent-normal; ignore bakes the "
            "geometry alone", choices=HIGH_NORMAL_TEXTURE_MODES, maps=("normal", "object_normal", "bent_normal")),

@@ -19,8 +19,12 @@ Contract
   is what ``report["material"]["occlusion"]`` says (ao, the high's
   occlusion texture or their product, 8-bit); with metallic-roughness also
   baked, occlusion and metallic-roughness are one ORM texture, written once
-  as ``{stem}_orm.png`` (:mod:`meshbake.baking.material`) and used by both
-  slots. alphaMode / alphaCutoff / doubleSided come from the high's material
+  as ``{stem}_orm.png`` and used by both slots: glTF's packing, whatever the
+  preset (so the GLB validates and reads right anywhere).
+- Packed textures (``--pack`` / ``--preset``: ``{stem}_orm.png``,
+  ``{stem}_mask.png``, ``{stem}_pack.png``) come from the one packer,
+  :func:`meshbake.baking.packing.packed_textures`, 8-bit linear;
+  ``report["packing"][name]["file"]`` names each. alphaMode / alphaCutoff / doubleSided come from the high's material
   the report names (``material.source``). UDIM bakes: the ORM of the first
   tile (the one the GLB shows).
 """
@@ -40,7 +44,8 @@ from meshbake.io.png import encode_png, quantise
 from meshbake.maps import MAPS
 from meshbake.maps.spec import range_image
 
-from .material import ORM_SUFFIX, glb_material, occlusion_values, orm_image, orm_wanted
+from .material import glb_material, orm_wanted
+from .packing import occlusion_values, packed_textures, plan
 
 FILE_SUFFIX = {name: spec.suffix for name, spec in MAPS.items()}
 
@@ -52,13 +57,16 @@ def stem_of(path, suffix: str = "_low") -> str:
     return stem[:-n] if stem.lower().endswith(suffix) and len(stem) > n else stem
 
 
-def output_files(out_dir, stem: str, maps, file_format: str = "png", qa: bool = False) -> dict:
-    """{name: path} of every file ``save_result`` writes for these maps (checked before any work)."""
+def output_files(out_dir, stem: str, maps, file_format: str = "png", qa: bool = False, settings=None) -> dict:
+    """{name: path} of every file ``save_result`` writes for these maps (checked before any work);
+    the packed textures (:func:`meshbake.baking.packing.plan`) of ``settings``, else of these maps' defaults."""
+    from .settings import BakeSettings
+
     out = Path(out_dir)
     stem = output_stem(stem)
     files = {name: out / f"{stem}{map_suffix(name, file_format)}" for name in maps}
-    if orm_wanted(maps):
-        files["orm"] = out / f"{stem}{ORM_SUFFIX}"
+    for pack in plan(settings if settings is not None else BakeSettings(maps=tuple(maps))):
+        files[pack.name] = out / f"{stem}{pack.suffix}.png"
     if qa:
         files["qa"] = out / f"{stem}_qa.png"
     files["glb"] = out / f"{stem}.glb"
@@ -99,7 +107,13 @@ def height_image(height: np.ndarray, lo: float, hi: float) -> tuple:
     return range_image(height, lo, hi, "height")
 
 
-def _encoded_maps(result, occlusion=None) -> dict:
+def _encoded_packs(result) -> dict:
+    """{name: PNG bytes} of the packed textures (8-bit linear)."""
+    return {name: encode_png(quantise(img[..., 0] if img.shape[2] == 1 else img, 8), bit_depth=8, srgb=srgb)
+            for name, (_, img, srgb) in packed_textures(result).items()}
+
+
+def _encoded_maps(result, occlusion=None, packs=None) -> dict:
     """({name: PNG bytes}, {glTF slot: PNG bytes}); a slot shares the map's bytes when they are the same."""
     out, slots = {}, {}
     exr = getattr(result.settings, "format", "png") == "exr"
@@ -123,16 +137,15 @@ def _encoded_maps(result, occlusion=None) -> dict:
                 gl_img, gl_bits, _ = map_image(result, name, "opengl")
                 same = gl_bits == bits and np.array_equal(gl_img, img)
                 slots[slot] = png if same else encode_png(gl_img, bit_depth=gl_bits)
-    return out, _material_slots(result, slots, occlusion)
+    return out, _material_slots(result, slots, occlusion, packs or {})
 
 
-def _material_slots(result, slots: dict, occlusion) -> dict:
-    """The occlusion the report names in occlusionTexture, and the ORM (``slots["orm"]``) when there is one."""
+def _material_slots(result, slots: dict, occlusion, packs: dict) -> dict:
+    """The occlusion the report names in occlusionTexture, and the ORM (glTF's packing) when there is one."""
     if occlusion is None:
         return slots
     if orm_wanted(result.maps):
-        slots["orm"] = slots["occlusionTexture"] = slots["metallicRoughnessTexture"] = \
-            encode_png(quantise(orm_image(result.maps, occlusion), 8), bit_depth=8)
+        slots["occlusionTexture"] = slots["metallicRoughnessTexture"] = packs["orm"]
     elif occlusion != "baked" or "occlusion_texture" in result.maps:  # else the ao PNG itself
         values = np.clip(occlusion_values(result.maps, occlusion), 0.0, 1.0)
         slots["occlusionTexture"] = encode_png(quantise(values, 8), bit_depth=8)
@@ -141,7 +154,8 @@ def _material_slots(result, slots: dict, occlusion) -> dict:
 
 def save_result(result, out_dir, stem: str = "bake") -> dict:
     sheet = result.qa.get("sheet")
-    planned = output_files(out_dir, stem, result.maps, getattr(result.settings, "format", "png"), sheet is not None)
+    planned = output_files(out_dir, stem, result.maps, getattr(result.settings, "format", "png"), sheet is not None,
+                           result.settings)
     tiles = sorted(result.tiles)
     if tiles:  # UDIM: {stem}_normal.1001.png, ... (meshbake.mesh.udim)
         from meshbake.mesh.udim import tile_path
@@ -155,10 +169,14 @@ def save_result(result, out_dir, stem: str = "bake") -> dict:
     files, textures = {}, None
     for tile in tiles or [None]:
         r = result if tile is None else result.tiles[tile]
-        encoded, slots = _encoded_maps(r, (result.report.get("material") or {}).get("occlusion"))
+        packs = _encoded_packs(r)
+        encoded, slots = _encoded_maps(r, (result.report.get("material") or {}).get("occlusion"), packs)
         textures = slots if textures is None else textures  # the GLB shows the first tile
-        if "orm" in slots and "orm" not in files:
-            files["orm"] = write_bytes(planned["orm"], slots["orm"])
+        for name, png in packs.items():
+            if name not in files:  # UDIM: the first tile's (the one the GLB shows)
+                files[name] = write_bytes(planned[name], png)
+                result.report.setdefault("packing", {}).setdefault(name, {})["file"] = files[name].name
+        if "metallicRoughnessTexture" in slots and "orm" in files:
             result.report["material"]["orm"] = files["orm"].name
         for name in r.maps:
             key = name if tile is None else f"{name}.{tile}"
@@ -172,7 +190,6 @@ def save_result(result, out_dir, stem: str = "bake") -> dict:
         files["qa"] = write_bytes(planned["qa"], encode_png(sheet, bit_depth=8))
         result.report["qa"]["sheet"] = files["qa"].name
     low = result.low
-    textures = {k: v for k, v in textures.items() if k != "orm"}
     glb = write_glb(planned["glb"], low.vertices, low.vertex_normals, low.visual.uv, result.tangents, low.faces,
                     textures=textures, name=stem, parts=_glb_parts(low),
                     material=glb_material(result.report.get("material")))

@@ -71,6 +71,7 @@ from meshbake.mesh.uv_unwrap import has_uvs, needs_unwrap, unwrap
 from .bands import Accumulator, BandBaker, Timer
 from .budget import check_memory, estimate_bytes
 from .options import OPTIONS, options_doc
+from .packing import pack_warnings, packing_report
 from .raycast import HighScene
 from .rays import RaySetup, auto_ray_distance
 from .result import BakeResult
@@ -181,7 +182,7 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, **options) -> Ba
     settings = make_settings(**options)
     check_memory(settings, high)
     start = time.perf_counter()
-    timer, warn = Timer(), settings.unused_options()
+    timer, warn = Timer(), settings.unused_options() + pack_warnings(settings)
     high_mesh, low_mesh, cage_mesh = _load_inputs(high, low, None if auto_cage else cage, timer, warn, progress)
     if low_mesh is None:
         from meshbake.remesh.decimate import decimate as decimate_mesh
@@ -244,6 +245,9 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, **options) -> Ba
     result.report["coincident_faces"] = 0.0 if coincident is None else coincident.fraction
     result.report["ray_distance_rule"] = rule or _DISTANCE_RULES[source]
     result.report["skew"] = _skew_report(settings, skew, cage_mesh, base)
+    result.report["packing"] = packing_report(settings)
+    if settings.preset is not None:
+        result.report["preset"] = settings.preset_report()
     if made_cage is not None:
         from .reach import cage_for_file
 

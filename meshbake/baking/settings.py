@@ -5,7 +5,10 @@ Contract
   as an attribute (``settings.size``), each checked by its declaration
   (``Option.check``: types, ranges, choices; ``size`` "N", "WxH", N or
   (W, H) -> (W, H); ``maps`` a comma string or list, either spelling ->
-  registry names); an option not given takes its default. ``UsageError``
+  registry names); an option not given (or None) takes its default, or the
+  ``preset``'s value (:mod:`meshbake.baking.presets`): an option given
+  explicitly wins over the preset; ``given`` names those given,
+  ``preset_report()`` is the report's ``preset``. ``UsageError``
   naming the option for an unknown name or an invalid value.
   ``BakeSettings()`` holds the defaults.
 - ``option(name)``: an option's value (a map option not given: its default,
@@ -22,6 +25,7 @@ from __future__ import annotations
 from meshbake.core.errors import UsageError
 
 from .options import OPTIONS
+from .presets import PRESET_OPTIONS, apply_preset, preset_report
 
 
 class BakeSettings:
@@ -29,9 +33,20 @@ class BakeSettings:
         for name in options:
             if name not in OPTIONS:
                 raise UsageError(f"unknown option {name!r}")
-        self._given = {n for n, v in options.items() if v is not None}
+        self._given = frozenset(n for n, v in options.items() if v is not None)
         for name, o in OPTIONS.items():
-            setattr(self, name, o.check(options[name]) if name in options else o.check(o.default))
+            setattr(self, name, o.check(options[name]) if name in self._given else o.check(o.default))
+        for name, value in apply_preset(self.preset, self._given).items():
+            setattr(self, name, OPTIONS[name].check(value))
+
+    @property
+    def given(self) -> frozenset:
+        """The options given (not None), before the preset filled the others."""
+        return self._given
+
+    def preset_report(self) -> dict | None:
+        """The report's ``preset`` (None without one): meshbake.baking.presets.preset_report."""
+        return preset_report(self.preset, {n: getattr(self, n) for n in PRESET_OPTIONS})
 
     def option(self, name: str):
         """An option's value: as given, else its default (None = worked out at bake time)."""
