@@ -57,7 +57,7 @@ DOCS = {
               ("StandardMaterial3D and ORMMaterial3D (ORM channels R AO, G roughness, B metallic; OpenGL normal "
                "maps)", "https://docs.godotengine.org/en/stable/tutorials/3d/standard_material_3d.html")],
     "blender": [("Normal Map node: OpenGL convention by default (green up)",
-                 "https://docs.blender.org/manual/en/latest/render/shader_nodes/vector/normal_map.html")],
+                 "https://docs.blender.org/manual/en/latest/render/shader_nodes/displacement/normal_map.html")],
 }
 
 
