@@ -84,4 +84,8 @@ def run(args) -> int:
                f"{r['settings']['tangents']} tangents, {r['timings_s']['total']:.2f} s")
     for name, path in files.items():
         info(args, f"  {name}: {path}")
+    if args.report == "html":
+        from .report_cmd import write_report
+
+        write_report(args, args.out)
     return 0

@@ -94,4 +94,8 @@ def run(args) -> int:
     if not args.quiet:
         print(summary_table(report))
         print(f"report: {jobs.out / REPORT_NAME}")
+    if any(j.settings.get("report") == "html" for j in jobs):  # --report html, or report = "html" in a TOML
+        from .report_cmd import write_report
+
+        write_report(args, jobs.out)
     return 1 if report["counts"]["failed"] else 0

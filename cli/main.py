@@ -10,9 +10,9 @@ import traceback
 
 from meshbake.core.errors import MeshbakeError, UsageError
 
-from . import bake_cmd, batch_cmd, decimate_cmd, displace_cmd, height_cmd, preview_cmd
+from . import bake_cmd, batch_cmd, decimate_cmd, displace_cmd, height_cmd, preview_cmd, report_cmd
 
-COMMANDS = (bake_cmd, decimate_cmd, displace_cmd, height_cmd, batch_cmd, preview_cmd)  # each adds its sub-commands
+COMMANDS = (bake_cmd, decimate_cmd, displace_cmd, height_cmd, batch_cmd, preview_cmd, report_cmd)  # each adds its sub-commands
 
 
 # What each command's run() imports first, loaded while a Ctrl-C still just leaves (meshbake_cli/__init__):
@@ -23,7 +23,8 @@ LIBRARIES = {"bake": ("numpy", "trimesh", "embreex", "meshbake.baking.pipeline")
              "decimate": ("numpy", "trimesh", "meshbake.remesh.decimate"),
              "height2normal": ("numpy", "meshbake.height.heightmap"),
              "normal2height": ("numpy", "meshbake.height.heightmap"),
-             "preview": ("numpy", "trimesh", "meshbake.preview")}
+             "preview": ("numpy", "trimesh", "meshbake.preview"),
+             "report": ("numpy", "trimesh", "meshbake.report.page")}
 
 
 class _Parser(argparse.ArgumentParser):

@@ -12,6 +12,7 @@ The public API, loaded on first use so that ``import meshbake`` (and the CLI's `
     MAPS: the map registry (meshbake.maps)
     batch.plan(assets, out, ...) / batch.run(jobs, ...)
     preview.render(mesh, ...) -> (H, W, 3) uint8     (needs the `preview` extra)
+    report(out_dir) -> Path     OUT/index.html: a static page of the bake(s) or batch in OUT, with a 3D view
 
 The packages, from the bottom up (a package imports only those below it):
     core     errors, argument checks, paths, atomic writes, memory, threads, signals
@@ -23,6 +24,7 @@ The packages, from the bottom up (a package imports only those below it):
     maps     one module per baked map and the registry MAPS
     baking   the pipeline: settings, rasterise, rays, bands, finish, pad, groups, output
     batch    many assets, locally or on Dask
+    report   static HTML reports of bakes and batches (three.js vendored), opened from the file system
 """
 
 from importlib import import_module
@@ -36,7 +38,7 @@ _API = {  # public name -> the module that defines it
     "tangents": "meshbake.mesh.tangent_space", "unwrap": "meshbake.mesh.uv_unwrap",
     "load_mesh": "meshbake.io.load", "height_to_normal": "meshbake.height.heightmap",
     "normal_to_height": "meshbake.height.heightmap", "displace": "meshbake.height.displacement",
-    "decimate": "meshbake.remesh.decimate", "MAPS": "meshbake.maps",
+    "decimate": "meshbake.remesh.decimate", "MAPS": "meshbake.maps", "report": "meshbake.report",
 }
 _PACKAGES = ("batch", "preview", "maps", "baking", "core", "io", "mesh", "remesh", "height")
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-ORDER = ["core", "mesh", "io", "remesh", "height", "preview", "maps", "baking", "batch"]  # bottom up
+ORDER = ["core", "mesh", "io", "remesh", "height", "preview", "maps", "baking", "batch", "report"]  # bottom up
 RANK = {p: i for i, p in enumerate(ORDER)}
 
 

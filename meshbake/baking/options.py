@@ -35,6 +35,7 @@ REPROJECT_MODES = ("auto", "off")  # low faces that are high faces (meshbake.bak
 OCCLUDER_MODES = ("all", "group")  # what ao/thickness rays meet
 HIGH_NORMAL_TEXTURE_MODES = ("use", "ignore")  # meshbake.maps.shading
 FORMATS = ("png", "exr")  # "exr": float maps as 32-bit OpenEXR (meshbake.io.exr)
+REPORT_MODES = ("json", "html")  # html: also OUT/index.html (meshbake.report)
 MAX_PADDING = 1024
 MAX_THREADS = 256
 MAX_UNWRAP_TIMEOUT = 86400.0
@@ -129,6 +130,10 @@ BAKE_OPTIONS = collect(
            "else one map, UVs wrapped; on: whenever UVs leave [0, 1]; off bakes [0, 1] only", choices=UDIM_MODES),
     Option("format", str, "png", "png, or exr: float maps as 32-bit OpenEXR with raw values (needs meshbake[exr])",
            choices=FORMATS),
+    Option("report", str, "json", "json writes {stem}_report.json only; html also writes OUT/index.html, a static "
+           "page opened from the file system (no server, offline): the maps, the report's and QA figures and a "
+           "3D view of the low with its maps beside the high (three.js, vendored); in a batch, one page for all "
+           "assets (written by the command line, or meshbake.report(OUT))", choices=REPORT_MODES, in_key=False),
     Option("qa", bool, False, "write {stem}_qa.png, a one-page bake QA sheet: each map, the misses, near-limit hits "
            "(within 10% of either end of the ray), skew, texel density and a rendered error heat map of the low with "
            "its maps against the high from 6 views (needs the preview extra and OpenGL; skipped with a note without); "

@@ -251,6 +251,7 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, **options) -> Ba
     if low is None:
         result.report["low"]["decimated"] = decimated
     result.inputs = tuple(p for p in (*highs, low, None if auto_cage else cage) if isinstance(p, (str, os.PathLike)))
+    result.report["high"]["files"] = [os.path.abspath(p) for p in highs if isinstance(p, (str, os.PathLike))]
     return result
 
 
