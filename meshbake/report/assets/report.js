@@ -8,6 +8,7 @@
 
   function fail(msg) {
     errors.push(String(msg));
+    if (window.console) console.error("JSERROR: " + msg);
     document.title = "JSERROR: " + errors.join(" | ");
     var box = document.getElementById("errors");
     if (box) { box.textContent = errors.join("\n"); box.hidden = false; }
@@ -155,7 +156,7 @@
   /* ---------------------------------------------------------------- the 3D view */
   var SLOTS = [["map", "base colour"], ["normalMap", "normal"], ["aoMap", "occlusion"],
                ["roughnessMap", "roughness"], ["metalnessMap", "metallic"], ["emissiveMap", "emissive"]];
-  var NEUTRAL = {color: 0xcccccc, roughness: 0.7, metalness: 0.0};
+  var NEUTRAL = {color: 0xaaaaaa, roughness: 0.7, metalness: 0.0};
 
   function Viewer(section, data, p) {
     var self = this;
@@ -185,7 +186,7 @@
     this.low = new THREE.Scene(); this.high = new THREE.Scene();
     this.lights = [];
     [this.low, this.high].forEach(function (s) {
-      var d = new THREE.DirectionalLight(0xffffff, 1.0), h = new THREE.AmbientLight(0xffffff, 0.25);
+      var d = new THREE.DirectionalLight(0xffffff, 0.8), h = new THREE.AmbientLight(0xffffff, 0.15);
       s.add(d); s.add(d.target); s.add(h); self.lights.push(d);
     });
     this.camera = new THREE.PerspectiveCamera(40, 1, 0.001, 1000);
@@ -228,7 +229,7 @@
     this.apply();
     window.addEventListener("resize", function () { self.draw(); });
     this.slider.addEventListener("input", function () { self.draw(); });
-    this.status.textContent = this.hasHigh ? "" : "no high to compare with (its file was not found)";
+    this.status.textContent = data.high_note || "";
     this.draw();
     document.body.setAttribute("data-viewer", "rendered");
   };
