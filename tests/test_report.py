@@ -205,10 +205,12 @@ def test_browser_viewer_shows_the_asset_and_the_normal_map_helps(baked, tmp_path
         assert 0.15 < c.mean() < 0.75 and not c[0].any() and not c[-1].any()
     iou = (cover[0] & cover[1]).sum() / (cover[0] | cover[1]).sum()
     assert iou > 0.9  # the low's silhouette is the high's
-    both = cover[0] & cover[1] & cover[2]
+    from scipy.ndimage import binary_erosion
+
+    both = binary_erosion(cover[0] & cover[1] & cover[2], iterations=3)  # inside: not the faceted outline
     p_map, p_plain = psnr(low_m, high, both), psnr(low_p, high, both)
     print(f"browser: normal-mapped low {p_map:.2f} dB, low without its map {p_plain:.2f} dB, silhouette IoU {iou:.3f}")
-    assert p_map > p_plain + 2.0
+    assert p_map > 30.0 and p_map > p_plain + 4.0  # measured 37.5 dB against 29.4 dB
 
 
 @needs_chromium

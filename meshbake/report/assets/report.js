@@ -264,13 +264,13 @@
     angle("elevation", THREE.MathUtils.radToDeg(elv), -89, 89, function (v) { elv = THREE.MathUtils.degToRad(v); setLight(); });
   };
   Viewer.prototype.apply = function () {
+    /* A slot switched off (or never baked) shows the neutral factor the high is drawn with, so low and high
+     * differ only by what the maps switched on add. */
     var m = this.material, on = this.enabled, f = this.savedFactors, self = this;
     SLOTS.forEach(function (s) { m[s[0]] = on[s[0]] ? self.saved[s[0]] : null; });
-    m.color.copy(on.map || !this.saved.map ? f.color : new THREE.Color(NEUTRAL.color));
-    if (!this.saved.map && f.color.equals(new THREE.Color(1, 1, 1))) m.color.set(NEUTRAL.color);
-    m.roughness = on.roughnessMap || !this.saved.roughnessMap ? f.roughness : NEUTRAL.roughness;
-    m.metalness = on.metalnessMap || !this.saved.metalnessMap ? f.metalness : NEUTRAL.metalness;
-    if (!this.saved.metalnessMap && !this.saved.roughnessMap) { m.roughness = NEUTRAL.roughness; m.metalness = NEUTRAL.metalness; }
+    if (on.map) m.color.copy(f.color); else m.color.set(NEUTRAL.color);
+    m.roughness = on.roughnessMap ? f.roughness : NEUTRAL.roughness;
+    m.metalness = on.metalnessMap ? f.metalness : NEUTRAL.metalness;
     m.emissive.copy(on.emissiveMap ? f.emissive : new THREE.Color(0, 0, 0));
     m.needsUpdate = true;
   };
