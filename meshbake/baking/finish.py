@@ -8,12 +8,14 @@ Contract
   from the nearest hit texel; texels outside the charts are padded from the
   nearest hit texel up to ``padding`` texels away; the rest is the map's
   background ((0, 0, 1) for the tangent-space map, (0, 0, 0) (mid grey) for
-  object space, height 0, ...).
+  object space, height 0, ...). Before padding, the maps :func:`meshbake.baking.denoise.chosen`
+  picks (``--denoise``) are denoised chart by chart (:mod:`meshbake.baking.denoise`).
 - The report's keys: settings, timings_s (wall seconds per stage, adding up to total; bands.Timer), rays,
   hit_fraction (hit samples / covered samples), coverage (chart texels /
   all texels), misses (chart texels with no hit), ray_distance (and its
   source), map_rays (rays the maps cast themselves, per map), maps (per map
-  its file once saved, and its own entry: min/max for height, ...),
+  its file once saved, and its own entry: min/max for height, ...), denoise ({map: seconds} of
+  the maps denoised, present when ao, bent_normal or thickness is baked),
   mesh counts and warnings; qa (:func:`meshbake.baking.qa.figures`, also ``BakeResult.qa["figures"]``,
   the same dict, with its images in ``BakeResult.qa["images"]``); high_normal_texture (meshbake.maps.shading) when a map reads it.
 """
@@ -27,6 +29,8 @@ import numpy as np
 from meshbake.core.errors import MeshbakeError
 from meshbake.maps import MAPS
 
+from .denoise import chosen, face_charts
+from .options import OPTIONS
 from .pad import apply_padding, padding_plan
 from .qa import figures as qa_figures_of
 
@@ -58,8 +62,10 @@ def _combined(spec, sums, hits):
     return out
 
 
-def _maps(acc, width, height, plan, names):
-    out = {}
+def _maps(acc, width, height, plan, names, denoised=(), charts=None):
+    """{name: finished map}: combined, the ``denoised`` ones filtered chart by chart, padded; and
+    {name: seconds denoising}."""
+    out, pad = {}, []
     for name in names:
         spec = MAPS[name]
         if spec.combine == "mask":  # the misses map: chart texels with no hit, not padded
@@ -67,8 +73,17 @@ def _maps(acc, width, height, plan, names):
             continue
         values = _combined(spec, acc.sums[name], acc.hits)
         shape = (height, width) if spec.channels == 1 else (height, width, spec.channels)
-        out[name] = apply_padding(values.reshape(shape), plan, in_place=True)
-    return out
+        out[name] = values.reshape(shape)
+        pad.append(name)
+    seconds = {}
+    if denoised:
+        from .denoise import denoise_maps
+
+        chart = np.where(acc.face >= 0, charts[np.maximum(acc.face, 0)], -1).reshape(height, width)
+        seconds = denoise_maps(out, chart, (acc.hits > 0).reshape(height, width), denoised)
+    for name in pad:
+        apply_padding(out[name], plan, in_place=True)
+    return out, seconds
 
 
 LOW_COVERAGE = 0.10  # below this fraction of the map's texels inside charts, the bake warns
@@ -109,8 +124,12 @@ def finish(acc, baker, rasteriser, settings, low, frames, timer, warn, start, *,
     covered = (acc.covered > 0).reshape(height, width)
     hit = (acc.hits > 0).reshape(height, width)
     plan = padding_plan(hit, settings.padding, fill_inside=covered)
-    maps = _maps(acc, width, height, plan, settings.maps)
-    timer.add("pad", time.perf_counter() - t0)
+    denoised = chosen(settings)
+    charts = face_charts(low.visual.uv, low.faces, low.vertices) if denoised else None
+    maps, denoise_s = _maps(acc, width, height, plan, settings.maps, denoised, charts)
+    if denoised:
+        timer.add("denoise", sum(denoise_s.values()))
+    timer.add("pad", time.perf_counter() - t0 - sum(denoise_s.values()))
     miss_texels = int((covered & ~hit).sum())
     qa_figures, qa_images = qa_figures_of(acc, low, settings.size)
     timings = timer.report(start)
@@ -134,6 +153,8 @@ def finish(acc, baker, rasteriser, settings, low, frames, timer, warn, start, *,
         "qa": qa_figures,
         "warnings": _warnings(warn, counts, rasteriser, miss_texels, int(covered.sum()), covered.size),
     }
+    if any(m in OPTIONS["denoise"].maps for m in settings.maps):
+        report["denoise"] = denoise_s  # {map: seconds} of the maps denoised ({} for none)
     if "shading" in (prepared or {}):  # the high's normal texture (meshbake.maps.shading)
         report["high_normal_texture"] = prepared["shading"].status
     for name, values in maps.items():

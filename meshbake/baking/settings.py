@@ -13,8 +13,10 @@ Contract
   batch settings and reports use: every option that applies to every bake,
   and the map options given for a map asked for. ``unused_options()``:
   warnings for map options given without a map that uses them.
-- ``make_settings(**options)``: ``BakeSettings(**options)``, plus the check
-  that ``format="exr"`` can be written (before any work).
+- ``ao_rays`` not given, with ao or bent_normal asked for, is resolved here:
+  :func:`meshbake.baking.denoise.default_ao_rays` (fewer with the denoiser installed).
+- ``make_settings(**options)``: ``BakeSettings(**options)``, plus the checks
+  that ``format="exr"`` can be written and ``denoise="on"`` can denoise (before any work).
 """
 
 from __future__ import annotations
@@ -22,6 +24,15 @@ from __future__ import annotations
 from meshbake.core.errors import UsageError
 
 from .options import OPTIONS
+
+
+def _default_ao_rays() -> int:
+    from .denoise import default_ao_rays
+
+    return default_ao_rays()
+
+
+_RESOLVED = {"ao_rays": _default_ao_rays}  # map options whose None default depends on what is installed
 
 
 class BakeSettings:
@@ -32,6 +43,9 @@ class BakeSettings:
         self._given = {n for n, v in options.items() if v is not None}
         for name, o in OPTIONS.items():
             setattr(self, name, o.check(options[name]) if name in options else o.check(o.default))
+        for name, resolve in _RESOLVED.items():  # defaults worked out now, for the maps asked for
+            if getattr(self, name) is None and set(OPTIONS[name].maps) & set(self.maps):
+                setattr(self, name, resolve())
 
     def option(self, name: str):
         """An option's value: as given, else its default (None = worked out at bake time)."""
@@ -71,4 +85,8 @@ def make_settings(**options) -> BakeSettings:
         from meshbake.io.exr import require
 
         require()  # before any work: a one-line error telling how to install it
+    if s.denoise == "on" and set(s.maps) & set(OPTIONS["denoise"].maps):
+        from .denoise import require as require_denoiser
+
+        require_denoiser()
     return s

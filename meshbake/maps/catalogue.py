@@ -17,6 +17,7 @@ from __future__ import annotations
 from meshbake.core.options import Option, collect
 
 MAX_RAYS = 4096  # per texel, for the maps that cast rays of their own
+DENOISE_MODES = ("auto", "on", "off")  # meshbake.baking.denoise
 
 HELP = {
     "normal": "tangent-space normal map",
@@ -36,12 +37,17 @@ HELP = {
 }
 
 OPTIONS = collect(
-    Option("ao_rays", int, 128, "rays per texel for ao and bent-normal", lo=1, hi=MAX_RAYS,
-           maps=("ao", "bent_normal"), metavar="N"),
+    Option("ao_rays", int, None, "rays per texel for ao and bent-normal", lo=1, hi=MAX_RAYS,
+           maps=("ao", "bent_normal"), metavar="N",
+           default_help="64 with the denoiser (meshbake[denoise]) installed, else 128"),
     Option("ao_distance", float, None, "how far an occluder counts for ao and bent-normal", positive=True,
            maps=("ao", "bent_normal"), metavar="D", default_help="unlimited"),
     Option("thickness_rays", int, 64, "rays per texel for thickness", lo=1, hi=MAX_RAYS,
            maps=("thickness",), metavar="N"),
+    Option("denoise", str, "auto", "denoise ao, bent-normal and thickness with Open Image Denoise "
+           "(meshbake[denoise]), each UV chart on its own: auto = the maps cast with fewer than 256 rays per texel "
+           "when the extra is installed, on = always (an error without the extra), off", choices=DENOISE_MODES,
+           maps=("ao", "bent_normal", "thickness")),
     Option("thickness_distance", float, None, "longest distance thickness measures", positive=True,
            maps=("thickness",), metavar="D", default_help="the high's bounding-box diagonal"),
     Option("curvature_range", float, None, "the curvature written as white (and minus it as black), "

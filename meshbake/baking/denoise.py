@@ -1,0 +1,149 @@
+"""Chart-aware denoising of the ray-traced maps (ao, bent_normal, thickness) with Open Image Denoise.
+
+Contract
+- The only module that imports ``pyoidn`` (the ``meshbake[denoise]`` extra), and only inside
+  functions: ``available()`` says whether it imports; ``require()`` raises a one-line
+  ``UsageError`` naming the extra (``--denoise on`` without it, before any work).
+- ``chosen(settings)``: the maps of the bake to denoise. ``--denoise`` (``denoise=``): off; on
+  (every ao / bent_normal / thickness map baked); auto (default): those cast with fewer than
+  :data:`AUTO_BELOW` rays per texel, when the extra is installed (else none: a silent no-op).
+- ``default_ao_rays()``: the ``ao_rays`` a bake uses when it is not given: :data:`DENOISED_AO_RAYS`
+  with the extra installed (the smallest count meeting the accuracy targets on the
+  floor-beside-a-wall case once denoised, ``benchmarks/bench_denoise.py``), else
+  :data:`PLAIN_AO_RAYS`.
+- ``face_charts(uv, faces, vertices)``: the UV chart of each face: faces joined where they share a
+  corner with the same UV and the same 3D position (a seam splits charts, a split normal does not).
+- ``denoise_maps(maps, chart, hit, names)``: denoises ``maps[name]`` ((H, W) or (H, W, 3), before
+  padding) in place, chart by chart: each chart is cut out with a margin, every texel of the cut
+  that is not one of the chart's own hit texels takes the value of its nearest such texel (the
+  chart's own values dilated: no other chart is seen), the cut is filtered (OIDN's RTLightmap
+  filter, linear HDR) and only the chart's hit texels are written back. ao is clipped to [0, 1],
+  thickness stays >= 0 (filtered over its chart's maximum), bent normals are filtered as
+  directions ((v + 1) / 2 per component) and renormalised. Returns {name: seconds}.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from meshbake.core.errors import UsageError
+
+AUTO_BELOW = 256  # auto denoises a map cast with fewer rays per texel than this
+PLAIN_AO_RAYS = 128  # the default ao_rays without the denoiser
+DENOISED_AO_RAYS = 64  # ... and with it (benchmarks/bench_denoise.py)
+MARGIN = 8  # texels of the chart's own dilated values around it in each cut
+MIN_CUT = 16  # OIDN's filter is unreliable on tinier images: small cuts are grown to this
+EXTRA = "meshbake[denoise]"
+
+
+def available() -> bool:
+    try:
+        import pyoidn  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def require() -> None:
+    if not available():
+        raise UsageError(f"--denoise on needs Open Image Denoise: pip install '{EXTRA}' (the pyoidn package)")
+
+
+def default_ao_rays() -> int:
+    return DENOISED_AO_RAYS if available() else PLAIN_AO_RAYS
+
+
+def _rays(settings, name) -> int:
+    return settings.option("thickness_rays" if name == "thickness" else "ao_rays")
+
+
+def chosen(settings) -> list:
+    from meshbake.maps.catalogue import OPTIONS
+
+    mode = settings.option("denoise")
+    names = [m for m in settings.maps if m in OPTIONS["denoise"].maps]
+    if mode == "off" or not names:
+        return []
+    if mode == "on":
+        return names
+    if not available():
+        return []
+    return [m for m in names if _rays(settings, m) < AUTO_BELOW]
+
+
+def face_charts(uv, faces, vertices) -> np.ndarray:
+    """(F,) chart label per face: faces sharing a corner of the same UV and 3D position are one chart."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    faces = np.asarray(faces)
+    corner = np.column_stack([np.asarray(uv, np.float64)[faces.reshape(-1)],
+                              np.asarray(vertices, np.float64)[faces.reshape(-1)]])
+    scale = np.maximum(np.abs(corner).max(axis=0), 1e-30)
+    key = np.round(corner / scale * 1e7).astype(np.int64)
+    _, point = np.unique(key, axis=0, return_inverse=True)
+    point = point.reshape(-1)
+    face = np.repeat(np.arange(len(faces)), 3)
+    n = len(faces) + point.max() + 1
+    graph = coo_matrix((np.ones(len(face)), (face, len(faces) + point)), shape=(n, n))
+    return connected_components(graph, directed=False)[1][:len(faces)]
+
+
+def _cut(mask):
+    """(row slice, column slice) of the chart's box grown by MARGIN (and to MIN_CUT where the map allows)."""
+    h, w = mask.shape
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    out = []
+    for lo, hi, n in ((rows[0], rows[-1] + 1, h), (cols[0], cols[-1] + 1, w)):
+        grow = max(MARGIN, -(-(MIN_CUT - (hi - lo)) // 2))
+        out.append(slice(max(0, lo - grow), min(n, hi + grow)))
+    return tuple(out)
+
+
+def _to_rgb(name, values, own):
+    """(H, W, 3) float32 non-negative image of a cut, and the function turning the filtered image back."""
+    if name == "bent_normal":
+        def back(img):
+            v = img * 2.0 - 1.0
+            return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
+        return (values * 0.5 + 0.5).astype(np.float32), back
+    scale = 1.0 if name == "ao" else max(float(values[own].max()), 1e-30)
+    hi = 1.0 if name == "ao" else np.inf
+
+    def back(img):
+        return np.clip(img.mean(axis=-1) * scale, 0.0, hi)
+    return np.repeat((values / scale).astype(np.float32)[..., None], 3, axis=-1), back
+
+
+def _filter(img):
+    import pyoidn
+
+    h, w = img.shape[:2]
+    ph, pw = max(0, MIN_CUT - h), max(0, MIN_CUT - w)
+    if ph or pw:  # a map smaller than a cut: the edges repeated
+        img = np.pad(img, ((0, ph), (0, pw), (0, 0)), mode="edge")
+    out = pyoidn.denoise(np.ascontiguousarray(img), filter_type="RTLightmap", quality="high")
+    return out[:h, :w]
+
+
+def denoise_maps(maps: dict, chart: np.ndarray, hit: np.ndarray, names) -> dict:
+    import time
+
+    from scipy import ndimage
+
+    seconds = dict.fromkeys(names, 0.0)
+    labels = np.unique(chart[hit])
+    for k in labels:
+        own_all = (chart == k) & hit
+        rs, cs = _cut(own_all)
+        own = own_all[rs, cs]
+        _, (ri, ci) = ndimage.distance_transform_edt(~own, return_indices=True)
+        for name in names:
+            t0 = time.perf_counter()
+            m = maps[name]
+            cut = m[rs, cs][ri, ci]  # the chart's own values, dilated over the cut
+            img, back = _to_rgb(name, cut, own)
+            filtered = back(_filter(img))
+            m[rs, cs][own] = filtered[own]
+            seconds[name] += time.perf_counter() - t0
+    return {name: round(s, 4) for name, s in seconds.items()}
