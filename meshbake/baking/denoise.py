@@ -16,10 +16,11 @@ Contract
 - ``denoise_maps(maps, chart, hit, names)``: denoises ``maps[name]`` ((H, W) or (H, W, 3), before
   padding) in place, chart by chart: each chart is cut out with a margin, every texel of the cut
   that is not one of the chart's own hit texels takes the value of its nearest such texel (the
-  chart's own values dilated: no other chart is seen), the cut is filtered (OIDN's RTLightmap
-  filter, linear HDR) and only the chart's hit texels are written back. ao is clipped to [0, 1],
-  thickness stays >= 0 (filtered over its chart's maximum), bent normals are filtered as
-  directions ((v + 1) / 2 per component) and renormalised. Returns {name: seconds}.
+  chart's own values dilated: no other chart is seen), the cut is filtered (OIDN's RT filter on
+  linear HDR values: it keeps more detail than RTLightmap, measured) and only the chart's hit
+  texels are written back. ao is clipped to [0, 1], thickness stays >= 0 (filtered over its
+  chart's maximum), bent normals are filtered as directions ((v + 1) / 2 per component) and
+  renormalised. Returns {name: seconds}.
 """
 
 from __future__ import annotations
@@ -30,7 +31,8 @@ from meshbake.core.errors import UsageError
 
 AUTO_BELOW = 256  # auto denoises a map cast with fewer rays per texel than this
 PLAIN_AO_RAYS = 128  # the default ao_rays without the denoiser
-DENOISED_AO_RAYS = 64  # ... and with it (benchmarks/bench_denoise.py)
+DENOISED_AO_RAYS = 80  # ... and with it: the fewest meeting the targets (benchmarks/bench_denoise.py;
+# 64 misses the concave surface's mean error, 0.0087 against <= 0.008)
 MARGIN = 8  # texels of the chart's own dilated values around it in each cut
 MIN_CUT = 16  # OIDN's filter is unreliable on tinier images: small cuts are grown to this
 EXTRA = "meshbake[denoise]"
@@ -122,7 +124,7 @@ def _filter(img):
     ph, pw = max(0, MIN_CUT - h), max(0, MIN_CUT - w)
     if ph or pw:  # a map smaller than a cut: the edges repeated
         img = np.pad(img, ((0, ph), (0, pw), (0, 0)), mode="edge")
-    out = pyoidn.denoise(np.ascontiguousarray(img), filter_type="RTLightmap", quality="high")
+    out = pyoidn.denoise(np.ascontiguousarray(img), filter_type="RT", hdr=True, quality="high")
     return out[:h, :w]
 
 
