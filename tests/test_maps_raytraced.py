@@ -19,6 +19,7 @@ import trimesh
 from analytic import angle_deg, decode_rgb, flat_grid, quantise, texel_uv
 
 import meshbake
+from meshbake.baking.denoise import default_ao_rays
 from meshbake.core.errors import UsageError
 from meshbake.mesh.encode import vectors_to_rgb
 
@@ -79,7 +80,7 @@ def test_ao_beside_a_wall_matches_lamberts_form_factor(floor_and_wall, samples):
     err = np.abs(quantise(r.maps["ao"], 8) - truth)
     assert err.mean() <= 0.01 and np.quantile(err, 0.99) <= 0.03, (err.mean(), np.quantile(err, 0.99))
     assert truth.min() < 0.7  # the wall does occlude: the case is not trivially open
-    assert r.report["map_rays"]["ao"] == size * size * 128  # spread over the samples, not multiplied
+    assert r.report["map_rays"]["ao"] == size * size * default_ao_rays()  # spread over the samples, not multiplied
 
 
 def test_ao_of_an_open_floor_is_one_and_of_an_enclosed_floor_zero():
@@ -114,7 +115,7 @@ def test_bent_normals_beside_a_wall_match_quadrature(floor_and_wall):
     got = decode_rgb(quantise(vectors_to_rgb(r.maps["bent_normal"]), 8)).reshape(-1, 3)
     err = angle_deg(got, bent_truth(texel_points(size)))
     assert err.mean() <= 1.5 and np.quantile(err, 0.99) <= 3.0, (err.mean(), np.quantile(err, 0.99))
-    assert r.report["map_rays"] == {"ao": size * size * 128}  # one set of rays for both maps
+    assert r.report["map_rays"] == {"ao": size * size * default_ao_rays()}  # one set of rays for both maps
 
 
 def test_ray_maps_do_not_depend_on_threads(floor_and_wall):

@@ -18,7 +18,9 @@ Contract
   that is not one of the chart's own hit texels takes the value of its nearest such texel (the
   chart's own values dilated: no other chart is seen), the cut is filtered (OIDN's RT filter on
   linear HDR values: it keeps more detail than RTLightmap, measured) and only the chart's hit
-  texels are written back. ao is clipped to [0, 1], thickness stays >= 0 (filtered over its
+  texels are written back; where the input is flat (its 5 x 5 range below :data:`FLAT`) it is kept,
+  blended towards the filtered value as the range grows (OIDN moves a constant image by up to a
+  few percent, measured). ao is clipped to [0, 1], thickness stays >= 0 (filtered over its
   chart's maximum), bent normals are filtered as directions ((v + 1) / 2 per component) and
   renormalised. Returns {name: seconds}.
 """
@@ -35,6 +37,7 @@ DENOISED_AO_RAYS = 80  # ... and with it: the fewest meeting the targets (benchm
 # 64 misses the concave surface's mean error, 0.0087 against <= 0.008)
 MARGIN = 8  # texels of the chart's own dilated values around it in each cut
 MIN_CUT = 16  # OIDN's filter is unreliable on tinier images: small cuts are grown to this
+FLAT = 0.01  # an input range (5 x 5 texels) below this is taken as noise-free, filtered less
 EXTRA = "meshbake[denoise]"
 
 
@@ -128,6 +131,17 @@ def _filter(img):
     return out[:h, :w]
 
 
+def _kept_flat(img, out):
+    """The filtered image, but the input where it is flat: OIDN's answer to a constant image is off by
+    up to a few percent (an open chart of AO 1 would come out 0.98). Blend weight: the 5 x 5 range of
+    the input over :data:`FLAT`, at most 1."""
+    from scipy import ndimage
+
+    spread = (ndimage.maximum_filter(img, size=(5, 5, 1)) - ndimage.minimum_filter(img, size=(5, 5, 1))).max(axis=-1)
+    w = np.minimum(spread / FLAT, 1.0)[..., None]
+    return img + w * (out - img)
+
+
 def denoise_maps(maps: dict, chart: np.ndarray, hit: np.ndarray, names) -> dict:
     import time
 
@@ -145,7 +159,7 @@ def denoise_maps(maps: dict, chart: np.ndarray, hit: np.ndarray, names) -> dict:
             m = maps[name]
             cut = m[rs, cs][ri, ci]  # the chart's own values, dilated over the cut
             img, back = _to_rgb(name, cut, own)
-            filtered = back(_filter(img))
+            filtered = back(_kept_flat(img, _filter(img)))
             m[rs, cs][own] = filtered[own]
             seconds[name] += time.perf_counter() - t0
     return {name: round(s, 4) for name, s in seconds.items()}
