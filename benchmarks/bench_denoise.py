@@ -1,0 +1,65 @@
+"""Denoised AO at the default rays against 128 rays without, on closed-form and concave cases.
+
+Cases: the floor beside a wall (tests/test_maps_raytraced.py, Lambert's form factor, exact) and a
+pitted height field (tests/test_denoise.py) against a 4096-ray bake of the same low. For each
+ray count: wall seconds of the whole bake, mean / p99 error and, on the pits, the correlation of
+the AO's Laplacian with the reference's over the interior (detail kept). Picks the fewest rays
+meeting mean <= 0.005, p99 <= 0.015 (wall) and mean <= 0.008, p99 <= 0.03, Laplacian >= 0.9 (pits).
+
+    nice -n 10 python benchmarks/bench_denoise.py [--size 64] [--rays 32,48,64,80,96,128]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent.parent / "tests"))
+import meshbake  # noqa: E402
+from analytic import flat_grid, quantise  # noqa: E402
+from test_denoise import laplacian_correlation, pitted  # noqa: E402
+from test_maps_raytraced import WALL, form_factor, mesh, texel_points  # noqa: E402
+
+
+def timed(high, low, **kw):
+    t0 = time.perf_counter()
+    r = meshbake.bake(high, low, **kw)
+    return time.perf_counter() - t0, r.maps["ao"]
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--size", type=int, default=64)
+    ap.add_argument("--rays", default="32,48,64,80,96,128")
+    args = ap.parse_args()
+    size, counts = args.size, [int(x) for x in args.rays.split(",")]
+    import trimesh
+
+    low = flat_grid(2)
+    wall = trimesh.util.concatenate([mesh(low.vertices, low.faces), mesh(WALL, [[0, 1, 2], [0, 2, 3]])])
+    truth = 1.0 - form_factor(texel_points(size), WALL).reshape(size, size)
+    pits = pitted()
+    kw = dict(size=size, samples=1, maps=["ao"], padding=0)
+    ref = timed(pits, low, ao_rays=4096, denoise="off", ray_distance=0.4, **kw)[1]
+    interior = np.zeros((size, size), bool)
+    interior[3:-3, 3:-3] = True
+    ok = []
+    for rays, mode in [(128, "off")] + [(n, "on") for n in counts]:
+        tw, aw = timed(wall, low, ao_rays=rays, denoise=mode, ray_distance=0.1, **kw)
+        tp, ap_ = timed(pits, low, ao_rays=rays, denoise=mode, ray_distance=0.4, **kw)
+        ew, ep = np.abs(quantise(aw, 8) - truth), np.abs(ap_ - ref)
+        lap = laplacian_correlation(ap_, ref, interior)
+        fig = (ew.mean(), np.quantile(ew, 0.99), ep.mean(), np.quantile(ep, 0.99), lap)
+        print(f"{rays:5d} rays denoise {mode:3s}: wall {tw:.2f}s mean {fig[0]:.4f} p99 {fig[1]:.4f} | "
+              f"pits {tp:.2f}s mean {fig[2]:.4f} p99 {fig[3]:.4f} laplacian {fig[4]:.3f}")
+        if mode == "on" and fig[0] <= 0.005 and fig[1] <= 0.015 and fig[2] <= 0.008 and fig[3] <= 0.03 and lap >= 0.9:
+            ok.append(rays)
+    print("fewest rays meeting every target:", min(ok) if ok else None)
+
+
+if __name__ == "__main__":
+    main()
