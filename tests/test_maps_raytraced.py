@@ -292,7 +292,7 @@ def test_bent_normals_of_an_open_surface_are_its_normal_map(tmp_path):
     ico = trimesh.creation.icosphere(subdivisions=2)
     low = trimesh.Trimesh(ico.vertices * 0.99, ico.faces, process=False)
     r = meshbake.bake(smooth_sphere(5), low, size=64, samples=4, maps=["normal", "bent_normal", "ao"],
-                      ao_rays=32, normal_convention="directx")
+                      ao_rays=32, normal_convention="directx", denoise="off")  # the rays' own answer
     assert np.all(r.maps["ao"][r.valid] == 1.0)
     err = angle_deg(r.maps["bent_normal"][r.valid], r.maps["normal"][r.valid])
     assert err.max() <= 0.1

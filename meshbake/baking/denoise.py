@@ -18,9 +18,9 @@ Contract
   that is not one of the chart's own hit texels takes the value of its nearest such texel (the
   chart's own values dilated: no other chart is seen), the cut is filtered (OIDN's RT filter on
   linear HDR values: it keeps more detail than RTLightmap, measured) and only the chart's hit
-  texels are written back; where the input is flat (its 5 x 5 range below :data:`FLAT`) it is kept,
-  blended towards the filtered value as the range grows (OIDN moves a constant image by up to a
-  few percent, measured). ao is clipped to [0, 1], thickness stays >= 0 (filtered over its
+  texels are written back; where the input is smooth (departs from its 3 x 3 mean by less than
+  :data:`FLAT` within 5 x 5 texels) it is kept, blended towards the filtered value as that grows
+  (OIDN moves a constant or smooth image by up to a few percent, measured). ao is clipped to [0, 1], thickness stays >= 0 (filtered over its
   chart's maximum), bent normals are filtered as directions ((v + 1) / 2 per component) and
   renormalised. Returns {name: seconds}.
 """
@@ -37,7 +37,7 @@ DENOISED_AO_RAYS = 80  # ... and with it: the fewest meeting the targets (benchm
 # 64 misses the concave surface's mean error, 0.0087 against <= 0.008)
 MARGIN = 8  # texels of the chart's own dilated values around it in each cut
 MIN_CUT = 16  # OIDN's filter is unreliable on tinier images: small cuts are grown to this
-FLAT = 0.01  # an input range (5 x 5 texels) below this is taken as noise-free, filtered less
+FLAT = 0.005  # an input departing less from its local mean is taken as noise-free, filtered less
 EXTRA = "meshbake[denoise]"
 
 
@@ -132,13 +132,14 @@ def _filter(img):
 
 
 def _kept_flat(img, out):
-    """The filtered image, but the input where it is flat: OIDN's answer to a constant image is off by
-    up to a few percent (an open chart of AO 1 would come out 0.98). Blend weight: the 5 x 5 range of
-    the input over :data:`FLAT`, at most 1."""
+    """The filtered image, but the input where it is smooth: OIDN moves a constant or smoothly varying
+    image by up to a few percent (an open chart of AO 1 came out 0.98, an open bent normal 2 degrees
+    off its normal). Noise estimate: the input's largest departure from its 3 x 3 mean within 5 x 5
+    texels; the blend weight is it over :data:`FLAT`, at most 1."""
     from scipy import ndimage
 
-    spread = (ndimage.maximum_filter(img, size=(5, 5, 1)) - ndimage.minimum_filter(img, size=(5, 5, 1))).max(axis=-1)
-    w = np.minimum(spread / FLAT, 1.0)[..., None]
+    rough = np.abs(img - ndimage.uniform_filter(img, size=(3, 3, 1))).max(axis=-1)
+    w = np.minimum(ndimage.maximum_filter(rough, size=5) / FLAT, 1.0)[..., None]
     return img + w * (out - img)
 
 
