@@ -16,8 +16,10 @@ Contract
   batch settings and reports use: every option that applies to every bake,
   and the map options given for a map asked for. ``unused_options()``:
   warnings for map options given without a map that uses them.
-- ``make_settings(**options)``: ``BakeSettings(**options)``, plus the check
-  that ``format="exr"`` can be written (before any work).
+- ``ao_rays`` not given, with ao or bent_normal asked for, is resolved here:
+  :func:`meshbake.baking.denoise.default_ao_rays` (fewer with the denoiser installed).
+- ``make_settings(**options)``: ``BakeSettings(**options)``, plus the checks
+  that ``format="exr"`` can be written and ``denoise="on"`` can denoise (before any work).
 """
 
 from __future__ import annotations
@@ -26,6 +28,15 @@ from meshbake.core.errors import UsageError
 
 from .options import OPTIONS
 from .presets import PRESET_OPTIONS, apply_preset, preset_report
+
+
+def _default_ao_rays() -> int:
+    from .denoise import default_ao_rays
+
+    return default_ao_rays()
+
+
+_RESOLVED = {"ao_rays": _default_ao_rays}  # map options whose None default depends on what is installed
 
 
 class BakeSettings:
@@ -38,6 +49,9 @@ class BakeSettings:
             setattr(self, name, o.check(options[name]) if name in self._given else o.check(o.default))
         for name, value in apply_preset(self.preset, self._given).items():
             setattr(self, name, OPTIONS[name].check(value))
+        for name, resolve in _RESOLVED.items():  # defaults worked out now, for the maps asked for
+            if getattr(self, name) is None and set(OPTIONS[name].maps) & set(self.maps):
+                setattr(self, name, resolve())
 
     @property
     def given(self) -> frozenset:
@@ -86,4 +100,8 @@ def make_settings(**options) -> BakeSettings:
         from meshbake.io.exr import require
 
         require()  # before any work: a one-line error telling how to install it
+    if s.denoise == "on" and set(s.maps) & set(OPTIONS["denoise"].maps):
+        from .denoise import require as require_denoiser
+
+        require_denoiser()
     return s
