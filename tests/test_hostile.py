@@ -582,11 +582,11 @@ def test_every_asset_is_in_the_report_even_with_a_newline_in_its_name(plate, tmp
 # ------------------------------------------------------------------ 8. the library is as strict as the CLI
 
 @pytest.mark.parametrize("kwargs, needle", [
-    ({"high": np.zeros((3, 3))}, "high"), ({"low": None}, "low"), ({"maps": None}, "maps"),
+    ({"high": np.zeros((3, 3))}, "high"), ({"low": None}, "low"), ({"maps": 7}, "maps"),
     ({"padding": "x"}, "padding"), ({"size": True}, "size"), ({"padding": 1.5}, "padding"),
     ({"unwrap_timeout": -1}, "unwrap-timeout"), ({"samples": True}, "samples"), ({"threads": 0}, "threads"),
     ({"ray_distance": float("nan")}, "ray-distance"), ({"maps": [1, 2]}, "maps"), ({"size": "x"}, "size"),
-    ({"keep_backfaces": "yes"}, "keep-backfaces"), ({"normal_convention": None}, "convention"),
+    ({"keep_backfaces": "yes"}, "keep-backfaces"), ({"normal_convention": 3}, "convention"),
     ({"cage": 3}, "cage"), ({"bit_depth": 8.0}, "bit-depth")])
 def test_bake_rejects_wrong_types_and_values_with_its_own_errors(plate, kwargs, needle):
     args = {"high": plate / "plate_high.ply", "low": plate / "plate_low.obj", "size": 16, **kwargs}

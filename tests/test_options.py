@@ -128,3 +128,15 @@ def test_every_flag_help_states_its_default(capsys):
         assert o.flag in squeezed and "".join(o.describe().split()) in squeezed, o.name
     assert all("(default" in o.describe() for o in table.OPTIONS.values())
     assert set(meshbake.bake.__doc__.split()) >= {f"{name}:" for name in table.OPTIONS}  # bake's docstring lists them
+
+
+def test_none_means_the_default_in_the_library(tmp_path):
+    """bake(maps=None, normal_convention=None): not given, so the default (or the preset's) value."""
+    import meshbake
+    from analytic import flat_grid, heightfield_mesh
+
+    r = meshbake.bake(heightfield_mesh(16), flat_grid(2), size=16, samples=1, maps=None, normal_convention=None)
+    assert r.settings.maps == ("normal", "object_normal") and r.settings.normal_convention == "opengl"
+    u = meshbake.bake(heightfield_mesh(16), flat_grid(2), size=16, samples=1, maps=("normal",),
+                      normal_convention=None, preset="unreal")
+    assert u.settings.normal_convention == "directx"
