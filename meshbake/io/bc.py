@@ -1,0 +1,84 @@
+"""Block compression (BC4, BC5, BC7) with etcpak, the ``meshbake[compress]`` extra.
+
+Contract
+- The one module that imports the encoder (``etcpak``, inside functions:
+  importing this module costs nothing and needs no extra).
+- ``require()``: ``UsageError`` (one line, how to install) when etcpak is not
+  importable; called by the settings check before any work.
+- ``compress(rgba, fmt, threads=None)`` -> the blocks of one level: ``rgba``
+  is (H, W, 4) uint8; "bc4" encodes R, "bc5" R and G, "bc7"/"bc7_srgb" RGBA
+  (the sRGB flag lives in the DDS header, the data is the same). A side that
+  is not a multiple of 4 (the last mips) is edge-replicated up to one; the
+  file keeps the level's true size. Large levels are cut into bands of block
+  rows encoded on a thread pool (etcpak releases the GIL); the blocks come
+  out row-major, band after band, so the bytes are those of one call.
+- BC7 uses mode 6 only (one subset, 7-bit RGBA endpoints + p-bit, 4-bit
+  indices) with least squares off: ~5x faster than etcpak's default mode
+  search and at or above 40 dB on baked colour (``benchmarks/bench_compress.py``).
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from meshbake.core.errors import UsageError
+
+_BAND_BLOCK_ROWS = 64  # 256 texel rows per task
+FORMATS = ("bc4", "bc5", "bc7", "bc7_srgb")
+
+
+def available() -> bool:
+    try:
+        import etcpak  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def require() -> None:
+    if not available():
+        raise UsageError("--compress bc needs the etcpak encoder: pip install 'meshbake[compress]'")
+
+
+def _to_blocks(rgba: np.ndarray) -> np.ndarray:
+    h, w = rgba.shape[:2]
+    ph, pw = -h % 4, -w % 4
+    if ph or pw:
+        rgba = np.pad(rgba, ((0, ph), (0, pw), (0, 0)), mode="edge")
+    return np.ascontiguousarray(rgba, dtype=np.uint8)
+
+
+def _encoder(fmt: str):
+    import etcpak
+
+    if fmt == "bc4":
+        return etcpak.compress_bc4
+    if fmt == "bc5":
+        return etcpak.compress_bc5
+    params = etcpak.BC7CompressBlockParams()
+    params.m_mode_mask = 1 << 6
+    params.m_max_partitions = 0
+    params.m_try_least_squares = False
+    return lambda data, w, h: etcpak.compress_bc7(data, w, h, params)
+
+
+def compress(rgba: np.ndarray, fmt: str, threads: int | None = None) -> bytes:
+    if fmt not in FORMATS:
+        raise ValueError(f"unknown block format {fmt!r}")
+    rgba = np.asarray(rgba)
+    if rgba.ndim != 3 or rgba.shape[2] != 4 or rgba.dtype != np.uint8:
+        raise ValueError(f"compress needs (H, W, 4) uint8, got {rgba.shape} {rgba.dtype}")
+    data = _to_blocks(rgba)
+    h, w = data.shape[:2]
+    encode = _encoder(fmt)
+    rows = 4 * _BAND_BLOCK_ROWS
+    if h <= rows or threads == 1:
+        return encode(data.tobytes(), w, h)
+    bands = [data[y:y + rows] for y in range(0, h, rows)]
+    from meshbake.core.threads import default_threads
+
+    with ThreadPoolExecutor(max_workers=threads or default_threads()) as pool:
+        parts = pool.map(lambda b: encode(np.ascontiguousarray(b).tobytes(), w, b.shape[0]), bands)
+        return b"".join(parts)
