@@ -59,7 +59,8 @@ def check_paths(args, stem: str) -> None:
     from meshbake.core.paths import check_output_folder, check_outputs
 
     check_output_folder(args.out)
-    check_outputs(output_files(args.out, stem, normalise_maps(args.maps), args.format, args.qa).values(),
+    check_outputs(output_files(args.out, stem, normalise_maps(args.maps), args.format, args.qa,
+                               args.compress).values(),
                   [args.high, *args.more_high, args.low, args.cage])
 
 

@@ -6,7 +6,8 @@ Contract
   majority label chosen per band in the pipeline); a chart
   texel (covered by a UV triangle) whose rays all missed is a miss, filled
   from the nearest hit texel; texels outside the charts are padded from the
-  nearest hit texel up to ``padding`` texels away; the rest is the map's
+  nearest hit texel up to ``padding`` texels away (every one of them with
+  ``padding="fill"``: the map holds no background, mip-safe); the rest is the map's
   background ((0, 0, 1) for the tangent-space map, (0, 0, 0) (mid grey) for
   object space, height 0, ...).
 - The report's keys: settings, timings_s (wall seconds per stage, adding up to total; bands.Timer), rays,
@@ -27,6 +28,7 @@ import numpy as np
 from meshbake.core.errors import MeshbakeError
 from meshbake.maps import MAPS
 
+from .options import padding_texels
 from .pad import apply_padding, padding_plan
 from .qa import figures as qa_figures_of
 
@@ -108,7 +110,8 @@ def finish(acc, baker, rasteriser, settings, low, frames, timer, warn, start, *,
     t0 = time.perf_counter()
     covered = (acc.covered > 0).reshape(height, width)
     hit = (acc.hits > 0).reshape(height, width)
-    plan = padding_plan(hit, settings.padding, fill_inside=covered)
+    reach = padding_texels(settings.padding)  # None: fill, every empty texel (chessboard distance < max(w, h))
+    plan = padding_plan(hit, max(width, height) if reach is None else reach, fill_inside=covered)
     maps = _maps(acc, width, height, plan, settings.maps)
     timer.add("pad", time.perf_counter() - t0)
     miss_texels = int((covered & ~hit).sum())

@@ -46,6 +46,28 @@ def _parse_size(value):
     return parse_size(value)
 
 
+COMPRESS_MODES = ("none", "bc")  # "bc": DDS files beside the PNGs (meshbake.baking.compressed)
+
+
+def _parse_padding(value):
+    """An int 0..MAX_PADDING (texels), or "fill": every empty texel takes its nearest chart's value."""
+    from meshbake.core import validate
+
+    if isinstance(value, str):
+        if value.strip().lower() == "fill":
+            return "fill"
+        try:
+            value = int(value.strip())
+        except ValueError:
+            raise UsageError(f"padding must be a number of texels (0 to {MAX_PADDING}) or fill, got {value!r}") from None
+    return validate.integer("padding", value, 0, MAX_PADDING)
+
+
+def padding_texels(padding) -> int | None:
+    """The padding's reach in texels: None = unlimited (fill)."""
+    return None if padding == "fill" else padding
+
+
 SKEW_MODES = ("auto", "off")  # or the path of a grey PNG (meshbake.baking.skew)
 
 
@@ -92,7 +114,10 @@ BAKE_OPTIONS = collect(
            accepts_help="a list or a comma string"),
     Option("ray_distance", float, None, "rays start D outside the low along its normal and run 2D inward",
            positive=True, metavar="D", default_help="auto, from how far apart the meshes are", exclusive="rays"),
-    Option("padding", int, 16, "texels of edge padding around charts", lo=0, hi=MAX_PADDING, metavar="N"),
+    Option("padding", int, 16, f"texels of edge padding around charts (0 to {MAX_PADDING}), or fill: every empty "
+           "texel takes its nearest chart's value, so no mip level mixes background into a chart",
+           parse=_parse_padding, cli_type=str, metavar="N|fill", accepts=(int, str),
+           accepts_help='an integer or "fill"'),
     Option("normal_convention", str, "opengl", "green = +bitangent (opengl) or -bitangent (directx)",
            choices=CONVENTIONS),
     Option("bit_depth", int, 8, "bit depth of the normal, object-normal, bent-normal and ao PNGs", choices=(8, 16)),
@@ -129,6 +154,12 @@ BAKE_OPTIONS = collect(
            "else one map, UVs wrapped; on: whenever UVs leave [0, 1]; off bakes [0, 1] only", choices=UDIM_MODES),
     Option("format", str, "png", "png, or exr: float maps as 32-bit OpenEXR with raw values (needs meshbake[exr])",
            choices=FORMATS),
+    Option("compress", str, "none", "bc: also write block-compressed DDS files with full mip chains (DX10 headers): "
+           "BC5 for the tangent-space normal map (RG; the engine rebuilds Z), BC7 sRGB for base colour and emissive, "
+           "BC7 for the ORM, BC4 for one-channel maps, named like the PNGs ({stem}_normal.dds); needs "
+           "meshbake[compress]", choices=COMPRESS_MODES),
+    Option("toksvig", bool, False, "with --compress bc: the ORM's roughness mips (G) widened by the normal "
+           "variance each normal-map level averages away (Toksvig's factor), so specular stays right at a distance"),
     Option("qa", bool, False, "write {stem}_qa.png, a one-page bake QA sheet: each map, the misses, near-limit hits "
            "(within 10% of either end of the ray), skew, texel density and a rendered error heat map of the low with "
            "its maps against the high from 6 views (needs the preview extra and OpenGL; skipped with a note without); "

@@ -23,6 +23,9 @@ Contract
   slots. alphaMode / alphaCutoff / doubleSided come from the high's material
   the report names (``material.source``). UDIM bakes: the ORM of the first
   tile (the one the GLB shows).
+- ``compress="bc"``: the DDS files of :mod:`meshbake.baking.compressed` too
+  (keys ``{name}.dds`` in the returned files, ``report["compressed"]``, and
+  each map's ``dds`` in ``report["maps"]``); the PNGs and the GLB are unchanged.
 """
 
 from __future__ import annotations
@@ -52,13 +55,19 @@ def stem_of(path, suffix: str = "_low") -> str:
     return stem[:-n] if stem.lower().endswith(suffix) and len(stem) > n else stem
 
 
-def output_files(out_dir, stem: str, maps, file_format: str = "png", qa: bool = False) -> dict:
-    """{name: path} of every file ``save_result`` writes for these maps (checked before any work)."""
+def output_files(out_dir, stem: str, maps, file_format: str = "png", qa: bool = False,
+                 compress: str = "none") -> dict:
+    """{name: path} of every file ``save_result`` writes for these maps (checked before any work);
+    ``compress="bc"``: also the DDS files, keyed ``{name}.dds``."""
     out = Path(out_dir)
     stem = output_stem(stem)
     files = {name: out / f"{stem}{map_suffix(name, file_format)}" for name in maps}
     if orm_wanted(maps):
         files["orm"] = out / f"{stem}{ORM_SUFFIX}"
+    if compress == "bc":
+        from .compressed import dds_names
+
+        files.update({f"{key}.dds": out / f"{stem}{suffix}" for key, suffix in dds_names(maps).items()})
     if qa:
         files["qa"] = out / f"{stem}_qa.png"
     files["glb"] = out / f"{stem}.glb"
@@ -141,8 +150,12 @@ def _material_slots(result, slots: dict, occlusion) -> dict:
 
 def save_result(result, out_dir, stem: str = "bake") -> dict:
     sheet = result.qa.get("sheet")
-    planned = output_files(out_dir, stem, result.maps, getattr(result.settings, "format", "png"), sheet is not None)
+    compress = getattr(result.settings, "compress", "none")
+    planned = output_files(out_dir, stem, result.maps, getattr(result.settings, "format", "png"), sheet is not None,
+                           compress)
     tiles = sorted(result.tiles)
+    if tiles:
+        planned = {k: v for k, v in planned.items() if not k.endswith(".dds")}
     if tiles:  # UDIM: {stem}_normal.1001.png, ... (meshbake.mesh.udim)
         from meshbake.mesh.udim import tile_path
 
@@ -168,6 +181,8 @@ def save_result(result, out_dir, stem: str = "bake") -> dict:
     if tiles:
         for name in result.maps:
             result.report["maps"].setdefault(name, {})["file"] = files[f"{name}.{tiles[0]}"].name
+    if compress == "bc" and not tiles:
+        _write_dds(result, planned, files)
     if sheet is not None:
         files["qa"] = write_bytes(planned["qa"], encode_png(sheet, bit_depth=8))
         result.report["qa"]["sheet"] = files["qa"].name
@@ -185,6 +200,18 @@ def save_result(result, out_dir, stem: str = "bake") -> dict:
     write_text(report_path, json.dumps(result.report, indent=2, default=jsonable) + "\n")
     files["report"] = report_path
     return files
+
+
+def _write_dds(result, planned, files) -> None:
+    """The DDS files (meshbake.baking.compressed) and the report's ``compressed`` entry."""
+    from .compressed import report_entry, textures
+
+    written = {}
+    for key, data in textures(result, (result.report.get("material") or {}).get("occlusion")).items():
+        written[key] = files[f"{key}.dds"] = write_bytes(planned[f"{key}.dds"], data)
+        if key in result.report["maps"]:
+            result.report["maps"][key]["dds"] = written[key].name
+    result.report["compressed"] = report_entry(written)
 
 
 def jsonable(obj):

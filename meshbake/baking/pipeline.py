@@ -70,7 +70,7 @@ from meshbake.mesh.uv_unwrap import has_uvs, needs_unwrap, unwrap
 
 from .bands import Accumulator, BandBaker, Timer
 from .budget import check_memory, estimate_bytes
-from .options import OPTIONS, options_doc
+from .options import OPTIONS, options_doc, padding_texels
 from .raycast import HighScene
 from .rays import RaySetup, auto_ray_distance
 from .result import BakeResult
@@ -87,7 +87,9 @@ def _prepare_low(low, settings, timer):
     if needs_unwrap(low, settings.unwrap):
         with timer.stage("unwrap"):
             try:
-                low = unwrap(low, size=settings.size, padding=settings.padding, timeout=settings.unwrap_timeout,
+                gap = padding_texels(settings.padding)  # fill: charts packed as far apart as the default
+                low = unwrap(low, size=settings.size, padding=OPTIONS["padding"].default if gap is None else gap,
+                             timeout=settings.unwrap_timeout,
                              hint=DECIMATED_UNWRAP_HINT if "decimate" in low.metadata else None)
             except MeshbakeError as exc:  # name the file: xatlas's own message cannot
                 raise type(exc)(f"{low.metadata.get('name', 'low mesh')}: {exc}") from None
@@ -194,6 +196,9 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, **options) -> Ba
     low_mesh, vertex_map, frames = _prepare_low(low_mesh, settings, timer)
     low_tangents = _low_tangents(low_mesh, vertex_map, frames, settings, warn)
     tiles = _plan_tiles(settings, low_mesh, warn)  # before the scene: a refusal costs no casting
+    from .compressed import warnings_for
+
+    warn.extend(warnings_for(settings, settings.maps, bool(tiles.tiles)))
     if cage_mesh is not None:
         cage_mesh = _remap_cage(cage_mesh, low_mesh, vertex_map)
     prepared = {m: MAPS[m].prepare(high_mesh, settings, warn) for m in settings.maps if MAPS[m].prepare}

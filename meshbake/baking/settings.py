@@ -14,7 +14,7 @@ Contract
   and the map options given for a map asked for. ``unused_options()``:
   warnings for map options given without a map that uses them.
 - ``make_settings(**options)``: ``BakeSettings(**options)``, plus the check
-  that ``format="exr"`` can be written (before any work).
+  that ``format="exr"`` and ``compress="bc"`` can be written (before any work).
 """
 
 from __future__ import annotations
@@ -71,4 +71,8 @@ def make_settings(**options) -> BakeSettings:
         from meshbake.io.exr import require
 
         require()  # before any work: a one-line error telling how to install it
+    if s.compress == "bc":
+        from meshbake.io.bc import require as require_encoder
+
+        require_encoder()
     return s

@@ -149,7 +149,7 @@ def _overwrites_input(out_dir: Path, stem: str, settings: dict, inputs: InputFil
 
     try:
         inputs.check(output_files(out_dir, stem, settings["maps"], settings.get("format", "png"),
-                                  settings.get("qa", False)).values())
+                                  settings.get("qa", False), settings.get("compress", "none")).values())
     except UsageError as exc:
         return str(exc)
     return None

@@ -1,0 +1,151 @@
+"""``--compress bc``: the bake's textures as block-compressed DDS files with mip chains that stay right.
+
+Contract
+- Written beside the PNGs (which stay), named like them with ``.dds``:
+  ``{stem}_normal.dds`` BC5_UNORM (the tangent-space map's X and Y in R and
+  G, in ``--normal-convention``; the engine rebuilds Z), ``{stem}_base_color.dds``
+  and ``{stem}_emissive.dds`` BC7_UNORM_SRGB (colour), ``{stem}_orm.dds``
+  BC7_UNORM (the ORM of :mod:`meshbake.baking.material`; without it a baked
+  metallic-roughness map is written the same way as
+  ``{stem}_metallic_roughness.dds``), and BC4_UNORM for the one-channel maps
+  (ao, height, curvature, thickness, occlusion texture). Other maps (object
+  normals, positions, labels, the misses mask) stay PNG only.
+- Every file has the full chain down to 1x1 (:mod:`meshbake.mesh.mips`):
+  chart-aware box means of the float maps (only the valid texels of each
+  footprint, so no chart texel takes weight from the background), colour
+  averaged in linear light and then sRGB-encoded, normal levels the
+  renormalised mean of the level-0 normals. ``--toksvig``: the packed
+  texture's roughness (G) at each level is Toksvig's widening of the level's
+  mean roughness by that level's ``|N_avg|``
+  (:func:`meshbake.mesh.mips.toksvig_roughness`); it needs the normal map.
+- ``dds_names(maps, orm)`` -> {key: file suffix}; ``textures(result, occlusion)``
+  -> {key: DDS bytes}; ``report_entry(files)`` -> the report's ``compressed``.
+- UDIM bakes: the DDS files are not written (a warning says so).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from meshbake.io import bc, dds
+from meshbake.io.png import quantise
+from meshbake.maps import MAPS
+from meshbake.mesh import mips
+
+from .material import orm_image, orm_wanted
+
+NORMAL = "normal"
+PACKED = ("metallic_roughness",)  # written as the ORM when there is one
+
+
+def _kind(name: str) -> str | None:
+    spec = MAPS[name]
+    if name == NORMAL:
+        return "bc5"
+    if spec.srgb:
+        return "bc7_srgb"
+    if name in PACKED:
+        return "bc7"
+    if spec.channels == 1 and spec.combine not in ("mask", "majority"):
+        return "bc4"
+    return None
+
+
+def dds_names(maps, orm: bool | None = None) -> dict:
+    """{key: file suffix} of the DDS files of a bake of ``maps`` ("orm" for the packed texture)."""
+    orm = orm_wanted(maps) if orm is None else orm
+    out = {}
+    for name in maps:
+        if _kind(name) is None or (orm and name in PACKED):
+            continue
+        out[name] = MAPS[name].suffix[:-len(".png")] + ".dds"
+    if orm:
+        out["orm"] = "_orm.dds"
+    return out
+
+
+def _rgba(img: np.ndarray) -> np.ndarray:
+    """[0, 1] image (H, W), (H, W, 2..4) -> (H, W, 4) uint8 (missing channels 0, alpha 255)."""
+    q = quantise(np.asarray(img, dtype=np.float64), 8)
+    out = np.zeros(q.shape[:2] + (4,), dtype=np.uint8)
+    out[..., 3] = 255
+    if q.ndim == 2:
+        out[..., 0] = q
+    else:
+        out[..., :q.shape[2]] = q
+    return out
+
+
+def _file(levels, fmt: str, threads) -> bytes:
+    h, w = levels[0].shape[:2]
+    return dds.dds_bytes([bc.compress(_rgba(level), fmt, threads) for level in levels], w, h, fmt)
+
+
+def normal_levels(result) -> tuple:
+    """([0, 1] RG(B) images per level in the PNG's convention, |N_avg| per level)."""
+    from meshbake.mesh.encode import vectors_to_rgb
+
+    units, lengths = mips.normal_mips(result.maps[NORMAL], result.valid)
+    convention = result.settings.normal_convention
+    return [vectors_to_rgb(u, convention) for u in units], lengths
+
+
+def _map_levels(result, name: str) -> list:
+    image = MAPS[name].image
+    return [image(result, level, None)[0] for level in mips.mip_chain(result.maps[name], result.valid)]
+
+
+def packed_levels(packed: np.ndarray, valid, lengths=None) -> list:
+    """Mip levels of a packed ORM-style texture ([0, 1], G = roughness); Toksvig on G given ``lengths``."""
+    levels = mips.mip_chain(packed, valid)
+    if lengths is not None:
+        for level, length in zip(levels[1:], lengths[1:]):
+            level[..., 1] = mips.toksvig_roughness(level[..., 1], length)
+    return levels
+
+
+def textures(result, occlusion) -> dict:
+    """{key: DDS bytes} of every texture ``dds_names`` lists for this result."""
+    threads = result.settings.threads
+    names = dds_names(result.maps, orm_wanted(result.maps) and occlusion is not None)
+    lengths = None
+    out = {}
+    if NORMAL in names:
+        levels, lengths = normal_levels(result)
+        out[NORMAL] = _file(levels, "bc5", threads)
+    toksvig = lengths if result.settings.toksvig else None
+    for key in names:
+        if key == NORMAL:
+            continue
+        if key == "orm":
+            packed = orm_image(result.maps, occlusion)
+            out[key] = _file(packed_levels(packed, result.valid, toksvig), "bc7", threads)
+        elif key in PACKED:
+            packed = np.clip(np.asarray(result.maps[key], dtype=np.float64), 0.0, 1.0)
+            out[key] = _file(packed_levels(packed, result.valid, toksvig), "bc7", threads)
+        else:
+            out[key] = _file(_map_levels(result, key), _kind(key), threads)
+    return out
+
+
+def warnings_for(settings, maps, udim: bool) -> list:
+    out = []
+    if settings.toksvig and settings.compress != "bc":
+        out.append("--toksvig has no effect without --compress bc (it shapes the DDS roughness mips)")
+    elif settings.toksvig and (NORMAL not in maps or not (set(PACKED) & set(maps))):
+        out.append("--toksvig needs the normal and metallic-roughness maps (it widens the packed roughness by "
+                   "the normal map's variance)")
+    if settings.compress == "bc" and udim:
+        out.append("--compress bc: UDIM tiles are written as PNG only (no DDS)")
+    return out
+
+
+def report_entry(files: dict) -> dict:
+    out = {}
+    for key, path in files.items():
+        head = dds.read_header(path.read_bytes()[:148])
+        fmt = next(f for f, (code, _) in dds.FORMATS.items() if code == head["dxgi_format"])
+        out[key] = {"file": path.name, "format": fmt.upper().replace("_SRGB", " sRGB"),
+                    "dxgi_format": head["dxgi_format"], "mips": head["mips"]}
+    return out
+
