@@ -12,9 +12,11 @@ Contract
   file keeps the level's true size. Large levels are cut into bands of block
   rows encoded on a thread pool (etcpak releases the GIL); the blocks come
   out row-major, band after band, so the bytes are those of one call.
-- BC7 uses mode 6 only (one subset, 7-bit RGBA endpoints + p-bit, 4-bit
-  indices) with least squares off: ~5x faster than etcpak's default mode
-  search and at or above 40 dB on baked colour (``benchmarks/bench_compress.py``).
+- BC7 tries modes 6 and 1 only (mode 1 with its first partition pattern),
+  least squares for colour ("bc7_srgb") and not for masks ("bc7"): measured
+  on a baked base colour, 41.2 dB (40.6 without least squares) against 41.0 dB
+  for etcpak's full mode search, at a quarter to an eighth of its time
+  (``benchmarks/bench_compress.py``).
 """
 
 from __future__ import annotations
@@ -58,9 +60,9 @@ def _encoder(fmt: str):
     if fmt == "bc5":
         return etcpak.compress_bc5
     params = etcpak.BC7CompressBlockParams()
-    params.m_mode_mask = 1 << 6
-    params.m_max_partitions = 0
-    params.m_try_least_squares = False
+    params.m_mode_mask = (1 << 6) | (1 << 1)
+    params.m_max_partitions = 1
+    params.m_try_least_squares = fmt == "bc7_srgb"  # colour: +0.6 dB for ~1.7x the time
     return lambda data, w, h: etcpak.compress_bc7(data, w, h, params)
 
 
