@@ -27,7 +27,8 @@ Contract
   ``alpha'^2 = 2 v / (1 + 2 v)`` and ``r' = alpha'^(1/2)``.
   ``toksvig_roughness(r, length)`` applies it; exact (r' = r) where
   ``|N_avg| = 1``, and r = 1 stays 1.
-- numpy only, no per-texel loops; float64 sums (float32 in, float32 out).
+- numpy only, no per-texel loops; float32 throughout (each level sums 2x2 to 3x3 texels of the
+  level above, so no long sums lose precision), float64 in Toksvig's formula.
 """
 
 from __future__ import annotations
@@ -67,15 +68,15 @@ def _weighted_chain(image: np.ndarray, valid):
     ``sums`` / ``weights``: the values of the footprint's valid texels and their count; the plain
     means (what a footprint with no valid texel shows) only when some texel is not valid, else None.
     """
-    x = np.asarray(image, dtype=np.float64)
+    x = np.asarray(image, dtype=np.float32)
     h, w = x.shape[:2]
-    count = np.ones((h, w))
+    count = np.ones((h, w), dtype=np.float32)
     if valid is None or np.all(valid):  # the plain box filter
         while x.shape[:2] != (1, 1):
             x, count = _box_sum(x), _box_sum(count)
             yield x, count, None
         return
-    weight = np.asarray(valid, dtype=np.float64)
+    weight = np.asarray(valid, dtype=np.float32)
     sums, plain = (x * weight[..., None] if x.ndim == 3 else x * weight), x
     while sums.shape[:2] != (1, 1):
         sums, weight, plain, count = _box_sum(sums), _box_sum(weight), _box_sum(plain), _box_sum(count)
@@ -90,7 +91,7 @@ def _mean(sums, w, plain):
     if plain is None:
         return _div(sums, w)
     wk = w[..., None] if sums.ndim == 3 else w
-    return np.where(wk > 0, sums / np.maximum(wk, 1e-300), plain)
+    return np.where(wk > 0, sums / np.maximum(wk, 1e-30), plain)
 
 
 def mip_chain(image: np.ndarray, valid=None) -> list:
@@ -103,7 +104,7 @@ def mip_chain(image: np.ndarray, valid=None) -> list:
 
 def normal_mips(normals: np.ndarray, valid=None) -> tuple:
     """(unit normals per level, |N_avg| per level): renormalised means of the level-0 unit normals."""
-    n = np.asarray(normals, dtype=np.float64)
+    n = np.asarray(normals, dtype=np.float32)
     levels, lengths = [np.asarray(normals, dtype=np.float32)], [np.ones(n.shape[:2], dtype=np.float32)]
     for sums, w, plain in _weighted_chain(n, valid):
         mean = _mean(sums, w, plain)

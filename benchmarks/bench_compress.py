@@ -1,0 +1,96 @@
+"""--compress bc speed: a 4096^2 set of normal + ORM + base colour, with full mip chains, against the
+encoder alone.
+
+Case (issue 21): synthetic maps shaped like a bake's (a bumpy normal map with fine detail, an ORM
+with ao, roughness and metallic regions, a smooth base colour with grain), every texel valid (as
+with ``--padding fill``). Timed:
+
+- ``textures``: :func:`meshbake.baking.compressed.textures`, all the work ``--compress bc`` adds
+  to a save (mip chains, renormalising, Toksvig with ``--toksvig``, quantising, encoding, DDS
+  headers); target < 10 s at 4096^2;
+  (the ao map, which the ORM needs, gets its BC4 file too);
+- the floor: the encoder alone (:func:`meshbake.io.bc.compress`, the same threads) on the same
+  levels' RGBA bytes, prepared outside the timing.
+
+Prints both and their ratio, as JSON with ``--json``.
+
+    nice -n 10 python benchmarks/bench_compress.py [--size 4096] [--toksvig] [--repeat 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from types import SimpleNamespace
+
+import numpy as np
+
+from meshbake.baking.compressed import normal_levels, packed_levels, textures
+from meshbake.baking.material import orm_image
+from meshbake.baking.settings import BakeSettings
+from meshbake.io import bc
+from meshbake.maps import MAPS
+from meshbake.mesh import mips
+
+
+def make_result(size: int, toksvig: bool):
+    y, x = (np.mgrid[0:size, 0:size].astype(np.float32) + 0.5) / size
+    rng = np.random.default_rng(1)
+    tau = np.float32(2 * np.pi)
+    gx = 0.3 * np.cos(tau * 6 * x) * np.sin(tau * 4 * y) + 0.05 * np.sin(tau * 200 * x)
+    gy = 0.3 * np.sin(tau * 6 * x) * np.cos(tau * 4 * y) + 0.05 * np.cos(tau * 170 * y)
+    n = np.dstack([-gx, -gy, np.ones_like(gx)])
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    mr = np.dstack([np.zeros_like(x), 0.3 + 0.4 * (x > 0.5) + 0.05 * np.sin(tau * 30 * y), (y > 0.6).astype(np.float32)])
+    grain = rng.normal(0, 0.01, (size, size, 1)).astype(np.float32)
+    colour = np.dstack([0.4 + 0.3 * np.sin(tau * x), 0.5 + 0.2 * np.cos(tau * 3 * y), 0.3 + 0.2 * x, np.ones_like(x)])
+    colour[..., :3] = np.clip(colour[..., :3] + grain, 0, 1)
+    maps = {"normal": n.astype(np.float32), "ao": (0.6 + 0.4 * y).astype(np.float32), "metallic_roughness": mr,
+            "base_color": colour.astype(np.float32)}
+    settings = BakeSettings(maps="normal,ao,metallic-roughness,base-color", compress="bc", toksvig=toksvig)
+    return SimpleNamespace(maps=maps, valid=np.ones((size, size), bool), settings=settings, report={})
+
+
+def floor_inputs(result):
+    """[(RGBA uint8 level, format)] of every level the files hold, built outside the timing."""
+    from meshbake.baking.compressed import _rgba  # noqa: PLC2701 (a benchmark may look inside)
+
+    out = [(_rgba(lv), "bc4") for lv in mips.mip_chain(result.maps["ao"])]  # the ORM's ao is also a map
+    levels, lengths = normal_levels(result)
+    out += [(_rgba(level), "bc5") for level in levels]
+    out += [(_rgba(lv), "bc7") for lv in packed_levels(orm_image(result.maps, "baked"), result.valid, lengths)]
+    image = MAPS["base_color"].image
+    out += [(_rgba(image(result, lv, None)[0]), "bc7_srgb") for lv in mips.mip_chain(result.maps["base_color"])]
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--size", type=int, default=4096)
+    ap.add_argument("--toksvig", action="store_true")
+    ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+    result = make_result(args.size, args.toksvig)
+    inputs = floor_inputs(result)
+    rows = []
+    for _ in range(args.repeat):
+        t0 = time.perf_counter()
+        files = textures(result, "baked")
+        full = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        for rgba, fmt in inputs:
+            bc.compress(rgba, fmt)
+        floor = time.perf_counter() - t0
+        rows.append((full, floor))
+    full, floor = (float(np.median([r[i] for r in rows])) for i in (0, 1))
+    out = {"size": args.size, "files": sorted(files), "bytes": sum(map(len, files.values())),
+           "textures_s": round(full, 3), "encoder_floor_s": round(floor, 3), "ratio": round(full / floor, 3),
+           "target_s": 10.0, "meets_target": full < 10.0}
+    print(json.dumps(out) if args.json else "\n".join(f"{k}: {v}" for k, v in out.items()))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
