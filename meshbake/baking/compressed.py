@@ -28,7 +28,6 @@ from __future__ import annotations
 import numpy as np
 
 from meshbake.io import bc, dds
-from meshbake.io.png import quantise
 from meshbake.maps import MAPS
 from meshbake.mesh import mips
 
@@ -66,13 +65,16 @@ def dds_names(maps, orm: bool | None = None) -> dict:
 
 def _rgba(img: np.ndarray) -> np.ndarray:
     """[0, 1] image (H, W), (H, W, 2..4) -> (H, W, 4) uint8 (missing channels 0, alpha 255)."""
-    q = quantise(np.asarray(img, dtype=np.float64), 8)
-    out = np.zeros(q.shape[:2] + (4,), dtype=np.uint8)
+    x = np.asarray(img, dtype=np.float32)
+    if np.isnan(x).any():
+        raise ValueError("cannot encode NaN values")
+    x = x[..., None] if x.ndim == 2 else x
+    out = np.zeros(x.shape[:2] + (4,), dtype=np.uint8)
     out[..., 3] = 255
-    if q.ndim == 2:
-        out[..., 0] = q
-    else:
-        out[..., :q.shape[2]] = q
+    # round(clip(x, 0, 1) * 255), as the PNG's quantise, in float32 and into the output directly
+    scaled = np.clip(x, 0.0, 1.0) * np.float32(255.0)
+    np.rint(scaled, out=scaled)
+    out[..., :x.shape[2]] = scaled
     return out
 
 

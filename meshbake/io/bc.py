@@ -12,11 +12,14 @@ Contract
   file keeps the level's true size. Large levels are cut into bands of block
   rows encoded on a thread pool (etcpak releases the GIL); the blocks come
   out row-major, band after band, so the bytes are those of one call.
-- BC7 tries modes 6 and 1 only (mode 1 with its first partition pattern),
-  least squares for colour ("bc7_srgb") and not for masks ("bc7"): measured
-  on a baked base colour, 41.2 dB (40.6 without least squares) against 41.0 dB
-  for etcpak's full mode search, at a quarter to an eighth of its time
-  (``benchmarks/bench_compress.py``).
+- BC7 presets (etcpak's full mode search is 4-8x slower): colour
+  ("bc7_srgb") tries modes 6 and 1 (its first partition pattern) with least
+  squares: 41.2 dB on the baked colour of tests/test_dds.py, where etcpak's
+  full search gives 41.0 and mode 6 alone 36.9 (colour gradients that are not
+  on one line in RGB need mode 1's two subsets); masks ("bc7", the ORM) use
+  mode 6 alone without least squares, ~2.5x faster again (their channels
+  vary slowly and independently; 55 dB on ``benchmarks/bench_compress.py``'s
+  ORM). Mode 5 is never used: etcpak 0.9.15 crashes on some of its blocks.
 """
 
 from __future__ import annotations
@@ -60,9 +63,10 @@ def _encoder(fmt: str):
     if fmt == "bc5":
         return etcpak.compress_bc5
     params = etcpak.BC7CompressBlockParams()
-    params.m_mode_mask = (1 << 6) | (1 << 1)
-    params.m_max_partitions = 1
-    params.m_try_least_squares = fmt == "bc7_srgb"  # colour: +0.6 dB for ~1.7x the time
+    colour = fmt == "bc7_srgb"
+    params.m_mode_mask = (1 << 6) | (1 << 1) if colour else 1 << 6
+    params.m_max_partitions = 1 if colour else 0
+    params.m_try_least_squares = colour
     return lambda data, w, h: etcpak.compress_bc7(data, w, h, params)
 
 
