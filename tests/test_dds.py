@@ -331,3 +331,17 @@ def test_png_stays_the_default(tmp_path):
     assert not list(tmp_path.glob("*.dds"))
 
 
+
+
+def test_toksvig_on_a_smoothness_channel():
+    """A Unity-style mask keeps smoothness (1 - roughness) in A: Toksvig works on 1 - A there."""
+    from meshbake.baking.compressed import packed_levels
+    from meshbake.mesh.mips import normal_mips
+
+    result = bump_result(True)
+    _, lengths = normal_mips(result.maps["normal"])
+    mask = np.zeros((SIZE, SIZE, 4))
+    mask[..., 3] = 1 - R0
+    level = packed_levels(mask, None, lengths, channel=3, smoothness=True)[4]
+    assert np.allclose(1 - level[:, :2, 3], toksvig_truth(R0, np.cos(THETA)), rtol=1e-3)
+    assert np.allclose(level[:, 2:, 3], 1 - R0, atol=1e-6)

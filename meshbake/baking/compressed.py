@@ -21,6 +21,9 @@ Contract
 - ``dds_names(maps, orm)`` -> {key: file suffix}; ``textures(result, occlusion)``
   -> {key: DDS bytes}; ``report_entry(files)`` -> the report's ``compressed``.
 - UDIM bakes: the DDS files are not written (a warning says so).
+- Packings other than the ORM (``meshbake.baking.packing``, presets): each
+  packed texture goes through ``packed_levels`` (its roughness channel, or
+  smoothness = 1 - roughness, named) and is written BC7_UNORM.
 """
 
 from __future__ import annotations
@@ -97,12 +100,15 @@ def _map_levels(result, name: str) -> list:
     return [image(result, level, None)[0] for level in mips.mip_chain(result.maps[name], result.valid)]
 
 
-def packed_levels(packed: np.ndarray, valid, lengths=None) -> list:
-    """Mip levels of a packed ORM-style texture ([0, 1], G = roughness); Toksvig on G given ``lengths``."""
+def packed_levels(packed: np.ndarray, valid, lengths=None, channel: int = 1, smoothness: bool = False) -> list:
+    """Mip levels of a packed texture in [0, 1]; given ``lengths`` (|N_avg| per level), Toksvig on its
+    roughness ``channel`` (G in an ORM; a Unity mask's A holds smoothness = 1 - roughness)."""
     levels = mips.mip_chain(packed, valid)
     if lengths is not None:
         for level, length in zip(levels[1:], lengths[1:]):
-            level[..., 1] = mips.toksvig_roughness(level[..., 1], length)
+            r = level[..., channel]
+            r = mips.toksvig_roughness(1.0 - r if smoothness else r, length)
+            level[..., channel] = 1.0 - r if smoothness else r
     return levels
 
 
