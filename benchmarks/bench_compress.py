@@ -9,8 +9,8 @@ with ``--padding fill``). Timed:
   to a save (mip chains, renormalising, Toksvig with ``--toksvig``, quantising, encoding, DDS
   headers); target < 10 s at 4096^2;
   (the ao map, which the ORM needs, gets its BC4 file too);
-- the floor: the encoder alone (:func:`meshbake.io.bc.compress`, the same threads) on the same
-  levels' RGBA bytes, prepared outside the timing.
+- the floor: the encoder alone (:func:`meshbake.io.bc.compress_many`, the same process pool over
+  all cores) on the same levels' RGBA bytes, prepared outside the timing.
 
 Prints both and their ratio, as JSON with ``--json``.
 
@@ -80,8 +80,7 @@ def main(argv=None) -> int:
         files = textures(result, "baked")
         full = time.perf_counter() - t0
         t0 = time.perf_counter()
-        for rgba, fmt in inputs:
-            bc.compress(rgba, fmt)
+        bc.compress_many(inputs)
         floor = time.perf_counter() - t0
         rows.append((full, floor))
     full, floor = (float(np.median([r[i] for r in rows])) for i in (0, 1))

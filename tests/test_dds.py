@@ -345,3 +345,16 @@ def test_toksvig_on_a_smoothness_channel():
     level = packed_levels(mask, None, lengths, channel=3, smoothness=True)[4]
     assert np.allclose(1 - level[:, :2, 3], toksvig_truth(R0, np.cos(THETA)), rtol=1e-3)
     assert np.allclose(level[:, 2:, 3], 1 - R0, atol=1e-6)
+
+
+def test_process_pool_gives_the_bytes_of_one_call():
+    """Bands encoded in worker processes join into the bytes of encoding the level in one piece."""
+    import etcpak
+
+    from meshbake.io import bc
+
+    rng = np.random.default_rng(3)
+    rgba = rng.integers(0, 256, (2048, 1024, 4), dtype=np.uint8)  # 2M texels: the pool is used
+    pooled = bc.compress_many([(rgba, "bc4"), (rgba[:8, :8].copy(), "bc5")], threads=2)
+    assert pooled[0] == etcpak.compress_bc4(rgba.tobytes(), 1024, 2048)
+    assert pooled[1] == etcpak.compress_bc5(rgba[:8, :8].tobytes(), 8, 8)

@@ -81,9 +81,19 @@ def _rgba(img: np.ndarray) -> np.ndarray:
     return out
 
 
-def _file(levels, fmt: str, threads) -> bytes:
-    h, w = levels[0].shape[:2]
-    return dds.dds_bytes([bc.compress(_rgba(level), fmt, threads) for level in levels], w, h, fmt)
+def _file(levels, fmt: str):
+    """(the levels as RGBA uint8, fmt, size): one DDS, encoded later with the others."""
+    return [_rgba(level) for level in levels], fmt, levels[0].shape[1::-1]
+
+
+def _encode_all(files: dict, threads) -> dict:
+    """{key: DDS bytes}: every level of every file in one ``bc.compress_many`` (one process pool)."""
+    items = [(rgba, fmt) for levels, fmt, _ in files.values() for rgba in levels]
+    blocks = iter(bc.compress_many(items, threads))
+    out = {}
+    for key, (levels, fmt, (w, h)) in files.items():
+        out[key] = dds.dds_bytes([next(blocks) for _ in levels], w, h, fmt)
+    return out
 
 
 def normal_levels(result) -> tuple:
@@ -120,20 +130,20 @@ def textures(result, occlusion) -> dict:
     out = {}
     if NORMAL in names:
         levels, lengths = normal_levels(result)
-        out[NORMAL] = _file(levels, "bc5", threads)
+        out[NORMAL] = _file(levels, "bc5")
     toksvig = lengths if result.settings.toksvig else None
     for key in names:
         if key == NORMAL:
             continue
         if key == "orm":
             packed = orm_image(result.maps, occlusion)
-            out[key] = _file(packed_levels(packed, result.valid, toksvig), "bc7", threads)
+            out[key] = _file(packed_levels(packed, result.valid, toksvig), "bc7")
         elif key in PACKED:
             packed = np.clip(np.asarray(result.maps[key], dtype=np.float64), 0.0, 1.0)
-            out[key] = _file(packed_levels(packed, result.valid, toksvig), "bc7", threads)
+            out[key] = _file(packed_levels(packed, result.valid, toksvig), "bc7")
         else:
-            out[key] = _file(_map_levels(result, key), _kind(key), threads)
-    return out
+            out[key] = _file(_map_levels(result, key), _kind(key))
+    return _encode_all(out, threads)
 
 
 def warnings_for(settings, maps, udim: bool) -> list:

@@ -9,9 +9,12 @@ Contract
   is (H, W, 4) uint8; "bc4" encodes R, "bc5" R and G, "bc7"/"bc7_srgb" RGBA
   (the sRGB flag lives in the DDS header, the data is the same). A side that
   is not a multiple of 4 (the last mips) is edge-replicated up to one; the
-  file keeps the level's true size. Large levels are cut into bands of block
-  rows encoded on a thread pool (etcpak releases the GIL); the blocks come
-  out row-major, band after band, so the bytes are those of one call.
+  file keeps the level's true size. ``compress_many(items, threads)`` encodes
+  many levels at once: each is cut into bands of block rows, and with 2M
+  texels or more the bands go to a pool of ``threads`` processes (fork; etcpak
+  holds the GIL, so threads would take turns); the blocks come out
+  row-major, band after band, so the bytes are those of one call per level.
+  No pool can be made (no fork, a daemonic worker): encoded in this process.
 - BC7 presets (etcpak's full mode search is 4-8x slower): colour
   ("bc7_srgb") tries modes 6 and 1 (its first partition pattern) with least
   squares: 41.2 dB on the baked colour of tests/test_dds.py, where etcpak's
@@ -24,13 +27,12 @@ Contract
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
-
 import numpy as np
 
 from meshbake.core.errors import UsageError
 
 _BAND_BLOCK_ROWS = 64  # 256 texel rows per task
+_PARALLEL_TEXELS = 1 << 21  # below this, a process pool costs more than it saves
 FORMATS = ("bc4", "bc5", "bc7", "bc7_srgb")
 
 
@@ -70,21 +72,57 @@ def _encoder(fmt: str):
     return lambda data, w, h: etcpak.compress_bc7(data, w, h, params)
 
 
-def compress(rgba: np.ndarray, fmt: str, threads: int | None = None) -> bytes:
-    if fmt not in FORMATS:
-        raise ValueError(f"unknown block format {fmt!r}")
+def _encode(data: bytes, width: int, height: int, fmt: str) -> bytes:
+    return _encoder(fmt)(data, width, height)
+
+
+def _tasks(rgba: np.ndarray, fmt: str) -> list:
+    """(bytes, width, rows, fmt) of each band of block rows of one level."""
     rgba = np.asarray(rgba)
     if rgba.ndim != 3 or rgba.shape[2] != 4 or rgba.dtype != np.uint8:
         raise ValueError(f"compress needs (H, W, 4) uint8, got {rgba.shape} {rgba.dtype}")
+    if fmt not in FORMATS:
+        raise ValueError(f"unknown block format {fmt!r}")
     data = _to_blocks(rgba)
     h, w = data.shape[:2]
-    encode = _encoder(fmt)
     rows = 4 * _BAND_BLOCK_ROWS
-    if h <= rows or threads == 1:
-        return encode(data.tobytes(), w, h)
-    bands = [data[y:y + rows] for y in range(0, h, rows)]
+    return [(np.ascontiguousarray(data[y:y + rows]).tobytes(), w, min(rows, h - y), fmt) for y in range(0, h, rows)]
+
+
+def _pool(workers: int):
+    """A process pool (etcpak holds the GIL: threads do not run its calls at once), or None."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    if workers < 2 or "fork" not in mp.get_all_start_methods():
+        return None
+    try:
+        return ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork"))
+    except (OSError, ValueError, AssertionError):  # e.g. inside a daemonic worker
+        return None
+
+
+def compress_many(items, threads: int | None = None) -> list:
+    """[blocks] of each (rgba, fmt) in ``items``: their bands spread over ``threads`` processes
+    (all cores when None) when there is enough work, else encoded here."""
     from meshbake.core.threads import default_threads
 
-    with ThreadPoolExecutor(max_workers=threads or default_threads()) as pool:
-        parts = pool.map(lambda b: encode(np.ascontiguousarray(b).tobytes(), w, b.shape[0]), bands)
-        return b"".join(parts)
+    per_item = [_tasks(rgba, fmt) for rgba, fmt in items]
+    tasks = [t for ts in per_item for t in ts]
+    texels = sum(t[1] * t[2] for t in tasks)
+    pool = _pool(threads or default_threads()) if texels >= _PARALLEL_TEXELS else None
+    if pool is None:
+        done = [_encode(*t) for t in tasks]
+    else:
+        with pool:
+            done = list(pool.map(_encode, *zip(*tasks), chunksize=1))
+    out, i = [], 0
+    for ts in per_item:
+        out.append(b"".join(done[i:i + len(ts)]))
+        i += len(ts)
+    return out
+
+
+def compress(rgba: np.ndarray, fmt: str, threads: int | None = None) -> bytes:
+    """The blocks of one level (``compress_many`` of one item)."""
+    return compress_many([(rgba, fmt)], threads)[0]
