@@ -67,7 +67,10 @@ def dds_names(maps, orm: bool | None = None) -> dict:
 
 
 def _rgba(img: np.ndarray) -> np.ndarray:
-    """[0, 1] image (H, W), (H, W, 2..4) -> (H, W, 4) uint8 (missing channels 0, alpha 255)."""
+    """[0, 1] image (H, W), (H, W, 2..4) -> (H, W, 4) uint8 (missing channels 0, alpha 255); RGBA
+    uint8 passes."""
+    if img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 4:
+        return img
     x = np.asarray(img, dtype=np.float32)
     if np.isnan(x).any():
         raise ValueError("cannot encode NaN values")
@@ -81,19 +84,14 @@ def _rgba(img: np.ndarray) -> np.ndarray:
     return out
 
 
-def _file(levels, fmt: str):
-    """(the levels as RGBA uint8, fmt, size): one DDS, encoded later with the others."""
-    return [_rgba(level) for level in levels], fmt, levels[0].shape[1::-1]
+def _file(enc, levels, fmt: str):
+    """(the levels submitted to ``enc``, fmt, size): one DDS, its blocks gathered by ``_gather``."""
+    return [enc.submit(_rgba(level), fmt) for level in levels], fmt, levels[0].shape[1::-1]
 
 
-def _encode_all(files: dict, threads) -> dict:
-    """{key: DDS bytes}: every level of every file in one ``bc.compress_many`` (one process pool)."""
-    items = [(rgba, fmt) for levels, fmt, _ in files.values() for rgba in levels]
-    blocks = iter(bc.compress_many(items, threads))
-    out = {}
-    for key, (levels, fmt, (w, h)) in files.items():
-        out[key] = dds.dds_bytes([next(blocks) for _ in levels], w, h, fmt)
-    return out
+def _gather(files: dict) -> dict:
+    return {key: dds.dds_bytes([get() for get in pending], w, h, fmt)
+            for key, (pending, fmt, (w, h)) in files.items()}
 
 
 def normal_levels(result) -> tuple:
@@ -106,8 +104,34 @@ def normal_levels(result) -> tuple:
 
 
 def _map_levels(result, name: str) -> list:
+    levels = mips.mip_chain(result.maps[name], result.valid)
+    if MAPS[name].srgb:
+        return [srgb_rgba(level) for level in levels]
     image = MAPS[name].image
-    return [image(result, level, None)[0] for level in mips.mip_chain(result.maps[name], result.valid)]
+    return [image(result, level, None)[0] for level in levels]
+
+
+_SRGB_STEPS = 1 << 16
+_SRGB_LUT = []
+
+
+def srgb_rgba(linear: np.ndarray) -> np.ndarray:
+    """Linear RGB(A) in [0, 1] -> RGBA uint8, RGB sRGB-encoded (as the PNG: ``linear_to_srgb``), A linear.
+
+    Through a table of ``linear_to_srgb`` at 65536 linear steps (its slope, 12.92 at most, keeps
+    that within 0.05 of an 8-bit step): 5x faster than the power law per texel at 4096^2.
+    """
+    if not _SRGB_LUT:
+        from meshbake.io.surface import linear_to_srgb
+
+        _SRGB_LUT.append(np.rint(linear_to_srgb(np.linspace(0.0, 1.0, _SRGB_STEPS)) * 255).astype(np.uint8))
+    x = np.asarray(linear, dtype=np.float32)
+    out = np.full(x.shape[:2] + (4,), 255, dtype=np.uint8)
+    idx = np.clip(x[..., :3], 0.0, 1.0) * np.float32(_SRGB_STEPS - 1)
+    out[..., :3] = _SRGB_LUT[0][np.rint(idx, out=idx).astype(np.uint16)]
+    if x.shape[2] == 4:
+        out[..., 3] = _rgba(x[..., 3])[..., 0]
+    return out
 
 
 def packed_levels(packed: np.ndarray, valid, lengths=None, channel: int = 1, smoothness: bool = False) -> list:
@@ -126,24 +150,30 @@ def textures(result, occlusion) -> dict:
     """{key: DDS bytes} of every texture ``dds_names`` lists for this result."""
     threads = result.settings.threads
     names = dds_names(result.maps, orm_wanted(result.maps) and occlusion is not None)
+    h, w = result.valid.shape
+    with bc.Encoder(threads, texels=w * h * len(names)) as enc:
+        return _gather(_submit_all(enc, result, names, occlusion))
+
+
+def _submit_all(enc, result, names, occlusion) -> dict:
     lengths = None
     out = {}
     if NORMAL in names:
         levels, lengths = normal_levels(result)
-        out[NORMAL] = _file(levels, "bc5")
+        out[NORMAL] = _file(enc, levels, "bc5")
     toksvig = lengths if result.settings.toksvig else None
     for key in names:
         if key == NORMAL:
             continue
         if key == "orm":
             packed = orm_image(result.maps, occlusion)
-            out[key] = _file(packed_levels(packed, result.valid, toksvig), "bc7")
+            out[key] = _file(enc, packed_levels(packed, result.valid, toksvig), "bc7")
         elif key in PACKED:
             packed = np.clip(np.asarray(result.maps[key], dtype=np.float64), 0.0, 1.0)
-            out[key] = _file(packed_levels(packed, result.valid, toksvig), "bc7")
+            out[key] = _file(enc, packed_levels(packed, result.valid, toksvig), "bc7")
         else:
-            out[key] = _file(_map_levels(result, key), _kind(key))
-    return _encode_all(out, threads)
+            out[key] = _file(enc, _map_levels(result, key), _kind(key))
+    return out
 
 
 def warnings_for(settings, maps, udim: bool) -> list:

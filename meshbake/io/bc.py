@@ -15,6 +15,8 @@ Contract
   holds the GIL, so threads would take turns); the blocks come out
   row-major, band after band, so the bytes are those of one call per level.
   No pool can be made (no fork, a daemonic worker): encoded in this process.
+  ``Encoder``: the same, with levels submitted one by one while the caller
+  prepares the next (the numpy work overlaps the encoding).
 - BC7 presets (etcpak's full mode search is 4-8x slower): colour
   ("bc7_srgb") tries modes 6 and 1 (its first partition pattern) with least
   squares: 41.2 dB on the baked colour of tests/test_dds.py, where etcpak's
@@ -102,25 +104,42 @@ def _pool(workers: int):
         return None
 
 
+class Encoder:
+    """Levels submitted as they are ready, encoded on a process pool meanwhile (``with Encoder(...)``).
+
+    ``submit(rgba, fmt)`` -> a callable returning the level's blocks; ``texels`` (the work expected)
+    chooses between the pool and encoding in this process, at the first call.
+    """
+
+    def __init__(self, threads: int | None = None, texels: int = 0):
+        from meshbake.core.threads import default_threads
+
+        self._pool = _pool(threads or default_threads()) if texels >= _PARALLEL_TEXELS else None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=exc[0] is not None)
+
+    def submit(self, rgba: np.ndarray, fmt: str):
+        tasks = _tasks(rgba, fmt)
+        if self._pool is None:
+            data = b"".join(_encode(*t) for t in tasks)
+            return lambda: data
+        futures = [self._pool.submit(_encode, *t) for t in tasks]
+        return lambda: b"".join(f.result() for f in futures)
+
+
 def compress_many(items, threads: int | None = None) -> list:
     """[blocks] of each (rgba, fmt) in ``items``: their bands spread over ``threads`` processes
     (all cores when None) when there is enough work, else encoded here."""
-    from meshbake.core.threads import default_threads
-
-    per_item = [_tasks(rgba, fmt) for rgba, fmt in items]
-    tasks = [t for ts in per_item for t in ts]
-    texels = sum(t[1] * t[2] for t in tasks)
-    pool = _pool(threads or default_threads()) if texels >= _PARALLEL_TEXELS else None
-    if pool is None:
-        done = [_encode(*t) for t in tasks]
-    else:
-        with pool:
-            done = list(pool.map(_encode, *zip(*tasks), chunksize=1))
-    out, i = [], 0
-    for ts in per_item:
-        out.append(b"".join(done[i:i + len(ts)]))
-        i += len(ts)
-    return out
+    items = list(items)
+    texels = sum(int(np.prod(np.shape(rgba)[:2])) for rgba, _ in items)
+    with Encoder(threads, texels) as enc:
+        pending = [enc.submit(rgba, fmt) for rgba, fmt in items]
+        return [get() for get in pending]
 
 
 def compress(rgba: np.ndarray, fmt: str, threads: int | None = None) -> bytes:
