@@ -358,3 +358,13 @@ def test_process_pool_gives_the_bytes_of_one_call():
     pooled = bc.compress_many([(rgba, "bc4"), (rgba[:8, :8].copy(), "bc5")], threads=2)
     assert pooled[0] == etcpak.compress_bc4(rgba.tobytes(), 1024, 2048)
     assert pooled[1] == etcpak.compress_bc5(rgba[:8, :8].tobytes(), 8, 8)
+
+
+def test_srgb_levels_match_the_iec_transfer_function():
+    from meshbake.baking.compressed import srgb_rgba
+
+    x = np.random.default_rng(0).random((64, 64, 4)).astype(np.float32)
+    srgb = np.where(x[..., :3] <= 0.0031308, 12.92 * x[..., :3], 1.055 * x[..., :3] ** (1 / 2.4) - 0.055)
+    out = srgb_rgba(x).astype(int)
+    assert np.abs(out[..., :3] - np.rint(srgb * 255)).max() <= 1
+    assert np.array_equal(out[..., 3], np.rint(x[..., 3] * 255).astype(int))
