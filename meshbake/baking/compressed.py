@@ -66,6 +66,12 @@ def dds_names(maps, orm: bool | None = None) -> dict:
     return out
 
 
+def _unit(a: np.ndarray, top: float) -> np.ndarray:
+    """``a`` clamped to [0, top] in place (np.clip is several times slower on large float arrays)."""
+    np.maximum(a, 0.0, out=a)
+    return np.minimum(a, np.float32(top), out=a)
+
+
 def _rgba(img: np.ndarray) -> np.ndarray:
     """[0, 1] image (H, W), (H, W, 2..4) -> (H, W, 4) uint8 (missing channels 0, alpha 255); RGBA
     uint8 passes."""
@@ -78,9 +84,8 @@ def _rgba(img: np.ndarray) -> np.ndarray:
     out = np.zeros(x.shape[:2] + (4,), dtype=np.uint8)
     out[..., 3] = 255
     # round(clip(x, 0, 1) * 255), as the PNG's quantise, in float32 and into the output directly
-    scaled = np.clip(x, 0.0, 1.0) * np.float32(255.0)
-    np.rint(scaled, out=scaled)
-    out[..., :x.shape[2]] = scaled
+    scaled = _unit(x * np.float32(255.0), 255.0)
+    out[..., :x.shape[2]] = np.rint(scaled, out=scaled)
     return out
 
 
@@ -127,7 +132,7 @@ def srgb_rgba(linear: np.ndarray) -> np.ndarray:
         _SRGB_LUT.append(np.rint(linear_to_srgb(np.linspace(0.0, 1.0, _SRGB_STEPS)) * 255).astype(np.uint8))
     x = np.asarray(linear, dtype=np.float32)
     out = np.full(x.shape[:2] + (4,), 255, dtype=np.uint8)
-    idx = np.clip(x[..., :3], 0.0, 1.0) * np.float32(_SRGB_STEPS - 1)
+    idx = _unit(x[..., :3] * np.float32(_SRGB_STEPS - 1), _SRGB_STEPS - 1)
     out[..., :3] = _SRGB_LUT[0][np.rint(idx, out=idx).astype(np.uint16)]
     if x.shape[2] == 4:
         out[..., 3] = _rgba(x[..., 3])[..., 0]
