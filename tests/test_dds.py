@@ -1,7 +1,10 @@
 """--compress bc: DDS files checked with a decoder written here (BC4/BC5 in numpy) or Pillow's (BC7),
 never the encoder's; mips against box means computed here; Toksvig against his formula; --padding fill.
 
-Figures measured (64^2 bakes): see the asserts' comments.
+Measured (64^2, etcpak 0.9.15): BC5 level 0 p99 0.93 deg from the PNG's normals (mips <= 3 deg at
+16^2 and 8^2, where one block spans the bumps' slopes); every level's x^2 + y^2 <= 0.12 (Z exists,
+unit); BC7 sRGB base colour 41.1 dB; Toksvig roughness at mip 4 0.710 for 0.708 expected (+0.3%),
+0.400 where flat.
 """
 
 from __future__ import annotations
