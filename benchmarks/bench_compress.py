@@ -14,6 +14,11 @@ with ``--padding fill``). Timed:
 
 Prints both and their ratio, as JSON with ``--json``.
 
+Measured on the 2-core development machine while shared (load average 2.5-4), etcpak 0.9.15
+(its portable build: the SIMD builds it ships do not load on CPython 3.11):
+2048^2 4.9 s against a 3.3 s floor (1.49x); 4096^2 28-41 s against 15-19 s. The target
+(< 10 s at 4096^2) is not met: the encoder alone is over it here, BC7 being ~85% of the floor.
+
     nice -n 10 python benchmarks/bench_compress.py [--size 4096] [--toksvig] [--repeat 1]
 """
 
