@@ -6,7 +6,8 @@ Contract
   majority label chosen per band in the pipeline); a chart
   texel (covered by a UV triangle) whose rays all missed is a miss, filled
   from the nearest hit texel; texels outside the charts are padded from the
-  nearest hit texel up to ``padding`` texels away; the rest is the map's
+  nearest hit texel up to ``padding`` texels away (every one of them with
+  ``padding="fill"``: the map holds no background, mip-safe); the rest is the map's
   background ((0, 0, 1) for the tangent-space map, (0, 0, 0) (mid grey) for
   object space, height 0, ...). Before padding, the maps :func:`meshbake.baking.denoise.chosen`
   picks (``--denoise``) are denoised chart by chart (:mod:`meshbake.baking.denoise`).
@@ -31,6 +32,7 @@ from meshbake.maps import MAPS
 
 from .denoise import chosen, face_charts
 from .options import OPTIONS
+from .options import padding_texels
 from .pad import apply_padding, padding_plan
 from .qa import figures as qa_figures_of
 
@@ -123,7 +125,8 @@ def finish(acc, baker, rasteriser, settings, low, frames, timer, warn, start, *,
     t0 = time.perf_counter()
     covered = (acc.covered > 0).reshape(height, width)
     hit = (acc.hits > 0).reshape(height, width)
-    plan = padding_plan(hit, settings.padding, fill_inside=covered)
+    reach = padding_texels(settings.padding)  # None: fill, every empty texel (chessboard distance < max(w, h))
+    plan = padding_plan(hit, max(width, height) if reach is None else reach, fill_inside=covered)
     denoised = chosen(settings)
     charts = face_charts(low.visual.uv, low.faces, low.vertices) if denoised else None
     maps, denoise_s = _maps(acc, width, height, plan, settings.maps, denoised, charts)

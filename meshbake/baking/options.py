@@ -55,6 +55,28 @@ def _parse_size(value):
     return parse_size(value)
 
 
+COMPRESS_MODES = ("none", "bc")  # "bc": DDS files beside the PNGs (meshbake.baking.compressed)
+
+
+def _parse_padding(value):
+    """An int 0..MAX_PADDING (texels), or "fill": every empty texel takes its nearest chart's value."""
+    from meshbake.core import validate
+
+    if isinstance(value, str):
+        if value.strip().lower() == "fill":
+            return "fill"
+        try:
+            value = int(value.strip())
+        except ValueError:
+            raise UsageError(f"padding must be a number of texels (0 to {MAX_PADDING}) or fill, got {value!r}") from None
+    return validate.integer("padding", value, 0, MAX_PADDING)
+
+
+def padding_texels(padding) -> int | None:
+    """The padding's reach in texels: None = unlimited (fill)."""
+    return None if padding == "fill" else padding
+
+
 SKEW_MODES = ("auto", "off")  # or the path of a grey PNG (meshbake.baking.skew)
 
 
@@ -105,7 +127,10 @@ BAKE_OPTIONS = collect(
            choices=tuple(PRESETS), default_help="none: each option's own default"),
     Option("ray_distance", float, None, "rays start D outside the low along its normal and run 2D inward",
            positive=True, metavar="D", default_help="auto, from how far apart the meshes are", exclusive="rays"),
-    Option("padding", int, 16, "texels of edge padding around charts", lo=0, hi=MAX_PADDING, metavar="N"),
+    Option("padding", int, 16, f"texels of edge padding around charts (0 to {MAX_PADDING}), or fill: every empty "
+           "texel takes its nearest chart's value, so no mip level mixes background into a chart",
+           parse=_parse_padding, cli_type=str, metavar="N|fill", accepts=(int, str),
+           accepts_help='an integer or "fill"'),
     Option("normal_convention", str, "opengl", "green = +bitangent (opengl) or -bitangent (directx)",
            choices=CONVENTIONS, default_help="opengl, or the --preset's"),
     Option("pack", str, None, "packed texture: orm ({stem}_orm.png: R occlusion, G roughness, B metallic), "
@@ -155,6 +180,12 @@ BAKE_OPTIONS = collect(
            "page opened from the file system (no server, offline): the maps, the report's and QA figures and a "
            "3D view of the low with its maps beside the high (three.js, vendored); in a batch, one page for all "
            "assets (written by the command line, or meshbake.report(OUT))", choices=REPORT_MODES, in_key=False),
+    Option("compress", str, "none", "bc: also write block-compressed DDS files with full mip chains (DX10 headers): "
+           "BC5 for the tangent-space normal map (RG; the engine rebuilds Z), BC7 sRGB for base colour and emissive, "
+           "BC7 for the ORM, BC4 for one-channel maps, named like the PNGs ({stem}_normal.dds); needs "
+           "meshbake[compress]", choices=COMPRESS_MODES),
+    Option("toksvig", bool, False, "with --compress bc: the ORM's roughness mips (G) widened by the normal "
+           "variance each normal-map level averages away (Toksvig's factor), so specular stays right at a distance"),
     Option("qa", bool, False, "write {stem}_qa.png, a one-page bake QA sheet: each map, the misses, near-limit hits "
            "(within 10% of either end of the ray), skew, texel density and a rendered error heat map of the low with "
            "its maps against the high from 6 views (needs the preview extra and OpenGL; skipped with a note without); "

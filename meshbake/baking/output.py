@@ -27,6 +27,9 @@ Contract
   ``report["packing"][name]["file"]`` names each. alphaMode / alphaCutoff / doubleSided come from the high's material
   the report names (``material.source``). UDIM bakes: the ORM of the first
   tile (the one the GLB shows).
+- ``compress="bc"``: the DDS files of :mod:`meshbake.baking.compressed` too
+  (keys ``{name}.dds`` in the returned files, ``report["compressed"]``, and
+  each map's ``dds`` in ``report["maps"]``); the PNGs and the GLB are unchanged.
 """
 
 from __future__ import annotations
@@ -59,14 +62,20 @@ def stem_of(path, suffix: str = "_low") -> str:
 
 def output_files(out_dir, stem: str, maps, file_format: str = "png", qa: bool = False, settings=None) -> dict:
     """{name: path} of every file ``save_result`` writes for these maps (checked before any work);
-    the packed textures (:func:`meshbake.baking.packing.plan`) of ``settings``, else of these maps' defaults."""
+    the packed textures (:func:`meshbake.baking.packing.plan`) of ``settings``, else of these maps' defaults;
+    with ``settings.compress == "bc"`` also the DDS files, keyed ``{name}.dds``."""
     from .settings import BakeSettings
 
     out = Path(out_dir)
     stem = output_stem(stem)
     files = {name: out / f"{stem}{map_suffix(name, file_format)}" for name in maps}
-    for pack in plan(settings if settings is not None else BakeSettings(maps=tuple(maps))):
+    settings = settings if settings is not None else BakeSettings(maps=tuple(maps))
+    for pack in plan(settings):
         files[pack.name] = out / f"{stem}{pack.suffix}.png"
+    if getattr(settings, "compress", "none") == "bc":
+        from .compressed import dds_names
+
+        files.update({f"{key}.dds": out / f"{stem}{suffix}" for key, suffix in dds_names(maps).items()})
     if qa:
         files["qa"] = out / f"{stem}_qa.png"
     files["glb"] = out / f"{stem}.glb"
@@ -157,6 +166,8 @@ def save_result(result, out_dir, stem: str = "bake") -> dict:
     planned = output_files(out_dir, stem, result.maps, getattr(result.settings, "format", "png"), sheet is not None,
                            result.settings)
     tiles = sorted(result.tiles)
+    if tiles:
+        planned = {k: v for k, v in planned.items() if not k.endswith(".dds")}
     if tiles:  # UDIM: {stem}_normal.1001.png, ... (meshbake.mesh.udim)
         from meshbake.mesh.udim import tile_path
 
@@ -186,6 +197,8 @@ def save_result(result, out_dir, stem: str = "bake") -> dict:
     if tiles:
         for name in result.maps:
             result.report["maps"].setdefault(name, {})["file"] = files[f"{name}.{tiles[0]}"].name
+    if getattr(result.settings, "compress", "none") == "bc" and not tiles:
+        _write_dds(result, planned, files)
     if sheet is not None:
         files["qa"] = write_bytes(planned["qa"], encode_png(sheet, bit_depth=8))
         result.report["qa"]["sheet"] = files["qa"].name
@@ -202,6 +215,18 @@ def save_result(result, out_dir, stem: str = "bake") -> dict:
     write_text(report_path, json.dumps(result.report, indent=2, default=jsonable) + "\n")
     files["report"] = report_path
     return files
+
+
+def _write_dds(result, planned, files) -> None:
+    """The DDS files (meshbake.baking.compressed) and the report's ``compressed`` entry."""
+    from .compressed import report_entry, textures
+
+    written = {}
+    for key, data in textures(result, (result.report.get("material") or {}).get("occlusion")).items():
+        written[key] = files[f"{key}.dds"] = write_bytes(planned[f"{key}.dds"], data)
+        if key in result.report["maps"]:
+            result.report["maps"][key]["dds"] = written[key].name
+    result.report["compressed"] = report_entry(written)
 
 
 def jsonable(obj):

@@ -19,7 +19,8 @@ Contract
 - ``ao_rays`` not given, with ao or bent_normal asked for, is resolved here:
   :func:`meshbake.baking.denoise.default_ao_rays` (fewer with the denoiser installed).
 - ``make_settings(**options)``: ``BakeSettings(**options)``, plus the checks
-  that ``format="exr"`` can be written and ``denoise="on"`` can denoise (before any work).
+  that ``format="exr"`` and ``compress="bc"`` can be written and ``denoise="on"`` can denoise
+  (before any work).
 """
 
 from __future__ import annotations
@@ -104,4 +105,8 @@ def make_settings(**options) -> BakeSettings:
         from .denoise import require as require_denoiser
 
         require_denoiser()
+    if s.compress == "bc":
+        from meshbake.io.bc import require as require_encoder
+
+        require_encoder()
     return s

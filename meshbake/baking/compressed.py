@@ -1,0 +1,206 @@
+"""``--compress bc``: the bake's textures as block-compressed DDS files with mip chains that stay right.
+
+Contract
+- Written beside the PNGs (which stay), named like them with ``.dds``:
+  ``{stem}_normal.dds`` BC5_UNORM (the tangent-space map's X and Y in R and
+  G, in ``--normal-convention``; the engine rebuilds Z), ``{stem}_base_color.dds``
+  and ``{stem}_emissive.dds`` BC7_UNORM_SRGB (colour), ``{stem}_orm.dds``
+  BC7_UNORM (the ORM of :mod:`meshbake.baking.material`; without it a baked
+  metallic-roughness map is written the same way as
+  ``{stem}_metallic_roughness.dds``), and BC4_UNORM for the one-channel maps
+  (ao, height, curvature, thickness, occlusion texture). Other maps (object
+  normals, positions, labels, the misses mask) stay PNG only.
+- Every file has the full chain down to 1x1 (:mod:`meshbake.mesh.mips`):
+  chart-aware box means of the float maps (only the valid texels of each
+  footprint, so no chart texel takes weight from the background), colour
+  averaged in linear light and then sRGB-encoded, normal levels the
+  renormalised mean of the level-0 normals. ``--toksvig``: the packed
+  texture's roughness (G) at each level is Toksvig's widening of the level's
+  mean roughness by that level's ``|N_avg|``
+  (:func:`meshbake.mesh.mips.toksvig_roughness`); it needs the normal map.
+- ``dds_names(maps, orm)`` -> {key: file suffix}; ``textures(result, occlusion)``
+  -> {key: DDS bytes}; ``report_entry(files)`` -> the report's ``compressed``.
+- UDIM bakes: the DDS files are not written (a warning says so).
+- Packings other than the ORM (``meshbake.baking.packing``, presets): each
+  packed texture goes through ``packed_levels`` (its roughness channel, or
+  smoothness = 1 - roughness, named) and is written BC7_UNORM.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from meshbake.io import bc, dds
+from meshbake.maps import MAPS
+from meshbake.mesh import mips
+
+from .material import orm_wanted
+
+NORMAL = "normal"
+PACKED = ("metallic_roughness",)  # written as the ORM when there is one
+
+
+def _kind(name: str) -> str | None:
+    spec = MAPS[name]
+    if name == NORMAL:
+        return "bc5"
+    if spec.srgb:
+        return "bc7_srgb"
+    if name in PACKED:
+        return "bc7"
+    if spec.channels == 1 and spec.combine not in ("mask", "majority"):
+        return "bc4"
+    return None
+
+
+def dds_names(maps, orm: bool | None = None) -> dict:
+    """{key: file suffix} of the DDS files of a bake of ``maps`` ("orm" for the packed texture)."""
+    orm = orm_wanted(maps) if orm is None else orm
+    out = {}
+    for name in maps:
+        if _kind(name) is None or (orm and name in PACKED):
+            continue
+        out[name] = MAPS[name].suffix[:-len(".png")] + ".dds"
+    if orm:
+        out["orm"] = "_orm.dds"
+    return out
+
+
+def _unit(a: np.ndarray, top: float) -> np.ndarray:
+    """``a`` clamped to [0, top] in place (np.clip is several times slower on large float arrays)."""
+    np.maximum(a, 0.0, out=a)
+    return np.minimum(a, np.float32(top), out=a)
+
+
+def _rgba(img: np.ndarray) -> np.ndarray:
+    """[0, 1] image (H, W), (H, W, 2..4) -> (H, W, 4) uint8 (missing channels 0, alpha 255); RGBA
+    uint8 passes."""
+    if img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 4:
+        return img
+    x = np.asarray(img, dtype=np.float32)
+    if np.isnan(x).any():
+        raise ValueError("cannot encode NaN values")
+    x = x[..., None] if x.ndim == 2 else x
+    out = np.zeros(x.shape[:2] + (4,), dtype=np.uint8)
+    out[..., 3] = 255
+    # round(clip(x, 0, 1) * 255), as the PNG's quantise, in float32 and into the output directly
+    scaled = _unit(x * np.float32(255.0), 255.0)
+    out[..., :x.shape[2]] = np.rint(scaled, out=scaled)
+    return out
+
+
+def _file(enc, levels, fmt: str):
+    """(the levels submitted to ``enc``, fmt, size): one DDS, its blocks gathered by ``_gather``."""
+    return [enc.submit(_rgba(level), fmt) for level in levels], fmt, levels[0].shape[1::-1]
+
+
+def _gather(files: dict) -> dict:
+    return {key: dds.dds_bytes([get() for get in pending], w, h, fmt)
+            for key, (pending, fmt, (w, h)) in files.items()}
+
+
+def normal_levels(result) -> tuple:
+    """([0, 1] RG(B) images per level in the PNG's convention, |N_avg| per level)."""
+    from meshbake.mesh.encode import vectors_to_rgb
+
+    units, lengths = mips.normal_mips(result.maps[NORMAL], result.valid)
+    convention = result.settings.normal_convention
+    return [vectors_to_rgb(u, convention) for u in units], lengths
+
+
+def _map_levels(result, name: str) -> list:
+    levels = mips.mip_chain(result.maps[name], result.valid)
+    if MAPS[name].srgb:
+        return [srgb_rgba(level) for level in levels]
+    image = MAPS[name].image
+    return [image(result, level, None)[0] for level in levels]
+
+
+_SRGB_STEPS = 1 << 16
+_SRGB_LUT = []
+
+
+def srgb_rgba(linear: np.ndarray) -> np.ndarray:
+    """Linear RGB(A) in [0, 1] -> RGBA uint8, RGB sRGB-encoded (as the PNG: ``linear_to_srgb``), A linear.
+
+    Through a table of ``linear_to_srgb`` at 65536 linear steps (its slope, 12.92 at most, keeps
+    that within 0.05 of an 8-bit step): 5x faster than the power law per texel at 4096^2.
+    """
+    if not _SRGB_LUT:
+        from meshbake.io.surface import linear_to_srgb
+
+        _SRGB_LUT.append(np.rint(linear_to_srgb(np.linspace(0.0, 1.0, _SRGB_STEPS)) * 255).astype(np.uint8))
+    x = np.asarray(linear, dtype=np.float32)
+    out = np.full(x.shape[:2] + (4,), 255, dtype=np.uint8)
+    idx = _unit(x[..., :3] * np.float32(_SRGB_STEPS - 1), _SRGB_STEPS - 1)
+    out[..., :3] = _SRGB_LUT[0][np.rint(idx, out=idx).astype(np.uint16)]
+    if x.shape[2] == 4:
+        out[..., 3] = _rgba(x[..., 3])[..., 0]
+    return out
+
+
+def packed_levels(packed: np.ndarray, valid, lengths=None, channel: int = 1, smoothness: bool = False) -> list:
+    """Mip levels of a packed texture in [0, 1]; given ``lengths`` (|N_avg| per level), Toksvig on its
+    roughness ``channel`` (G in an ORM; a Unity mask's A holds smoothness = 1 - roughness)."""
+    levels = mips.mip_chain(packed, valid)
+    if lengths is not None:
+        for level, length in zip(levels[1:], lengths[1:]):
+            r = level[..., channel]
+            r = mips.toksvig_roughness(1.0 - r if smoothness else r, length)
+            level[..., channel] = 1.0 - r if smoothness else r
+    return levels
+
+
+def textures(result, occlusion) -> dict:
+    """{key: DDS bytes} of every texture ``dds_names`` lists for this result."""
+    threads = result.settings.threads
+    names = dds_names(result.maps, orm_wanted(result.maps) and occlusion is not None)
+    h, w = result.valid.shape
+    with bc.Encoder(threads, texels=w * h * len(names)) as enc:
+        return _gather(_submit_all(enc, result, names, occlusion))
+
+
+def _submit_all(enc, result, names, occlusion) -> dict:
+    lengths = None
+    out = {}
+    if NORMAL in names:
+        levels, lengths = normal_levels(result)
+        out[NORMAL] = _file(enc, levels, "bc5")
+    toksvig = lengths if result.settings.toksvig else None
+    for key in names:
+        if key == NORMAL:
+            continue
+        if key == "orm":
+            from .packing import packed_textures  # the one packer: the same ORM as {stem}_orm.png
+
+            packed = packed_textures(result)["orm"][1]
+            out[key] = _file(enc, packed_levels(packed, result.valid, toksvig), "bc7")
+        elif key in PACKED:
+            packed = np.clip(np.asarray(result.maps[key], dtype=np.float64), 0.0, 1.0)
+            out[key] = _file(enc, packed_levels(packed, result.valid, toksvig), "bc7")
+        else:
+            out[key] = _file(enc, _map_levels(result, key), _kind(key))
+    return out
+
+
+def warnings_for(settings, maps, udim: bool) -> list:
+    out = []
+    if settings.toksvig and settings.compress != "bc":
+        out.append("--toksvig has no effect without --compress bc (it shapes the DDS roughness mips)")
+    elif settings.toksvig and (NORMAL not in maps or not (set(PACKED) & set(maps))):
+        out.append("--toksvig needs the normal and metallic-roughness maps (it widens the packed roughness by "
+                   "the normal map's variance)")
+    if settings.compress == "bc" and udim:
+        out.append("--compress bc: UDIM tiles are written as PNG only (no DDS)")
+    return out
+
+
+def report_entry(files: dict) -> dict:
+    out = {}
+    for key, path in files.items():
+        head = dds.read_header(path.read_bytes()[:148])
+        fmt = next(f for f, (code, _) in dds.FORMATS.items() if code == head["dxgi_format"])
+        out[key] = {"file": path.name, "format": fmt.upper().replace("_SRGB", " sRGB"),
+                    "dxgi_format": head["dxgi_format"], "mips": head["mips"]}
+    return out
+
