@@ -145,11 +145,14 @@ def plan(assets, out, *, config=None, options: dict | None = None, patterns: dic
 
 def _overwrites_input(out_dir: Path, stem: str, settings: dict, inputs: InputFiles) -> str | None:
     """Why this asset's outputs would overwrite an input of the batch, or None."""
+    from meshbake.baking.options import OPTIONS
     from meshbake.baking.output import output_files
+    from meshbake.baking.settings import BakeSettings
 
+    bake_settings = BakeSettings(**{k: v for k, v in settings.items() if k in OPTIONS})  # packs, DDS: its files
     try:
         inputs.check(output_files(out_dir, stem, settings["maps"], settings.get("format", "png"),
-                                  settings.get("qa", False), settings.get("compress", "none")).values())
+                                  settings.get("qa", False), bake_settings).values())
     except UsageError as exc:
         return str(exc)
     return None
