@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from meshbake.core.errors import UsageError
+from meshbake.core import extras
 
 AUTO_BELOW = 256  # auto denoises a map cast with fewer rays per texel than this
 # ... of these: bent normals only with --denoise on (filtered as an image, an open surface's bent normals
@@ -46,16 +46,11 @@ EXTRA = "meshbake[denoise]"
 
 
 def available() -> bool:
-    try:
-        import pyoidn  # noqa: F401
-    except ImportError:
-        return False
-    return True
+    return extras.available("pyoidn")
 
 
 def require() -> None:
-    if not available():
-        raise UsageError(f"--denoise on needs Open Image Denoise: pip install '{EXTRA}' (the pyoidn package)")
+    extras.require("pyoidn", f"--denoise on needs Open Image Denoise: pip install '{EXTRA}' (the pyoidn package)")
 
 
 def default_ao_rays() -> int:

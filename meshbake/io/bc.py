@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from meshbake.core.errors import UsageError
+from meshbake.core import extras
 
 _BAND_BLOCK_ROWS = 64  # 256 texel rows per task
 _PARALLEL_TEXELS = 1 << 21  # below this, a process pool costs more than it saves
@@ -39,16 +39,11 @@ FORMATS = ("bc4", "bc5", "bc7", "bc7_srgb")
 
 
 def available() -> bool:
-    try:
-        import etcpak  # noqa: F401
-    except ImportError:
-        return False
-    return True
+    return extras.available("etcpak")
 
 
 def require() -> None:
-    if not available():
-        raise UsageError("--compress bc needs the etcpak encoder: pip install 'meshbake[compress]'")
+    extras.require("etcpak", "--compress bc needs the etcpak encoder: pip install 'meshbake[compress]'")
 
 
 def _to_blocks(rgba: np.ndarray) -> np.ndarray:
