@@ -55,3 +55,21 @@ def xatlas_crashes(monkeypatch):
 def xatlas_crashes_env(child_patch):
     """The env of a ``meshbake`` subprocess whose xatlas child dies by SIGSEGV."""
     return child_patch(f"import meshbake.mesh.uv_unwrap\nmeshbake.mesh.uv_unwrap.WORKER = {SEGFAULT!r}\n")
+
+
+@pytest.fixture
+def batch_in_process(monkeypatch):
+    """``batch.run``'s local executor bakes each task in this process, one after another.
+
+    For tests that judge planning, the state file, the report or stale-output removal (all in the calling
+    process): a worker pool costs about 1.5 s a run here. Tests of the worker pool itself (crashes, signals,
+    ``processes`` counts) must not use it.
+    """
+    from meshbake.batch import executors
+
+    def run_local(tasks, workers, on_result):
+        for task in tasks:
+            on_result(task, executors.bake_task(task))
+        return {"executor": "local", "workers": workers, "processes": len(tasks)}
+
+    monkeypatch.setattr(executors, "run_local", run_local)

@@ -121,7 +121,7 @@ def _batch(assets, out, **options):
     return batch.run(batch.plan(assets, out, options=options), workers=1)
 
 
-def test_state_file_outputs_outside_out_are_never_deleted(plate, tmp_path):
+def test_state_file_outputs_outside_out_are_never_deleted(plate, tmp_path, batch_in_process):
     _asset(plate, tmp_path / "assets", "rock")
     out = tmp_path / "out"
     out.mkdir()
@@ -144,7 +144,7 @@ def test_state_file_outputs_outside_out_are_never_deleted(plate, tmp_path):
 @pytest.mark.parametrize("text", ["[]", '{"format": 1, "assets": []}', '{"format": 1, "assets": {"rock": 5}}',
                                   '{"format": 1, "assets": {"rock": {"inputs": [], "outputs": 3}}}',
                                   "\xff\xfe garbage", '{"format": 1, "assets": {"rock": {"inputs": {"low": 1}}}}'])
-def test_a_state_file_of_the_wrong_shape_is_ignored_and_everything_rebakes(plate, tmp_path, text):
+def test_a_state_file_of_the_wrong_shape_is_ignored_and_everything_rebakes(plate, tmp_path, batch_in_process, text):
     _asset(plate, tmp_path / "assets", "rock")
     out = tmp_path / "out"
     out.mkdir()
@@ -154,7 +154,7 @@ def test_a_state_file_of_the_wrong_shape_is_ignored_and_everything_rebakes(plate
     json.loads((out / ".meshbake-batch-state.json").read_text())  # rewritten whole
 
 
-def test_batch_refuses_an_asset_whose_outputs_would_overwrite_an_input(plate, tmp_path):
+def test_batch_refuses_an_asset_whose_outputs_would_overwrite_an_input(plate, tmp_path, batch_in_process):
     _asset(plate, tmp_path, "rock")
     (tmp_path / "rock.glb").write_bytes(b"not mine")  # becomes an input with --low-pattern '*'
     jobs = batch.plan(tmp_path, tmp_path, options={"size": 16}, patterns={"low": "*"})
@@ -178,7 +178,7 @@ def test_a_fifo_or_a_device_as_a_mesh_fails_at_once(plate, tmp_path):
     assert not (tmp_path / "out").exists()
 
 
-def test_batch_fails_a_fifo_asset_and_bakes_the_others(plate, tmp_path):
+def test_batch_fails_a_fifo_asset_and_bakes_the_others(plate, tmp_path, batch_in_process):
     _asset(plate, tmp_path / "assets", "good")
     (tmp_path / "assets" / "bad_high.ply").write_bytes((plate / "plate_high.ply").read_bytes())
     os.mkfifo(tmp_path / "assets" / "bad_low.obj")
@@ -545,8 +545,16 @@ def test_sigterm_stops_a_batch_and_its_workers(plate, tmp_path):
     out = tmp_path / "out"
     proc = _popen("batch", tmp_path / "assets", "-o", out, "--size", "2048", "--samples", "16", "-q",
                   "--jobs", "2", start_new_session=True)
-    time.sleep(4.0)
-    family = psutil.Process(proc.pid).children(recursive=True)
+    # Signal once both workers are baking (forked by the pool's fork server, so grandchildren), not after
+    # a fixed sleep: a 2048 map with 16 samples keeps them busy for many seconds after that.
+    parent, end = psutil.Process(proc.pid), time.monotonic() + 60
+    while time.monotonic() < end and proc.poll() is None:
+        family = parent.children(recursive=True)
+        if sum(1 for p in family if p.ppid() != proc.pid) >= 2:
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, proc.communicate()
+    assert sum(1 for p in family if p.ppid() != proc.pid) >= 2, family
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 143 and "Traceback" not in err, err
@@ -571,7 +579,7 @@ def test_outputs_respect_the_umask(plate, tmp_path, umask, mode):
     assert modes and set(modes.values()) == {mode}, modes
 
 
-def test_every_asset_is_in_the_report_even_with_a_newline_in_its_name(plate, tmp_path):
+def test_every_asset_is_in_the_report_even_with_a_newline_in_its_name(plate, tmp_path, batch_in_process):
     _asset(plate, tmp_path / "assets", "ro\nck")
     _asset(plate, tmp_path / "assets", "plain")
     report = _batch(tmp_path / "assets", tmp_path / "out")
