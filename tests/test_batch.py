@@ -47,7 +47,7 @@ def report_of(out: Path) -> dict:
     return rep
 
 
-def test_tree_with_broken_asset_and_orphan(meshes, tmp_path):
+def test_tree_with_broken_asset_and_orphan(meshes, tmp_path, batch_in_process):
     a, out = tmp_path / "assets", tmp_path / "out"
     put(meshes, a, "crate")
     put(meshes, a / "props", "rock", cage=True)
@@ -85,7 +85,7 @@ def test_tree_with_broken_asset_and_orphan(meshes, tmp_path):
     assert "baked props/rock" in proc.stderr and "failed broken" in proc.stderr and "ETA" in proc.stderr
 
 
-def test_second_run_skips_and_one_changed_input_rebakes(meshes, tmp_path):
+def test_second_run_skips_and_one_changed_input_rebakes(meshes, tmp_path, request):
     a, out = tmp_path / "assets", tmp_path / "out"
     for i in range(4):
         put(meshes, a / f"set{i % 2}", f"prop{i}")
@@ -113,6 +113,7 @@ def test_second_run_skips_and_one_changed_input_rebakes(meshes, tmp_path):
     low.write_bytes(low.read_bytes() + b"# touched\n")  # new content, same geometry
     same = a / "set0" / "prop0_high.ply"
     os.utime(same, (time.time() + 10, time.time() + 10))  # mtime only: content hash unchanged
+    request.getfixturevalue("batch_in_process")  # the first run judged the pool; this one judges the plan
     third = run_cli("batch", a, "-o", out, "--jobs", "2")
     assert third.returncode == 0, third.stderr
     r3 = report_of(out)
@@ -178,18 +179,21 @@ def test_dask_executor_matches_local(meshes, tmp_path):
         proc = run_cli("batch", a, "-o", tmp_path / "dask", "--executor", "dask", "--scheduler",
                        c.scheduler_address)
     assert proc.returncode == 0, proc.stderr
-    started = batch.run(batch.plan(a, tmp_path / "dask1"), executor="dask", workers=1)  # its own LocalCluster
+    # Its own LocalCluster, for one asset (the one with a cage, in a subfolder): each task is an interpreter.
+    rock = [j for j in batch.plan(a, tmp_path / "dask1") if j.id == "props/rock"]
+    started = batch.run(rock, executor="dask", workers=1)
     assert report_of(tmp_path / "dask")["executor"] == started["executor"] == "dask"
     pngs = sorted(p.relative_to(tmp_path / "local") for p in (tmp_path / "local").rglob("*.png"))
     assert len(pngs) == 6
-    for other in ("dask", "dask1"):
-        assert report_of(tmp_path / other)["counts"]["baked"] == 2
-        for rel in pngs:
+    for other, n in (("dask", 2), ("dask1", 1)):
+        assert report_of(tmp_path / other)["counts"]["baked"] == n
+        for rel in pngs if n == 2 else [r for r in pngs if r.parts[0] == "props"]:
             ref, _ = read_png(tmp_path / "local" / rel)
             got, _ = read_png(tmp_path / other / rel)
             assert np.array_equal(ref, got), (other, rel)
         for glb in (tmp_path / "local").rglob("*.glb"):
-            assert glb.read_bytes() == (tmp_path / other / glb.relative_to(tmp_path / "local")).read_bytes()
+            if n == 2 or glb.parent.name == "props":
+                assert glb.read_bytes() == (tmp_path / other / glb.relative_to(tmp_path / "local")).read_bytes()
 
 
 def test_discovery(meshes, tmp_path):
