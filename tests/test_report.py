@@ -195,8 +195,13 @@ def psnr(a, b, mask):
 def test_browser_viewer_shows_the_asset_and_the_normal_map_helps(baked, tmp_path):
     _, out, index = baked
     url = index.as_uri() + "#viewer&mode=side&eye=1.2,0.9,2.6&light=-0.4,0.6,0.7"
-    mapped = shot(tmp_path, url + "&maps=normal")
-    plain = shot(tmp_path, url + "&maps=none")
+    # One Chromium launch: the two views in 512x256 frames, one above the other.
+    frames = "".join(f'<iframe src="{url}&maps={m}" width="512" height="256" style="display:block;border:0">'
+                     "</iframe>" for m in ("normal", "none"))
+    both = tmp_path / "both.html"
+    both.write_text(f'<!doctype html><body style="margin:0;background:#000">{frames}</body>')
+    views = shot(tmp_path, both.as_uri(), size=(512, 512))
+    mapped, plain = views[:256], views[256:]
     low_m, high = mapped[:, :256], mapped[:, 256:]
     low_p, high_p = plain[:, :256], plain[:, 256:]
     assert np.array_equal(high, high_p)  # the same high, camera and light in both
