@@ -157,7 +157,8 @@ def test_topology_description_on_known_shapes():
     assert clean_faces(dirty).tolist() == [[0, 1, 2], [1, 2, 3], [0, 2, 3]]
 
 
-def test_a_broken_result_is_retried_then_refused(high, monkeypatch):
+def test_a_broken_result_is_retried_then_refused(monkeypatch):
+    high = bumpy_sphere(4)  # 5,120 triangles: three decimations of the 81,920 are slow and prove no more
     calls = []
     real = decimate_module._fast
 
@@ -259,7 +260,7 @@ def test_cli_meshlab_without_the_extra(files, tmp_path, monkeypatch, capsys):
 
 def test_bake_decimate_writes_the_low_beside_the_maps(files, tmp_path, capsys):
     out = tmp_path / "out"
-    assert main(["bake", str(files / "rock_high.ply"), "-o", str(out), "--decimate", "2000", "--size", "128"]) == 0
+    assert main(["bake", str(files / "rock_high.ply"), "-o", str(out), "--decimate", "2000", "--size", "64"]) == 0
     names = sorted(p.name for p in out.iterdir())
     assert names == ["rock.glb", "rock_low.obj", "rock_normal.png", "rock_normal_object.png", "rock_report.json"]
     report = json.loads((out / "rock_report.json").read_text())
@@ -270,7 +271,7 @@ def test_bake_decimate_writes_the_low_beside_the_maps(files, tmp_path, capsys):
     # The written low is the one the maps were baked on: baking onto it again gives the same map.
     again = tmp_path / "again"
     assert main(["bake", str(files / "rock_high.ply"), str(out / "rock_low.obj"), "-o", str(again),
-                 "--size", "128"]) == 0
+                 "--size", "64"]) == 0
     from meshbake.io.png_read import read_png
 
     a, b = read_png(out / "rock_normal.png")[0], read_png(again / "rock_normal.png")[0]
@@ -302,7 +303,7 @@ def test_library_bake_decimate(high):
     assert result.report["hit_fraction"] >= 0.999
 
 
-def test_batch_auto_low(files, tmp_path):
+def test_batch_auto_low(files, tmp_path, batch_in_process):  # the decimation is judged, not the pool
     assets = tmp_path / "assets"
     (assets / "props").mkdir(parents=True)
     (assets / "props" / "rock_high.ply").write_bytes((files / "rock_high.ply").read_bytes())
