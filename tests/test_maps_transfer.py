@@ -138,7 +138,7 @@ def test_base_color_glb_texture_factor_and_clamp(tmp_path):
 
 
 def test_base_color_from_vertex_colours(tmp_path):
-    high = heightfield_mesh(200)
+    high = heightfield_mesh(100)  # the same error as at 200 (the 8-bit PNG's), a quarter of the faces to parse
     V = np.asarray(high.vertices)
 
     def f(x, y):
@@ -199,7 +199,7 @@ def write_gltf(path, parts):
 
 @pytest.mark.parametrize("fmt", ["ply", "gltf"])
 def test_base_color_from_ply_and_gltf_vertex_colours(fmt, tmp_path):
-    high = heightfield_mesh(150)
+    high = heightfield_mesh(100)
     V = np.asarray(high.vertices)
     truth = np.stack([0.2 + 0.6 * V[:, 0], 0.3 + 0.5 * V[:, 1], 0.5 + 0.4 * np.sin(3 * V[:, 0])], axis=-1)
     if fmt == "ply":  # PLY colours are stored sRGB
@@ -279,9 +279,15 @@ def high_field():
     return heightfield_mesh(400)
 
 
-def test_position_on_the_heightfield(high_field, tmp_path):
+@pytest.fixture(scope="module")
+def position_png(high_field, tmp_path_factory):
+    """(result, files) of the PNG position bake: two tests read it."""
     result = position_bake(high_field)
-    files = result.save(tmp_path, stem="p")
+    return result, result.save(tmp_path_factory.mktemp("position"), stem="p")
+
+
+def test_position_on_the_heightfield(position_png):
+    result, files = position_png
     img, info = read_png(files["position"])
     assert info["bit_depth"] == 16 and info["channels"] == 3
     lo = np.array([float(x) for x in info["text"]["meshbake:position_min"].split(",")])
@@ -336,11 +342,11 @@ def test_curvature_of_a_sphere_and_a_given_range(tmp_path):
 
 
 
-def test_exr_equals_png_and_truth(high_field, tmp_path):
+def test_exr_equals_png_and_truth(high_field, position_png, tmp_path):
     pytest.importorskip("OpenEXR")
     from meshbake.io.exr import read_exr
 
-    png = position_bake(high_field).save(tmp_path / "png", stem="a")
+    png = position_png[1]
     ex = position_bake(high_field, "exr").save(tmp_path / "exr", stem="a")
     assert ex["position"].suffix == ".exr" and ex["height"].suffix == ".exr"
     for name, key in (("height", "height"), ("position", "position")):
