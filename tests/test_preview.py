@@ -373,10 +373,12 @@ def test_cli_writes_where_o_says(plate, tmp_path):
     assert_one_line_error(run_cli("preview", files["glb"], "-o", tmp_path / "shot.jpg"), 2, "shot.jpg", ".png")
 
 
-def test_cli_without_the_preview_extra(plate, tmp_path, child_patch):
+def test_cli_without_the_preview_extra(plate, tmp_path, child_patch, monkeypatch):
     _, files = plate
     no_gl = child_patch("import sys\nsys.modules['moderngl'] = None  # as if the preview extra were not installed\n")
-    proc = run_cli("preview", files["glb"], "-o", tmp_path / "p.png", env=no_gl)
+    with monkeypatch.context() as m:  # in this process (moderngl cached here would render: a failure, not a pass)
+        m.setitem(sys.modules, "moderngl", None)
+        proc = run_cli("preview", files["glb"], "-o", tmp_path / "p.png")
     assert_one_line_error(proc, 1, "meshbake preview needs the preview extra: pip install 'meshbake[preview]'")
     assert not (tmp_path / "p.png").exists()
     heightfield_mesh(20).export(tmp_path / "p_high.ply")
