@@ -569,11 +569,18 @@ def test_sigterm_stops_a_batch_and_its_workers(plate, tmp_path):
 # ------------------------------------------------------------------ 7. farm-friendly files
 
 @pytest.mark.parametrize("umask, mode", [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
-def test_outputs_respect_the_umask(plate, tmp_path, umask, mode):
+def test_outputs_respect_the_umask(plate, tmp_path, umask, mode, monkeypatch):
+    # The umask is process state, which meshbake reads once per process (core.atomic): the command runs
+    # in-process, as a fresh process would, with that reading forgotten.
+    from meshbake.core import atomic
+
+    monkeypatch.setattr(atomic, "_mode", None)
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "meshbake_cli.main", "bake", plate / "plate_high.ply",
-                           plate / "plate_low.obj", "-o", out, "--size", "16"], cwd=REPO, capture_output=True,
-                          text=True, preexec_fn=lambda: os.umask(umask), timeout=120)
+    old = os.umask(umask)
+    try:
+        proc = run_cli("bake", plate / "plate_high.ply", plate / "plate_low.obj", "-o", out, "--size", "16")
+    finally:
+        os.umask(old)
     assert proc.returncode == 0, proc.stderr
     modes = {p.name: stat.S_IMODE(p.stat().st_mode) for p in out.iterdir()}
     assert modes and set(modes.values()) == {mode}, modes
