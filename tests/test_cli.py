@@ -208,7 +208,7 @@ def test_in_process_runner_answers_as_the_process_does(pair, tmp_path, monkeypat
     from helpers import run_cli_process
 
     monkeypatch.setenv("COLUMNS", "80")  # --help's width, whether or not pytest runs in a terminal
-    for args in (("bake", *pair, "-o", tmp_path, "--size", "0"), ("bake", "--help")):
+    for args in (("bake", *pair, "-o", tmp_path, "--samples", "3"), ("bake", "--help")):
         inside, real = run_cli(*args), run_cli_process(*args)
         assert (inside.returncode, inside.stdout, inside.stderr) == (real.returncode, real.stdout, real.stderr)
     assert run_cli("bake", "--help").returncode == 0 and "--size" in run_cli("bake", "--help").stdout

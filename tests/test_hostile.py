@@ -505,12 +505,24 @@ def test_sigterm_during_a_bake_cleans_up(plate, tmp_path):
     out = tmp_path / "out"
     proc = _popen("bake", plate / "plate_high.ply", plate / "plate_low.obj", "-o", out, "--size", "4096",
                   "--samples", "16", "--maps", "normal,object-normal,height")
-    time.sleep(3.0)
+    _wait_for_threads(proc.pid, 4)  # the bake's pools are up: it is past start-up, into the work
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 143, err
     assert "Traceback" not in err and len([l for l in err.splitlines() if l.strip()]) == 1, err
     assert _no_part_files(out) and not (out / "plate_normal.png").exists()
+
+
+def _wait_for_threads(pid: int, count: int, limit: float = 30.0) -> None:
+    """Wait until the process runs at least ``count`` threads."""
+    end = time.monotonic() + limit
+    while time.monotonic() < end:
+        try:
+            if len(list(Path(f"/proc/{pid}/task").iterdir())) >= count:
+                return
+        except OSError:
+            return
+        time.sleep(0.02)
 
 
 def _wait_for_mapped(pid: int, needle: str, limit: float = 30.0) -> None:
