@@ -7,6 +7,8 @@ Contract
   of the low at one place are exact copies (as a file's split vertices are). This is
   the case of a re-unwrap, a repacked atlas or a re-export of the same
   triangles; a LOD's faces (moved corners) do not coincide and are baked by rays.
+- Matching is tried only when one of ``PROBES`` low faces spread over the low has its three corners
+  on high vertices (a re-projection has them all; a low of its own none), so a usual bake pays no hashing.
 - ``match_faces(low_vertices, low_faces, high_vertices, high_faces)`` ->
   :class:`Coincident` or None (no low face coincides): ``face`` (F_low,) the
   high face or -1; ``corner`` (F_low, 3): low corner k is high corner
@@ -98,6 +100,26 @@ def _canonical(ids):
     return np.take_along_axis(ids, order, axis=1), r
 
 
+PROBES = 8  # low faces looked for among the high's before matching: a re-projection has them all
+
+
+def _some_face_coincides(low_vertices, low_faces, high_vertices, tol) -> bool:
+    """Whether one of ``PROBES`` low faces, spread over the low, has all three corners on high vertices."""
+    pick = np.linspace(0, len(low_faces) - 1, min(PROBES, len(low_faces))).astype(np.int64)
+    corners = low_vertices[low_faces[pick].reshape(-1)].astype(np.float32)  # (3P, 3)
+    found = np.zeros(len(corners), dtype=bool)
+    high = np.asarray(high_vertices, dtype=np.float32)
+    for start in range(0, len(high), 1 << 16):
+        h = high[start:start + (1 << 16)]
+        near = np.abs(h[None, :, 0] - corners[:, None, 0]) <= tol  # one axis at a time: bool temporaries
+        near &= np.abs(h[None, :, 1] - corners[:, None, 1]) <= tol
+        near &= np.abs(h[None, :, 2] - corners[:, None, 2]) <= tol
+        found |= near.any(axis=1)
+        if found.reshape(-1, 3).all(axis=1).any():
+            return True
+    return False
+
+
 def match_faces(low_vertices, low_faces, high_vertices, high_faces) -> Coincident | None:
     """The coincident faces (see the module contract), or None when none coincide."""
     low_vertices = np.asarray(low_vertices, dtype=np.float64)
@@ -106,6 +128,8 @@ def match_faces(low_vertices, low_faces, high_vertices, high_faces) -> Coinciden
     if not len(low_faces) or not len(high_faces):
         return None
     tol = TOLERANCE * max(_diagonal(low_vertices), _diagonal(high_vertices), 1e-30)
+    if not _some_face_coincides(low_vertices, low_faces, high_vertices, 2 * tol):
+        return None  # a low of its own (the usual bake): no hashing of the whole high
     low_ids, high_ids = _position_ids(low_vertices, high_vertices, tol)
     lk, lr = _canonical(low_ids[low_faces])
     ok = (lk[:, 0] != lk[:, 1]) & (lk[:, 1] != lk[:, 2]) & (lk[:, 0] != lk[:, 2])

@@ -38,9 +38,12 @@ def material_entry(settings, high_mesh, stem: str | None = None) -> dict:
     from meshbake.io.surface import surface_of
 
     surface = surface_of(high_mesh)
-    area = np.bincount(surface.face_material, weights=np.asarray(high_mesh.area_faces, dtype=np.float64),
-                       minlength=len(surface.materials))
-    m = surface.materials[int(np.argmax(area))]
+    if len(surface.materials) == 1:  # the common case: no need for the high's face areas
+        m = surface.materials[0]
+    else:
+        area = np.bincount(surface.face_material, weights=np.asarray(high_mesh.area_faces, dtype=np.float64),
+                           minlength=len(surface.materials))
+        m = surface.materials[int(np.argmax(area))]
     entry = {"source": m.name, "materials": len(surface.materials), "alpha_mode": m.alpha_mode,
              "double_sided": bool(m.double_sided),
              "occlusion": occlusion_mode(settings.maps, settings.option("occlusion")), "orm": None}
