@@ -30,8 +30,8 @@ def dome(x, y):
 def test_short_ray_distance_near_limit_hits_sit_where_the_high_is_far():
     high = heightfield_mesh(128, field=dome)
     d = 0.05
-    short = meshbake.bake(high, flat_grid(2), size=SIZE, samples=1, maps=("normal",), ray_distance=d)
-    right = meshbake.bake(high, flat_grid(2), size=SIZE, samples=1, maps=("normal",))
+    short = meshbake.bake(high, flat_grid(2), size=SIZE, samples=1, maps=("normal",), ray_distance=d, qa_figures=True)
+    right = meshbake.bake(high, flat_grid(2), size=SIZE, samples=1, maps=("normal",), qa_figures=True)
     qa_short, qa_right = short.report["qa"], right.report["qa"]
     print(f"near-limit hits: ray distance {d}: {qa_short['near_limit_pct']:.2f}%, "
           f"auto ({right.report['ray_distance']:.3f}): {qa_right['near_limit_pct']:.2f}%")
@@ -67,7 +67,7 @@ def box_with_charts(shrink_face=None):
 def test_a_chart_scaled_to_a_quarter_is_flagged_by_its_density():
     low, side = box_with_charts(shrink_face=4)
     high = trimesh.creation.box(extents=(1.02, 1.02, 1.02))
-    r = meshbake.bake(high, low, size=SIZE, samples=1, maps=("normal",), unwrap="never")
+    r = meshbake.bake(high, low, size=SIZE, samples=1, maps=("normal",), unwrap="never", qa_figures=True)
     qa = r.report["qa"]
     print(f"density p5 {qa['density_p5']}, p95 {qa['density_p95']}")
     assert qa["density_p5"] < 0.5 and 0.9 < qa["density_p95"] < 1.3
@@ -77,7 +77,7 @@ def test_a_chart_scaled_to_a_quarter_is_flagged_by_its_density():
     flagged = density < 0.5
     assert flagged.any() and np.all(cell[flagged] == 4)  # only the shrunk chart's texels
     assert np.all(flagged[(cell == 4) & np.isfinite(density)])
-    same = meshbake.bake(high, box_with_charts()[0], size=SIZE, samples=1, maps=("normal",), unwrap="never")
+    same = meshbake.bake(high, box_with_charts()[0], size=SIZE, samples=1, maps=("normal",), unwrap="never", qa_figures=True)
     assert same.report["qa"]["density_p5"] > 0.9  # no chart scaled: nothing flagged
 
 
@@ -142,7 +142,9 @@ def test_without_opengl_the_sheet_has_a_note_and_the_bake_goes_on(tmp_path, monk
 
 
 def test_qa_figures_always_there_sheet_only_when_asked(tmp_path):
-    r = meshbake.bake(heightfield_mesh(32), flat_grid(2), size=32, samples=1, maps=("normal",))
+    plain = meshbake.bake(heightfield_mesh(32), flat_grid(2), size=32, samples=1, maps=("normal",))
+    assert "qa" not in plain.report  # a plain bake pays nothing for the QA
+    r = meshbake.bake(heightfield_mesh(32), flat_grid(2), size=32, samples=1, maps=("normal",), qa_figures=True)
     qa = r.report["qa"]
     assert qa["misses_pct"] == 0.0 and qa["skew_p99_deg"] < 1e-3  # flat low: rays along the face normal
     assert abs(qa["density_p5"] - 1.0) < 1e-6 and "rendered_error" not in qa

@@ -149,7 +149,8 @@ class BandBaker:
         self.settings, self.acc, self.timer = settings, acc, timer
         self.prepared = prepared or {}
         # After the split every vertex of a (non-degenerate) face has the face's handedness.
-        self.face_normal = np.asarray(low.face_normals, dtype=np.float64)  # the QA's skew
+        self.records_qa = getattr(settings, "records_qa", True)
+        self.face_normal = np.asarray(low.face_normals, dtype=np.float64) if self.records_qa else None  # QA skew
         self.face_w = np.where(frames[faces, 3].sum(axis=1) < 0, -1.0, 1.0).astype(np.float32)
         self.specs = [MAPS[m] for m in settings.maps if MAPS[m].sample is not None]
         self.needs = set().union(*(spec.needs for spec in self.specs))
@@ -170,7 +171,8 @@ class BandBaker:
             pick = (lambda x: x) if idx is None else (lambda x, i=idx: x[..., i])
             texel, hit, vals, q, dt, dm = self._run_group(g, rec, pick)
             hits.append(hit + sum(len(t) for t in texels))
-            qa.append(q)
+            if q is not None:
+                qa.append(q)
             texels.append(texel)
             values.append(vals)
             cast_s, map_s = cast_s + dt, map_s + dm
@@ -212,12 +214,13 @@ class BandBaker:
         want_height = "height" in self.needs
         h = heights(p, n, origins, directions, t) if want_height else None
         miss = np.flatnonzero(face < 0)
-        qa = self._qa(face, t, a["tmax"], directions, low_face)
+        qa = self._qa(face, t, a["tmax"], directions, low_face) if self.records_qa else None
         if len(miss):
             f2, b2, h2 = self.rays.second_try(scene, p[:, miss], n[:, miss], keep, threads=1)
             face, bary = face.copy(), np.array(bary)
             face[miss], bary[miss] = f2, b2
-            qa[0][miss] = f2 >= 0  # found past the ray's far end: the ray distance was too short there
+            if qa is not None:
+                qa[0][miss] = f2 >= 0  # found past the ray's far end: the ray distance was too short there
             if want_height:
                 h[miss] = h2
         t2 = time.perf_counter()

@@ -17,7 +17,7 @@ Contract
   source), map_rays (rays the maps cast themselves, per map), maps (per map
   its file once saved, and its own entry: min/max for height, ...), denoise ({map: seconds} of
   the maps denoised, present when ao, bent_normal or thickness is baked),
-  mesh counts and warnings; qa (:func:`meshbake.baking.qa.figures`, also ``BakeResult.qa["figures"]``,
+  mesh counts and warnings; qa (with ``qa=True``, or in a batch: :func:`meshbake.baking.qa.figures`, also ``BakeResult.qa["figures"]``,
   the same dict, with its images in ``BakeResult.qa["images"]``); high_normal_texture (meshbake.maps.shading) when a map reads it.
 """
 
@@ -134,7 +134,8 @@ def finish(acc, baker, rasteriser, settings, low, frames, timer, warn, start, *,
         timer.add("denoise", sum(denoise_s.values()))
     timer.add("pad", time.perf_counter() - t0 - sum(denoise_s.values()))
     miss_texels = int((covered & ~hit).sum())
-    qa_figures, qa_images = qa_figures_of(acc, low, settings.size)
+    records = getattr(settings, "records_qa", True)
+    qa_figures, qa_images = qa_figures_of(acc, low, settings.size) if records else (None, {})
     timings = timer.report(start)
     report = {
         "settings": settings.as_dict(),
@@ -153,7 +154,7 @@ def finish(acc, baker, rasteriser, settings, low, frames, timer, warn, start, *,
                 "unwrapped": "unwrap_vmapping" in low.metadata},
         "maps": {},
         "material": material_entry(settings, high_mesh),
-        "qa": qa_figures,
+        **({"qa": qa_figures} if qa_figures is not None else {}),
         "warnings": _warnings(warn, counts, rasteriser, miss_texels, int(covered.sum()), covered.size),
     }
     if any(m in OPTIONS["denoise"].maps for m in settings.maps):
@@ -166,4 +167,4 @@ def finish(acc, baker, rasteriser, settings, low, frames, timer, warn, start, *,
             state = () if spec.prepare is None else ((prepared or {}).get(name),)
             report["maps"][name] = spec.report(values, plan[2], *state)
     return BakeResult(maps=maps, low=low, tangents=frames, report=report, valid=plan[2], settings=settings,
-                      qa={"figures": qa_figures, "images": qa_images})
+                      qa={} if qa_figures is None else {"figures": qa_figures, "images": qa_images})

@@ -189,7 +189,7 @@ BAKE_OPTIONS = collect(
     Option("qa", bool, False, "write {stem}_qa.png, a one-page bake QA sheet: each map, the misses, near-limit hits "
            "(within 10% of either end of the ray), skew, texel density and a rendered error heat map of the low with "
            "its maps against the high from 6 views (needs the preview extra and OpenGL; skipped with a note without); "
-           "the report's qa figures are always there"),
+           "the report's qa figures come with it (and always in a batch)"),
 )
 
 OPTIONS = {**BAKE_OPTIONS, **MAP_OPTIONS}

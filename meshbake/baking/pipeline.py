@@ -165,7 +165,7 @@ def _load_inputs(high, low, cage, timer, warn, progress=None):
     return high_mesh, low_mesh, cage_mesh
 
 
-def bake(high, low, *, cage=None, decimate=None, progress=None, **options) -> BakeResult:
+def bake(high, low, *, cage=None, decimate=None, progress=None, qa_figures=False, **options) -> BakeResult:
     """Bake maps from ``high`` onto ``low`` (or onto ``high`` decimated); see the module contract.
 
     ``cage``: a mesh of LOW's topology the rays start on; ``decimate=N``: no low, bake onto ``high``
@@ -182,6 +182,7 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, **options) -> Ba
         validate.mesh_source("cage", cage)
     _check_low_source(low, decimate, None if auto_cage else cage, options.get("unwrap", OPTIONS["unwrap"].default))
     settings = make_settings(**options)
+    settings.records_qa = bool(settings.qa or qa_figures)  # the QA's per-texel records: --qa, or a batch
     check_memory(settings, high)
     start = time.perf_counter()
     timer, warn = Timer(), settings.unused_options() + pack_warnings(settings)

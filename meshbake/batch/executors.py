@@ -74,7 +74,7 @@ def _bake_task(task: dict, t0: float) -> dict:
         from meshbake import bake
 
         result = bake(task["high"], task["low"], cage=task.get("cage"), threads=task.get("threads"),
-                      **task["settings"])
+                      qa_figures=True, **task["settings"])  # batch reports always carry the QA figures
         files = result.save(task["out_dir"], task["stem"])
         r = result.report
     except MemoryError:
