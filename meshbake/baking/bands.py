@@ -171,8 +171,7 @@ class BandBaker:
             pick = (lambda x: x) if idx is None else (lambda x, i=idx: x[..., i])
             texel, hit, vals, q, dt, dm = self._run_group(g, rec, pick)
             hits.append(hit + sum(len(t) for t in texels))
-            if q is not None:
-                qa.append(q)
+            qa.append(q)
             texels.append(texel)
             values.append(vals)
             cast_s, map_s = cast_s + dt, map_s + dm
@@ -181,7 +180,9 @@ class BandBaker:
         merged = values[0] if len(values) == 1 else {
             k: np.concatenate([v[k] for v in values if k in v], axis=-1) for k in set().union(*values)}
         self.acc.add(row0, row1, texel, hit, merged)
-        if qa:
+        if qa and qa[0][0] is None:  # no QA records: the low face per texel only
+            self.acc.face[texel] = np.concatenate([q[2] for q in qa])
+        elif qa:
             self.acc.add_qa(row0, row1, texel, *(np.concatenate(parts) for parts in zip(*qa)))
         t3 = time.perf_counter()
         with self._lock:
@@ -214,12 +215,13 @@ class BandBaker:
         want_height = "height" in self.needs
         h = heights(p, n, origins, directions, t) if want_height else None
         miss = np.flatnonzero(face < 0)
-        qa = self._qa(face, t, a["tmax"], directions, low_face) if self.records_qa else None
+        # The low face under each sample is kept always (the denoiser's charts); near and skew for the QA only.
+        qa = self._qa(face, t, a["tmax"], directions, low_face) if self.records_qa else (None, None, low_face)
         if len(miss):
             f2, b2, h2 = self.rays.second_try(scene, p[:, miss], n[:, miss], keep, threads=1)
             face, bary = face.copy(), np.array(bary)
             face[miss], bary[miss] = f2, b2
-            if qa is not None:
+            if qa[0] is not None:
                 qa[0][miss] = f2 >= 0  # found past the ray's far end: the ray distance was too short there
             if want_height:
                 h[miss] = h2
