@@ -59,6 +59,18 @@ def run_cli_process(*args, env=None, **kw):
                           text=True, env=full_env, cwd=REPO, timeout=300, **kw)
 
 
+def glb_bytes(doc: dict, binary: bytes) -> bytes:
+    """A GLB container of ``doc`` and ``binary``, each chunk padded to 4 bytes (written here, not by meshbake)."""
+    import json
+    import struct
+
+    js = json.dumps(doc).encode()
+    js += b" " * (-len(js) % 4)
+    binary = bytes(binary) + b"\0" * (-len(binary) % 4)
+    return (struct.pack("<4sII", b"glTF", 2, 28 + len(js) + len(binary)) + struct.pack("<II", len(js), 0x4E4F534A)
+            + js + struct.pack("<II", len(binary), 0x004E4942) + binary)
+
+
 def assert_one_line_error(proc, code, *needles):
     assert proc.returncode == code, proc.stderr
     lines = [l for l in proc.stderr.splitlines() if l.strip()]

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import trimesh
 from analytic import flat_grid, heightfield_mesh
+from helpers import glb_bytes
 
 import meshbake
 
@@ -86,9 +87,6 @@ def test_sub_command_error_names_the_command_once(capsys):
 
 def _glb(path, nodes):
     """A GLB of ``nodes`` mesh nodes, each a unit-square quad at height z, x shifted by its index."""
-    import json
-    import struct
-
     pos = np.array([[0, 0, 0], [0.5, 0, 0], [0.5, 1, 0], [0, 1, 0]], "<f4")
     idx = np.array([0, 1, 2, 0, 2, 3], "<u2")
     binary = pos.tobytes() + idx.tobytes() + b"\0\0\0\0"
@@ -101,11 +99,7 @@ def _glb(path, nodes):
            "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
            "nodes": [{"mesh": 0, "name": f"part{i}", "translation": [0.5 * i, 0, 0.02]} for i in range(nodes)],
            "scenes": [{"nodes": list(range(nodes))}], "scene": 0}
-    js = json.dumps(doc).encode()
-    js += b" " * (-len(js) % 4)
-    path.write_bytes(struct.pack("<4sII", b"glTF", 2, 28 + len(js) + len(binary))
-                     + struct.pack("<II", len(js), 0x4E4F534A) + js
-                     + struct.pack("<II", len(binary), 0x004E4942) + binary)
+    path.write_bytes(glb_bytes(doc, binary))
     return path
 
 

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from helpers import glb_bytes
 
 from meshbake.core.errors import InputError
 from meshbake.io.gltf import encode_glb, read_glb, write_glb
@@ -179,11 +180,7 @@ def test_encode_rejects_bad_input():
 
 
 def _assemble(doc: dict, binary: bytes) -> bytes:
-    js = json.dumps(doc).encode()
-    js += b" " * (-len(js) % 4)
-    binary += b"\0" * (-len(binary) % 4)
-    return (struct.pack("<4sII", b"glTF", 2, 28 + len(js) + len(binary)) + struct.pack("<II", len(js), 0x4E4F534A)
-            + js + struct.pack("<II", len(binary), 0x004E4942) + binary)
+    return glb_bytes(doc, binary)
 
 
 def test_reader_interleaved_normalized_unindexed_hierarchy(tmp_path):

@@ -14,12 +14,10 @@
 
 from __future__ import annotations
 
-import json
-import struct
-
 import numpy as np
 import pytest
 from analytic import flat_grid, grid_faces, texel_uv
+from helpers import glb_bytes
 
 import meshbake
 from meshbake.core.errors import InputError
@@ -121,11 +119,7 @@ class Gltf:
                    buffers=[{"byteLength": len(self.blob)}])
         if required:
             doc["extensionsUsed"] = doc["extensionsRequired"] = list(required)
-        js = json.dumps(doc).encode()
-        js += b" " * (-len(js) % 4)
-        binary = bytes(self.blob) + b"\0" * (-len(self.blob) % 4)
-        body = struct.pack("<II", len(js), 0x4E4F534A) + js + struct.pack("<II", len(binary), 0x004E4942) + binary
-        path.write_bytes(struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body)
+        path.write_bytes(glb_bytes(doc, self.blob))
         return path
 
 

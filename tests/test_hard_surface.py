@@ -4,12 +4,12 @@ hard-edged box with one UV island per face. Ground truth is the construction: fo
 
 from __future__ import annotations
 
+import hard_surface_case as hs
 import numpy as np
 import pytest
 import trimesh
 from PIL import Image
 
-import hard_surface_case as hs
 import meshbake
 from meshbake.core.errors import InputError, UsageError
 from meshbake.io.load import load_mesh

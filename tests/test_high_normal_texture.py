@@ -10,12 +10,12 @@ tangent-space map decoded through the low's (analytic) MikkTSpace frame is the a
 from __future__ import annotations
 
 import json
-import struct
 
 import numpy as np
 import pytest
 import trimesh
 from analytic import grid_faces, texel_uv
+from helpers import glb_bytes
 
 import meshbake
 from meshbake.core.errors import InputError
@@ -128,11 +128,7 @@ class Glb:
         doc = {k: v for k, v in doc.items() if v != []}
         if any("KHR_texture_transform" in json.dumps(m) for m in doc.get("materials", [])):
             doc["extensionsUsed"] = ["KHR_texture_transform"]
-        js = json.dumps(doc).encode()
-        js += b" " * (-len(js) % 4)
-        binary = bytes(self.blob) + b"\0" * (-len(self.blob) % 4)
-        body = struct.pack("<II", len(js), 0x4E4F534A) + js + struct.pack("<II", len(binary), 0x004E4942) + binary
-        path.write_bytes(struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body)
+        path.write_bytes(glb_bytes(doc, self.blob))
         return path
 
 

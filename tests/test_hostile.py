@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 import trimesh
 from analytic import flat_grid, heightfield_mesh
-from helpers import REPO, assert_one_line_error, run_cli
+from helpers import REPO, assert_one_line_error, glb_bytes, run_cli
 
 import meshbake
 from meshbake import batch
@@ -40,12 +40,7 @@ def _tree(folder: Path) -> dict:
 
 
 def _glb(doc: dict, binary: bytes, path: Path) -> Path:
-    js = json.dumps(doc).encode()
-    js += b" " * (-len(js) % 4)
-    binary += b"\0" * (-len(binary) % 4)
-    head = struct.pack("<III", 0x46546C67, 2, 28 + len(js) + len(binary))
-    path.write_bytes(head + struct.pack("<II", len(js), 0x4E4F534A) + js
-                     + struct.pack("<II", len(binary), 0x004E4942) + binary)
+    path.write_bytes(glb_bytes(doc, binary))
     return path
 
 

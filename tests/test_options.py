@@ -132,8 +132,9 @@ def test_every_flag_help_states_its_default(capsys):
 
 def test_none_means_the_default_in_the_library(tmp_path):
     """bake(maps=None, normal_convention=None): not given, so the default (or the preset's) value."""
-    import meshbake
     from analytic import flat_grid, heightfield_mesh
+
+    import meshbake
 
     r = meshbake.bake(heightfield_mesh(16), flat_grid(2), size=16, samples=1, maps=None, normal_convention=None)
     assert r.settings.maps == ("normal", "object_normal") and r.settings.normal_convention == "opengl"

@@ -115,10 +115,9 @@ def test_explicit_options_win_over_the_preset(high):
     assert r.report["preset"] == {"name": "unreal", "set": {"tangents": "mikktspace"},
                                   "overridden": {"normal_convention": "opengl", "pack": "unity-mask"}}
     # The same from the command line, an explicit value equal to the option's own default included.
+    from meshbake.baking.settings import make_settings
     from meshbake_cli.bake_cmd import bake_kwargs
     from meshbake_cli.main import build_parser
-
-    from meshbake.baking.settings import make_settings
 
     args = build_parser().parse_args(["bake", "H", "L", "-o", "O", "--preset", "unreal", "--normal-convention",
                                       "opengl"])
