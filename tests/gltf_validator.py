@@ -7,6 +7,7 @@ depend on anything outside the repository except node and npm themselves.
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import shutil
@@ -40,13 +41,21 @@ def ensure_installed() -> Path:
     if not node or not npm:
         raise ValidatorUnavailable(f"glTF validator needs node and npm (node={node}, npm={npm})")
     modules = validator_dir() / "node_modules"
-    if not (modules / "gltf-validator" / "package.json").is_file():
-        validator_dir().mkdir(parents=True, exist_ok=True)
-        r = subprocess.run([npm, "install", "--prefix", str(validator_dir()), "--no-audit", "--no-fund",
-                            "gltf-validator"], capture_output=True, text=True, timeout=600)
-        if r.returncode != 0:   # node/npm exist, so a failed install is a real failure, not a skip
-            raise RuntimeError(f"npm install gltf-validator failed:\n{r.stdout}\n{r.stderr}")
+    if (modules / "gltf-validator" / "package.json").is_file():
+        return modules
+    validator_dir().mkdir(parents=True, exist_ok=True)
+    with open(validator_dir() / ".install-lock", "w") as lock:   # test workers (xdist) install it once
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not (modules / "gltf-validator" / "package.json").is_file():
+            _install(npm)
     return modules
+
+
+def _install(npm: str) -> None:
+    r = subprocess.run([npm, "install", "--prefix", str(validator_dir()), "--no-audit", "--no-fund",
+                        "gltf-validator"], capture_output=True, text=True, timeout=600)
+    if r.returncode != 0:   # node/npm exist, so a failed install is a real failure, not a skip
+        raise RuntimeError(f"npm install gltf-validator failed:\n{r.stdout}\n{r.stderr}")
 
 
 def validate(path: str | os.PathLike) -> dict:

@@ -13,6 +13,7 @@ import json
 import re
 import shutil
 import subprocess
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -168,10 +169,11 @@ OFFLINE = ["--host-resolver-rules=MAP * ~NOTFOUND", "--proxy-server=127.0.0.1:9"
 
 
 def chromium(url: str, *args, budget=2500):
-    cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
-           "--enable-unsafe-swiftshader", "--hide-scrollbars", "--enable-logging=stderr", "--v=0",
-           f"--virtual-time-budget={budget}", *OFFLINE, *args, url]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    with tempfile.TemporaryDirectory() as profile:   # a profile of its own: test workers run side by side
+        cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
+               "--enable-unsafe-swiftshader", "--hide-scrollbars", "--enable-logging=stderr", "--v=0",
+               f"--user-data-dir={profile}", f"--virtual-time-budget={budget}", *OFFLINE, *args, url]
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     errors = [l for l in proc.stderr.splitlines() if "CONSOLE" in l and ("JSERROR" in l or "Uncaught" in l)]
     return proc, errors
 
