@@ -84,12 +84,21 @@ def linear_to_srgb(c):
 class Texture:
     label: str
     read: object  # () -> bytes
-    _cache: dict = field(default_factory=dict, repr=False)  # {srgb: decoded (H, W, 4)}
+    _cache: dict = field(default_factory=dict, repr=False)  # {srgb: decoded (H, W, 4), (srgb, wrap): sampler}
 
     def decoded(self, material: str, srgb: bool = True) -> np.ndarray:
         if srgb not in self._cache:
             self._cache[srgb] = _decode(self, material, srgb)
         return self._cache[srgb]
+
+    def sampler(self, material: str, srgb: bool, wrap: tuple):
+        """The decoded image ready for bilinear lookups with ``wrap`` (one per wrap: every slot shares it)."""
+        from meshbake.mesh.interp import TextureSampler
+
+        key = (srgb, tuple(wrap))
+        if key not in self._cache:
+            self._cache[key] = TextureSampler(self.decoded(material, srgb), wrap)
+        return self._cache[key]
 
 
 @dataclass
@@ -103,6 +112,9 @@ class TextureRef:
 
     def decoded(self, material: str) -> np.ndarray:
         return self.source.decoded(material, self.srgb)
+
+    def sampler(self, material: str):
+        return self.source.sampler(material, self.srgb, self.wrap)
 
 
 @dataclass

@@ -41,7 +41,7 @@ class HighNormalTexture:
     def __init__(self, status, textures=None, face_row=None, tangents=None, handedness=None, face_material=None,
                  sets=None):
         self.status = status
-        self.textures = textures or {}  # {material: (rgb image, wrap, texcoord, matrix, scale)}
+        self.textures = textures or {}  # {material: (TextureSampler of the RGB, texcoord, matrix, scale)}
         self.face_row, self.tangents, self.handedness = face_row, tangents, handedness  # row per face, (R, 3, 3)
         self.face_material, self.sets = face_material, sets or {}
 
@@ -53,7 +53,7 @@ class HighNormalTexture:
 
         out = s.high_normal.copy()
         mat = self.face_material[s.face]
-        for i, (img, wrap, k, matrix, scale) in self.textures.items():
+        for i, (sampler, k, matrix, scale) in self.textures.items():
             on = np.flatnonzero(mat == i)
             if not len(on):
                 continue
@@ -61,7 +61,7 @@ class HighNormalTexture:
             tangent = np.einsum("nk,nkc->cn", bary, self.tangents[rows].astype(np.float64))
             w = np.where(np.einsum("nk,nk->n", bary, self.handedness[rows]) < 0, -1.0, 1.0)
             uv = s.interpolate_at(self.sets[k], on)
-            ts = lookup(img, wrap, k, matrix, lambda _k: uv) * 2.0 - 1.0
+            ts = lookup(sampler, k, matrix, lambda _k: uv) * 2.0 - 1.0
             ts[:2] *= scale
             out[:, on] = from_tangent_space(ts, out[:, on], tangent, w)
         return out
@@ -88,7 +88,9 @@ def prepare(high, settings, warn) -> HighNormalTexture:
                         "(a height bump map): not used for the normal maps")
             continue
         _check_set(name, m.name, nt.texcoord, sets, surface.face_material == i)
-        textures[i] = (img, nt.wrap, nt.texcoord, nt.uv_matrix, nt.scale)
+        from meshbake.mesh.interp import TextureSampler
+
+        textures[i] = (TextureSampler(img, nt.wrap), nt.texcoord, nt.uv_matrix, nt.scale)
     if not textures:
         return HighNormalTexture("none")
     row, tangents, hand = _tangents(high, surface, textures, sets)
@@ -143,7 +145,7 @@ def _tangents(high, surface, textures, sets):
         frames[has] = own[faces[pick[has]]]
     positions = np.asarray(high.vertices, dtype=np.float32)
     normals = np.asarray(high.vertex_normals, dtype=np.float32)
-    for i, (_, _, k, matrix, _) in textures.items():
+    for i, (_, k, matrix, _) in textures.items():
         sel = np.flatnonzero(~has & (surface.face_material[pick] == i))
         if not len(sel):
             continue

@@ -4,8 +4,10 @@ Contract
 - ``prepare_slot(high, slot, what, warn, strict)`` -> the state a map keeps
   for one slot of :meth:`meshbake.io.surface.Material.ref` ("base_color",
   "metallic", "roughness", "emissive", "occlusion"): ``face_material`` (F,),
-  ``sets`` {UV set: (V, 2)}, ``textures`` {material index: (decoded (H, W, 4)
-  texture, wrap, texcoord, uv matrix, (F,) bool missing or None, channel)}
+  ``sets`` {UV set: (V, 2)}, ``textures`` {material index: (the decoded
+  texture's :class:`meshbake.mesh.interp.TextureSampler` (shared by the
+  slots that read one texture with one wrap), texcoord, uv matrix, (F,)
+  bool missing or None, channel)}
   and ``fallback`` (the warning, or None). Decoding happens here, before any
   ray: a texture that cannot be read is an ``InputError`` naming the
   material and the texture, only for the maps that read that slot. A
@@ -21,8 +23,11 @@ Contract
 - ``texels(s, state)``: yields (material index, sample indices, (C, n)
   texels: the RGBA, or the slot's channel as (1, n)) per textured material
   of the hits in ``s``, bilinear through :func:`meshbake.mesh.uv_transform.lookup`.
-  A scalar slot reads its channel alone; interpolated UVs and lookups are
-  shared in ``s.shared`` by every slot of the band.
+  The lookups (all channels at once: one row gather per corner) and the
+  interpolated UVs are shared in ``s.shared`` by every slot of the band, so
+  metallic and roughness read their texture once; a scalar slot then takes
+  its channel's row. ``sample indices`` is ``slice(None)`` when every hit
+  is on that material (no copy of the UVs).
 """
 
 from __future__ import annotations
@@ -45,11 +50,11 @@ def prepare_slot(high, slot: str, what: str, warn: list, strict: bool = True) ->
     notes = [_no_set(surface, refs, sets, what), _missing_parts(high, surface, refs, missing, what)]
     fallback = "; ".join(n for n in notes if n) or None
     warn.extend(n for n in notes if n)
-    textures = {i: (r.decoded(surface.materials[i].name), r.wrap, r.texcoord, r.uv_matrix, missing.get(r.texcoord),
+    textures = {i: (r.sampler(surface.materials[i].name), r.texcoord, r.uv_matrix, missing.get(r.texcoord),
                     r.channel) for i, r in refs.items() if r.texcoord in sets}
     from meshbake.mesh.interp import CornerTable
 
-    used = {t[2] for t in textures.values()}
+    used = {t[1] for t in textures.values()}
     table = CornerTable(high.faces, **{f"uv{k}": v for k, v in sets.items() if k in used}) if used else None
     return {"face_material": surface.face_material, "sets": sets, "textures": textures, "fallback": fallback,
             "materials": surface.materials, "uv_table": table}
@@ -116,17 +121,20 @@ def texels(s, state):
 
     mat = state["face_material"][s.face]
     at, seen = s.shared.setdefault("texcoords", {}), s.shared.setdefault("texels", {})
-    for i, (texture, wrap, k, matrix, missing, channel) in state["textures"].items():  # few materials
+    where = s.shared.setdefault("texel_coordinates", {})
+    for i, (sampler, k, matrix, missing, channel) in state["textures"].items():  # few materials
         hit = mat == i
         if missing is not None:
             hit &= ~missing[s.face]
-        on = np.flatnonzero(hit)
-        if not len(on):
+        everywhere = bool(hit.all())
+        on = slice(None) if everywhere else np.flatnonzero(hit)
+        if not everywhere and not len(on):
             continue
-        key = (i, id(texture), wrap, k, id(matrix), channel)
+        key = (i, id(sampler), k, id(matrix))
         if key not in seen:
             if k not in at:  # float32 corner table: a third of the time of Samples.interpolate
                 at[k] = state["uv_table"].at(s.face, s.bary)[f"uv{k}"].astype(np.float64)
-            seen[key] = lookup(texture, wrap, k, matrix, lambda k: at[k][:, on],
-                               None if channel is None else (channel,))
-        yield i, on, seen[key]
+            seen[key] = lookup(sampler, k, matrix, lambda k: at[k] if everywhere else at[k][:, on],
+                               shared=where.setdefault(i, {}))
+        values = seen[key]
+        yield i, on, values if channel is None else values[channel:channel + 1]

@@ -7,9 +7,18 @@ Contract
   returns {name: (C, N) array}: value = b0 * A[f0] + b1 * A[f1] + b2 * A[f2].
   Results are channel-major ("structure of arrays"): each channel is one
   contiguous row, which is what the per-sample vector maths wants.
-- ``bilinear(texture, uv, wrap)``: (C, N) bilinear samples of an (H, W, C)
-  image at (2, N) UVs, texel centres at ((c + 0.5) / W, 1 - (r + 0.5) / H)
-  as in the bake, each axis wrapped "repeat", "clamp" or "mirror".
+- ``TextureSampler(texture, wrap)``: an (H, W, C) image made ready for many
+  lookups (float32, or float64 if given so, with a one-texel border laid out
+  by each axis's wrap: "repeat", "clamp" or "mirror"); ``.sample(uv,
+  channels=None)`` gives (C, N) bilinear samples at (2, N) UVs (a view of an
+  (N, C) array: one row gather per corner serves every channel), texel
+  centres at ((c + 0.5) / W, 1 - (r + 0.5) / H) as in the bake. UVs are
+  first brought into [0, 1] by the wrap (repeat: the fraction; mirror: the
+  fraction of u / 2 folded; clamp: clipped), so the border is all a lookup
+  ever reads outside the image. ``.coordinates(uv)`` is the part of a
+  lookup that depends only on ``.layout`` (size, wrap, dtype), so textures
+  of one layout read at the same UVs share it (``sample(..., coordinates=)``).
+  ``bilinear(texture, uv, wrap, channels)``: the same, for one-off lookups.
 """
 
 from __future__ import annotations
@@ -72,34 +81,58 @@ def scatter_sum(index: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
                     axis=1)
 
 
-def _wrapped(i, n, mode):
+_PAD = {"repeat": "wrap", "clamp": "edge", "mirror": "symmetric"}
+
+
+def _folded(u, mode):
+    """UVs of one axis brought into [0, 1] by the wrap mode (the bilinear function is periodic or even there)."""
     if mode == "clamp":
-        return np.clip(i, 0, n - 1)
+        return np.clip(u, 0.0, 1.0)
     if mode == "mirror":
-        j = np.mod(i, 2 * n)
-        return np.where(j < n, j, 2 * n - 1 - j)
-    return np.mod(i, n)
+        j = u - 2.0 * np.floor(u * 0.5)  # [0, 2)
+        return np.where(j <= 1.0, j, 2.0 - j)
+    return u - np.floor(u)
+
+
+class TextureSampler:
+    """Bilinear lookups in one (H, W, C) image with its wrap modes; see the module contract."""
+
+    def __init__(self, texture, wrap=("repeat", "repeat")):
+        texture = np.asarray(texture)
+        texture = texture[..., None] if texture.ndim == 2 else texture
+        self.height, self.width, self.channels = texture.shape
+        self.wrap = tuple(wrap)
+        dtype = np.float64 if texture.dtype == np.float64 else np.float32
+        t = np.pad(texture, ((1, 1), (0, 0), (0, 0)), mode=_PAD[self.wrap[1]])
+        t = np.pad(t, ((0, 0), (1, 1), (0, 0)), mode=_PAD[self.wrap[0]])
+        self.flat = np.ascontiguousarray(t, dtype=dtype).reshape(-1, self.channels)
+
+    @property
+    def layout(self) -> tuple:
+        """What the lookup coordinates depend on: textures of one layout share :meth:`coordinates`."""
+        return self.height, self.width, self.wrap, self.flat.dtype
+
+    def coordinates(self, uv) -> tuple:
+        """(flat index of each sample's top-left corner in the bordered image, x and y fractions)."""
+        h, w, dtype = self.height, self.width, self.flat.dtype
+        x = (_folded(uv[0], self.wrap[0]) * w + 0.5).astype(dtype)  # +1 for the border, -0.5 to texel centres
+        y = ((1.0 - _folded(uv[1], self.wrap[1])) * h + 0.5).astype(dtype)
+        x0, y0 = np.floor(x), np.floor(y)
+        # clip: u folded to exactly 1 sits on the border's far edge; NaN UVs read a border texel
+        a = np.clip(y0.astype(np.int64), 0, h) * (w + 2) + np.clip(x0.astype(np.int64), 0, w)
+        return a, (x - x0)[:, None], (y - y0)[:, None]
+
+    def sample(self, uv, channels=None, coordinates=None) -> np.ndarray:
+        a, fx, fy = self.coordinates(uv) if coordinates is None else coordinates
+        row = self.width + 2
+        top = self.flat.take(a, axis=0)
+        top += (self.flat.take(a + 1, axis=0) - top) * fx
+        bottom = self.flat.take(a + row, axis=0)
+        bottom += (self.flat.take(a + row + 1, axis=0) - bottom) * fx
+        top += (bottom - top) * fy
+        return (top if channels is None else top[:, list(channels)]).T
 
 
 def bilinear(texture, uv, wrap=("repeat", "repeat"), channels=None) -> np.ndarray:
-    """(C, N) bilinear samples of an (H, W, C) texture (row 0 = v 1) at (2, N) UVs (only ``channels``: (len, N)).
-
-    One flat gather per channel and float32 weights: 2-3x faster than gathering (N, C) rows.
-    """
-    h, w = texture.shape[:2]
-    flat = texture.reshape(h * w, -1)
-    x = uv[0] * w - 0.5
-    y = (1.0 - uv[1]) * h - 0.5
-    x0, y0 = np.floor(x), np.floor(y)
-    weight = np.float32 if texture.dtype == np.float32 else np.float64
-    fx, fy = (x - x0).astype(weight), (y - y0).astype(weight)
-    x0, y0 = x0.astype(np.int64), y0.astype(np.int64)
-    xa, xb = _wrapped(x0, w, wrap[0]), _wrapped(x0 + 1, w, wrap[0])
-    ya, yb = _wrapped(y0, h, wrap[1]) * w, _wrapped(y0 + 1, h, wrap[1]) * w
-    a, b, c, d = ya + xa, ya + xb, yb + xa, yb + xb
-    channels = range(flat.shape[1]) if channels is None else channels
-    out = np.empty((len(channels), len(x)), dtype=np.float64)
-    for row, k in enumerate(channels):
-        ch = flat[:, k]
-        out[row] = (ch[a] * (1 - fx) + ch[b] * fx) * (1 - fy) + (ch[c] * (1 - fx) + ch[d] * fx) * fy
-    return out
+    """(C, N) bilinear samples of an (H, W, C) texture (row 0 = v 1) at (2, N) UVs (only ``channels``: (len, N))."""
+    return TextureSampler(texture, wrap).sample(uv, channels)

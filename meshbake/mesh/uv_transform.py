@@ -10,20 +10,19 @@ Contract
 - ``to_meshbake(m)``: the same map in meshbake's UV convention (v = 1 - t):
   ``F m F`` with ``F: (u, v) -> (u, 1 - v)``. Identity matrices become None.
 - ``apply(m, uv)``: (2, N) channel-major UVs through ``m`` (None: unchanged).
-- ``lookup(texture, wrap, texcoord, matrix, uv_at)``: (C, N) bilinear samples
-  of a texture slot: ``uv_at(texcoord)`` gives the (2, N) UVs of that set at
-  the samples, ``matrix`` (meshbake convention, or None) is applied, then
-  :func:`meshbake.mesh.interp.bilinear` (``channels``: only those rows).
-  Every texture a map reads goes through
-  it (today the base colour; metallic-roughness, emissive, occlusion and
-  normal textures would too).
+- ``lookup(sampler, texcoord, matrix, uv_at, channels=None)``: (C, N)
+  bilinear samples of a texture slot: ``uv_at(texcoord)`` gives the (2, N)
+  UVs of that set at the samples, ``matrix`` (meshbake convention, or None)
+  is applied, then the :class:`meshbake.mesh.interp.TextureSampler` (which
+  holds the image and its wrap modes) samples them (``channels``: only those
+  rows; ``shared``: a dict that shares the coordinates of lookups at the
+  same samples). Every texture a map reads goes through it (base colour,
+  metallic-roughness, emissive, occlusion and the high's normal texture).
 """
 
 from __future__ import annotations
 
 import numpy as np
-
-from .interp import bilinear
 
 _FLIP = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 1.0], [0.0, 0.0, 1.0]])
 
@@ -49,5 +48,12 @@ def apply(m, uv: np.ndarray) -> np.ndarray:
     return m[:2, :2] @ uv + m[:2, 2:3]
 
 
-def lookup(texture, wrap, texcoord: int, matrix, uv_at, channels=None) -> np.ndarray:
-    return bilinear(texture, apply(matrix, uv_at(texcoord)), wrap, channels)
+def lookup(sampler, texcoord: int, matrix, uv_at, channels=None, shared=None) -> np.ndarray:
+    """``shared``: a dict kept by the caller over lookups at the same samples: the UVs through each
+    matrix and the coordinates of each sampler layout are computed once."""
+    if shared is None:
+        return sampler.sample(apply(matrix, uv_at(texcoord)), channels)
+    key = (texcoord, id(matrix), sampler.layout)
+    if key not in shared:
+        shared[key] = sampler.coordinates(apply(matrix, uv_at(texcoord)))
+    return sampler.sample(None, channels, shared[key])

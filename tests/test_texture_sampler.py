@@ -1,0 +1,69 @@
+"""TextureSampler (mesh/interp): bilinear lookups with glTF's wrap modes, against a per-sample reference.
+
+The reference is written here from the sampler definitions (OpenGL's REPEAT, CLAMP_TO_EDGE and
+MIRRORED_REPEAT applied to texel indices, texel centres at (i + 0.5) / size), one sample at a
+time, so it shares nothing with the vectorised bordered-image lookup under test.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from meshbake.mesh.interp import TextureSampler, bilinear
+
+
+def wrapped(i: int, n: int, mode: str) -> int:
+    if mode == "clamp":
+        return min(max(i, 0), n - 1)
+    if mode == "mirror":  # MIRRORED_REPEAT: 0 .. n-1, n-1 .. 0, 0 .. n-1, ...
+        period, j = divmod(i, n)
+        return j if period % 2 == 0 else n - 1 - j
+    return i % n
+
+
+def reference(img, u, v, wrap):
+    h, w = img.shape[:2]
+    x, y = u * w - 0.5, (1.0 - v) * h - 0.5
+    x0, y0 = math.floor(x), math.floor(y)
+    fx, fy = x - x0, y - y0
+    at = lambda c, r: img[wrapped(r, h, wrap[1]), wrapped(c, w, wrap[0])]  # noqa: E731
+    top = at(x0, y0) * (1 - fx) + at(x0 + 1, y0) * fx
+    bottom = at(x0, y0 + 1) * (1 - fx) + at(x0 + 1, y0 + 1) * fx
+    return top * (1 - fy) + bottom * fy
+
+
+@pytest.mark.parametrize("wrap", [("repeat", "repeat"), ("clamp", "clamp"), ("mirror", "mirror"),
+                                  ("repeat", "mirror"), ("mirror", "clamp"), ("clamp", "repeat")])
+def test_every_wrap_mode_matches_the_per_sample_definition(wrap):
+    rng = np.random.default_rng(7)
+    img = rng.random((5, 7, 3))  # odd, non-square sizes: row/column mix-ups and off-by-ones show
+    uv = rng.uniform(-2.6, 3.4, (2, 400))
+    uv[:, :8] = [[0.0, 1.0, 0.5 / 7, 1 - 0.5 / 7, -1.0, 2.0, 1.0, 0.0], [0.0, 1.0, 1 - 0.5 / 5, 0.5 / 5, 1.0, -1.0, 0.0, 3.0]]
+    want = np.array([reference(img, u, v, wrap) for u, v in uv.T]).T
+    got = TextureSampler(img, wrap).sample(uv)
+    assert got.shape == (3, 400)
+    assert np.abs(got - want).max() < 1e-12  # float64 images stay float64
+    got32 = bilinear(img.astype(np.float32), uv, wrap, channels=(2,))
+    assert np.abs(got32[0] - want[2]).max() < 1e-5
+
+
+def test_texel_centres_read_the_texel_itself():
+    img = np.arange(12, dtype=np.float32).reshape(3, 4, 1)
+    c, r = np.meshgrid(np.arange(4), np.arange(3))
+    uv = np.stack([(c.ravel() + 0.5) / 4, 1 - (r.ravel() + 0.5) / 3])
+    assert np.array_equal(TextureSampler(img, ("clamp", "clamp")).sample(uv)[0], img.ravel())
+
+
+def test_shared_coordinates_give_the_same_lookup_and_nan_uvs_do_not_crash():
+    rng = np.random.default_rng(3)
+    a, b = TextureSampler(rng.random((8, 8, 4)), ("repeat", "clamp")), TextureSampler(rng.random((8, 8, 2)),
+                                                                                      ("repeat", "clamp"))
+    assert a.layout == b.layout
+    uv = rng.uniform(-1, 2, (2, 50))
+    shared = a.coordinates(uv)
+    assert np.array_equal(b.sample(None, coordinates=shared), b.sample(uv))
+    uv[:, 0] = np.nan
+    assert np.isfinite(a.sample(uv)[:, 1:]).all()
