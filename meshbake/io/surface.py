@@ -75,6 +75,14 @@ def srgb_to_linear(c):
     return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
 
 
+def _srgb_decoded(values: np.ndarray, bit_depth: int) -> np.ndarray:
+    """sRGB -> linear of an image's [0, 1] values, through a table of its 2^bits codes (the curve's powers
+    cost ~1 s on a 2048^2 texture; the table is exact for the codes the file can hold)."""
+    levels = (1 << bit_depth) - 1
+    table = srgb_to_linear(np.arange(levels + 1) / levels).astype(np.float32)
+    return table[np.rint(values * levels).astype(np.uint16 if bit_depth > 8 else np.uint8)]
+
+
 def linear_to_srgb(c):
     c = np.clip(np.asarray(c, dtype=np.float64), 0.0, 1.0)
     return np.where(c <= 0.0031308, c * 12.92, 1.055 * c ** (1 / 2.4) - 0.055)
@@ -158,7 +166,7 @@ def _decode(tex: Texture, material: str, srgb: bool = True) -> np.ndarray:
 
     try:
         data = tex.read()
-        img, _ = read_png_bytes(data, tex.label)
+        img, info = read_png_bytes(data, tex.label)
     except InputError as exc:
         raise InputError(f"material {material!r}: texture {exc}") from None
     except (OSError, ValueError) as exc:  # ValueError: a malformed data: URI
@@ -169,7 +177,7 @@ def _decode(tex: Texture, material: str, srgb: bool = True) -> np.ndarray:
     if img.shape[2] in (1, 2):  # gray (+ alpha)
         img = np.concatenate([np.repeat(img[..., :1], 3, axis=2), img[..., 1:]], axis=2)
     rgba = np.ones(img.shape[:2] + (4,), dtype=np.float32)
-    rgba[..., :3] = srgb_to_linear(img[..., :3]) if srgb else img[..., :3]
+    rgba[..., :3] = _srgb_decoded(img[..., :3], info["bit_depth"]) if srgb else img[..., :3]
     if img.shape[2] == 4:
         rgba[..., 3] = img[..., 3]
     return rgba

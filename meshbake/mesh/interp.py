@@ -81,7 +81,8 @@ def scatter_sum(index: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
                     axis=1)
 
 
-_PAD = {"repeat": "wrap", "clamp": "edge", "mirror": "symmetric"}
+# The texels just outside each end of an axis of n texels (index -1 and n) under each wrap mode.
+_BORDER = {"repeat": lambda n: [n - 1, 0], "clamp": lambda n: [0, n - 1], "mirror": lambda n: [0, n - 1]}
 
 
 def _folded(u, mode):
@@ -103,9 +104,12 @@ class TextureSampler:
         self.height, self.width, self.channels = texture.shape
         self.wrap = tuple(wrap)
         dtype = np.float64 if texture.dtype == np.float64 else np.float32
-        t = np.pad(texture, ((1, 1), (0, 0), (0, 0)), mode=_PAD[self.wrap[1]])
-        t = np.pad(t, ((0, 0), (1, 1), (0, 0)), mode=_PAD[self.wrap[0]])
-        self.flat = np.ascontiguousarray(t, dtype=dtype).reshape(-1, self.channels)
+        h, w = self.height, self.width
+        t = np.empty((h + 2, w + 2, self.channels), dtype=dtype)  # one copy: a 4096^2 RGBA is 256 MB
+        t[1:-1, 1:-1] = texture
+        t[0, 1:-1], t[-1, 1:-1] = texture[_BORDER[self.wrap[1]](h)]
+        t[:, 0], t[:, -1] = t[:, [i + 1 for i in _BORDER[self.wrap[0]](w)]].transpose(1, 0, 2)
+        self.flat = t.reshape(-1, self.channels)
 
     @property
     def layout(self) -> tuple:
