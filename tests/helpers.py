@@ -12,11 +12,15 @@ from __future__ import annotations
 import contextlib
 import io
 import os
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 from types import SimpleNamespace
+
+import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -83,7 +87,6 @@ def assert_one_line_error(proc, code, *needles):
 
 def assert_valid_gltf(path):
     """The Khronos validator (npm gltf-validator) finds no error in a baked GLB."""
-    import pytest
     from gltf_validator import ValidatorUnavailable, format_messages, validate
 
     try:
@@ -91,3 +94,31 @@ def assert_valid_gltf(path):
     except ValidatorUnavailable as exc:
         pytest.skip(str(exc))
     assert issues["numErrors"] == 0, format_messages(issues)
+
+
+# --- headless Chromium (three.js pages): skipped only where no chromium is installed ---------------
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+needs_chromium = pytest.mark.skipif(CHROMIUM is None, reason="no chromium installed (apt-get install chromium)")
+OFFLINE = ["--host-resolver-rules=MAP * ~NOTFOUND", "--proxy-server=127.0.0.1:9", "--disable-background-networking",
+           "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-default-apps"]
+
+
+def chromium(url: str, *args, budget=2500):
+    with tempfile.TemporaryDirectory() as profile:   # a profile of its own: test workers run side by side
+        cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
+               "--enable-unsafe-swiftshader", "--hide-scrollbars", "--enable-logging=stderr", "--v=0",
+               f"--user-data-dir={profile}", f"--virtual-time-budget={budget}", *OFFLINE, *args, url]
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    errors = [l for l in proc.stderr.splitlines() if "CONSOLE" in l and ("JSERROR" in l or "Uncaught" in l)]
+    return proc, errors
+
+
+def shot(tmp_path, url: str, size=(512, 256)):
+    import numpy as np
+    from PIL import Image
+
+    png = tmp_path / f"shot{len(list(tmp_path.glob('shot*')))}.png"
+    proc, errors = chromium(url, f"--screenshot={png}", f"--window-size={size[0]},{size[1]}")
+    assert png.is_file(), proc.stderr[-2000:]
+    assert not errors, errors
+    return np.asarray(Image.open(png).convert("RGB"))

@@ -12,20 +12,17 @@ import base64
 import json
 import re
 import shutil
-import subprocess
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 import trimesh
-from helpers import assert_one_line_error, run_cli
+from helpers import assert_one_line_error, chromium, needs_chromium, run_cli, shot
 
 import meshbake
 from meshbake.core.errors import InputError
 from meshbake.report import page as P
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 BACKGROUND = (0x2b, 0x2f, 0x36)  # the viewer's clear colour (report.js)
 
 
@@ -162,31 +159,6 @@ def test_batch_page_data(baked, tmp_path):
 
 
 # --- in a real browser ----------------------------------------------------------------------------------
-
-needs_chromium = pytest.mark.skipif(CHROMIUM is None, reason="no chromium installed (apt-get install chromium)")
-OFFLINE = ["--host-resolver-rules=MAP * ~NOTFOUND", "--proxy-server=127.0.0.1:9", "--disable-background-networking",
-           "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-default-apps"]
-
-
-def chromium(url: str, *args, budget=2500):
-    with tempfile.TemporaryDirectory() as profile:   # a profile of its own: test workers run side by side
-        cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
-               "--enable-unsafe-swiftshader", "--hide-scrollbars", "--enable-logging=stderr", "--v=0",
-               f"--user-data-dir={profile}", f"--virtual-time-budget={budget}", *OFFLINE, *args, url]
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    errors = [l for l in proc.stderr.splitlines() if "CONSOLE" in l and ("JSERROR" in l or "Uncaught" in l)]
-    return proc, errors
-
-
-def shot(tmp_path, url: str, size=(512, 256)):
-    from PIL import Image
-
-    png = tmp_path / f"shot{len(list(tmp_path.glob('shot*')))}.png"
-    proc, errors = chromium(url, f"--screenshot={png}", f"--window-size={size[0]},{size[1]}")
-    assert png.is_file(), proc.stderr[-2000:]
-    assert not errors, errors
-    return np.asarray(Image.open(png).convert("RGB"))
-
 
 def psnr(a, b, mask):
     d = (a.astype(np.float64) - b.astype(np.float64))[mask]
