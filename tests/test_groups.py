@@ -122,6 +122,24 @@ def test_by_name_matches_each_part_baked_alone(files, distance):
         assert groups["bolt"]["ray_distance"] > 2 * groups["plate"]["ray_distance"]
 
 
+def test_auto_cage_with_bake_groups_fits_each_group(files):
+    """--cage auto with --match: each group's high shapes the cage over its own low faces, the bolt's
+    tilted cap (up to 0.05 above its low) included, and the maps are the closed form's."""
+    both = meshbake.bake(files["high"], files["low"], match="by-name", cage="auto", **KW)
+    assert both.report["ray_distance_source"] == "auto cage" and both.cage is not None
+    assert not any("cage" in w for w in both.report["warnings"]), both.report["warnings"]
+    assert all(g["hit_fraction"] == 1.0 for g in both.report["groups"])
+    n_cap = np.array([-TILT, 0, 1]) / np.hypot(TILT, 1)
+    assert angle(both.maps["normal"][rect_mask(PLATE_UV)], np.array([0, 0, 1.0])).max() < 0.1
+    assert angle(both.maps["normal"][rect_mask(BOLT_UV, 0.13)], n_cap).max() < 0.1
+    cage = np.asarray(both.cage.vertices)
+    bolt = np.abs(cage[:, 0]) < 0.5  # the bolt head's corners, pushed out along the averaged normals
+    # Above the cap's top (0.1375) away from its rim, whose smoothed normals lean onto the column's walls,
+    # so that the reach probes of the rim vertices do not reach the low (meshbake.baking.reach).
+    assert np.all(cage[bolt, 2] > 0.1 + TILT * 0.15)
+    assert np.abs(cage[~bolt, 2]).max() < 0.1  # the plate's cage hugs the plate: its high is 0.01 below
+
+
 def test_match_off_shows_cross_talk(files):
     """Rays from the plate under the bolt head hit the bolt's cap: the case discriminates."""
     kw = dict(KW, ray_distance=0.3)

@@ -224,13 +224,13 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, qa_figures=False
                 (auto_cage or settings.ray_distance is None):
             vertex_distance, made_cage, rule = _detail_reach(high_mesh, low_mesh, normals, distance, auto_cage,
                                                              threads)
+        if auto_cage and face_distance is not None:  # bake groups: each group's high over its own low faces
+            made_cage, face_distance = _group_cage(high_mesh, low_mesh, normals, groups, face_distance, threads), None
         if made_cage is not None:
             cage_mesh, vertex_distance = made_cage, None
             distance, source = _ray_distance(settings, scene, low_mesh, normals, cage_mesh, threads)[0], "auto cage"
         elif vertex_distance is not None:
             distance = float(vertex_distance.max())
-    if auto_cage and made_cage is None and source != "coincident":
-        warn.append("--cage auto is not built for bake groups (--match): each group's own ray distance is used")
     if cage_mesh is not None and settings.skew not in ("auto", "off"):
         warn.append(f"{settings.skew}: the skew map has no effect with a cage (the cage gives the directions)")
     skew = None if cage_mesh is not None else _plan_skew(settings, low_mesh, normals, base)
@@ -456,6 +456,14 @@ def _detail_reach(high_mesh, low_mesh, normals, base, auto_cage, threads):
         return None, reach.auto_cage(low_mesh, normals, far, base), None
     d = reach.vertex_distances(base, far)
     return d, None, None if d is None else reach.RULE
+
+
+def _group_cage(high_mesh, low_mesh, normals, groups, face_distance, threads):
+    """The automatic cage of a grouped bake: each group's reach and auto distance around each vertex."""
+    from . import reach
+
+    far = reach.group_reach(high_mesh, low_mesh, groups.low_group, groups.high_faces, threads)
+    return reach.auto_cage(low_mesh, normals, far, reach.vertex_base(low_mesh, face_distance))
 
 
 def _plan_skew(settings, low_mesh, normals, band):

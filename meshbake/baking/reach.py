@@ -22,6 +22,11 @@ Contract
   the smallest cosine between the averaged normal and those faces' normals,
   at least 0.25; the rays of a cage reach as far inside as the cage is outside,
   so reach counts both sides): a trimesh of the low's faces.
+- ``group_reach(high, low, low_group, high_faces, threads)``: ``vertex_reach``
+  of each bake group on its own (its high faces over its low faces), the
+  largest where groups share a vertex; ``vertex_base(low, face_distance)``:
+  the largest per-face ray distance around each vertex (the groups' own auto
+  distances), the ``base`` ``auto_cage`` then takes per vertex.
 - ``cage_for_file(cage, original, vertex_map)``: that cage on the vertices of
   the low as loaded (before the UV-unwrap and tangent split), with its UVs, so
   the written ``{stem}_cage.obj`` has the low's topology and can be given back
@@ -74,6 +79,27 @@ def vertex_reach(high, low, threads=None) -> np.ndarray:
 def vertex_distances(base: float, reach: np.ndarray):
     d = np.maximum(base, MARGIN * reach)
     return None if not np.any(d > base) else d
+
+
+def group_reach(high, low, low_group, high_faces, threads=None) -> np.ndarray:
+    import trimesh
+
+    far = np.zeros(len(low.vertices))
+    faces = np.asarray(low.faces)
+    for g, part in enumerate(high_faces):
+        mine = np.flatnonzero(np.asarray(low_group) == g)
+        if not len(mine):
+            continue
+        part_high = high if part is None else high.submesh([np.asarray(part)], append=True)
+        part_low = trimesh.Trimesh(vertices=low.vertices, faces=faces[mine], process=False)
+        far = np.maximum(far, vertex_reach(part_high, part_low, threads))
+    return far
+
+
+def vertex_base(low, face_distance) -> np.ndarray:
+    base = np.zeros(len(low.vertices))
+    np.maximum.at(base, np.asarray(low.faces).ravel(), np.repeat(np.asarray(face_distance, np.float64), 3))
+    return base
 
 
 def auto_cage(low, normals, reach, base):
