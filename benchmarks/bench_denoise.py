@@ -19,10 +19,12 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent.parent / "tests"))
-import meshbake  # noqa: E402
 from analytic import flat_grid, quantise  # noqa: E402
-from test_denoise import laplacian_correlation, pitted  # noqa: E402
+from figures import laplacian_correlation  # noqa: E402
+from test_denoise import pitted  # noqa: E402
 from test_maps_raytraced import WALL, form_factor, mesh, texel_points  # noqa: E402
+
+import meshbake  # noqa: E402
 
 
 def timed(high, low, **kw):

@@ -1,4 +1,5 @@
-"""Shared fixtures. Shared functions live in helpers.py (the CLI) and analytic.py (meshes with known answers).
+"""Shared fixtures. Shared functions live in helpers.py (the CLI), analytic.py (meshes with known answers) and
+figures.py (a denoised map against a reference).
 
 meshbake_cli installs its own SIGINT/SIGTERM handlers when imported and main() installs more: both are
 put back here so Ctrl-C still stops pytest.

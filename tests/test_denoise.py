@@ -6,18 +6,23 @@
   denoising must leave each at its value (a chart never sees another).
 - A pitted heightfield (deep Gaussian pits): a 1024-ray bake without denoising is the reference;
   the denoised default keeps its detail (Laplacian correlation over the chart's interior).
+- A piece of a real scan (tests/data/koala_piece.obj: the koala, decimated and unwrapped by
+  tools/make_scan_piece.py), AO of it onto itself: a 512-ray bake without denoising is the
+  reference; the denoised default meets thresholds on mean / p99 error and on detail (Laplacian
+  correlation over the chart interiors) that the same rays undenoised or blurred instead fail.
 - Without pyoidn (``sys.modules["pyoidn"] = None``): auto is a silent no-op, on a one-line error.
 """
 
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 import trimesh
 from analytic import flat_grid, quantise
-from scipy import ndimage
+from figures import chart_interiors, errors, laplacian_correlation
 from test_maps_raytraced import WALL, bent_truth, form_factor, mesh, texel_points
 
 import meshbake
@@ -135,10 +140,6 @@ def pitted(n=128, seed=3):
     return trimesh.Trimesh(np.column_stack([X.ravel(), Y.ravel(), z.ravel()]), f, process=False)
 
 
-def laplacian_correlation(a, b, interior):
-    return float(np.corrcoef(ndimage.laplace(a)[interior], ndimage.laplace(b)[interior])[0, 1])
-
-
 @needs_oidn
 def test_denoising_keeps_the_detail_of_deep_concavities():
     high, low, size = pitted(), flat_grid(2), 48
@@ -154,6 +155,28 @@ def test_denoising_keeps_the_detail_of_deep_concavities():
     # 64^2); this 1024-ray reference carries ~0.0015 mean error of its own
     assert err.mean() <= 0.0095 and np.quantile(err, 0.99) <= 0.033 and corr >= 0.9, \
         (err.mean(), np.quantile(err, 0.99), corr)
+
+
+SCAN_PIECE = Path(__file__).parent / "data" / "koala_piece.obj"
+# mean, p99, Laplacian correlation at 96^2 against 512 rays: denoised 0.0044 / 0.031 / 0.68; each of these
+# fails all three: the same 80 rays undenoised 0.0056 / 0.035 / 0.55, the filter replaced by a Gaussian blur
+# (sigma 1) 0.0062 / 0.051 / 0.48 (benchmarks/bench_denoise_scan.py has the 512^2 case)
+MEAN, P99, CORR = 0.005, 0.033, 0.63
+
+
+@needs_oidn
+def test_denoised_ao_on_a_scanned_surface_keeps_its_detail():
+    low, size = meshbake.load_mesh(SCAN_PIECE), 96
+    kw = dict(size=size, samples=1, maps=["ao"], padding=0)
+    ref = meshbake.bake(low, low, ao_rays=512, denoise="off", **kw).maps["ao"]
+    interior, chart = chart_interiors(low, size)
+    inside = chart >= 0
+    assert ref[inside].min() < 0.5 and interior.sum() > 500  # it occludes itself; the figures have texels
+    r = meshbake.bake(low, low, **kw)  # the default rays, denoised
+    assert set(r.report["denoise"]) == {"ao"}
+    mean, p99 = errors(r.maps["ao"], ref, inside)
+    corr = laplacian_correlation(r.maps["ao"], ref, interior)
+    assert mean <= MEAN and p99 <= P99 and corr >= CORR, (mean, p99, corr)
 
 
 def test_without_the_extra_auto_is_a_silent_no_op(wall, no_oidn):
