@@ -18,8 +18,9 @@ Contract
   padding) in place, chart by chart: each chart is cut out with a margin, every texel of the cut
   that is not one of the chart's own hit texels takes the value of its nearest such texel (the
   chart's own values dilated: no other chart is seen), the cut is filtered (OIDN's RT filter on
-  linear HDR values: it keeps more detail than RTLightmap, measured) and only the chart's hit
-  texels are written back; where the input is smooth (departs from its 3 x 3 mean by less than
+  linear HDR values: it keeps more detail than RTLightmap on the pitted case, the one of the two
+  meeting its Laplacian target there; on the koala scan RTLightmap keeps more, measured in
+  docs/maps.md) and only the chart's hit texels are written back; where the input is smooth (departs from its 3 x 3 mean by less than
   :data:`FLAT` within 5 x 5 texels) it is kept, blended towards the filtered value as that grows
   (OIDN moves a constant or smooth image by up to a few percent, measured). ao is clipped to [0, 1], thickness stays >= 0 (filtered over its
   chart's maximum), bent normals are filtered as directions ((v + 1) / 2 per component) and
@@ -38,7 +39,9 @@ AUTO_BELOW = 256  # auto denoises a map cast with fewer rays per texel than this
 AUTO_MAPS = ("ao", "thickness")
 PLAIN_AO_RAYS = 128  # the default ao_rays without the denoiser
 DENOISED_AO_RAYS = 80  # ... and with it: the fewest meeting the targets (benchmarks/bench_denoise.py;
-# 64 misses the concave surface's mean error, 0.0087 against <= 0.008)
+# 64 misses the concave surface's mean error, 0.0087 against <= 0.008). On a real scan (the koala,
+# benchmarks/bench_denoise_scan.py) 80 meets the error targets but no count below AUTO_BELOW meets the
+# Laplacian one (80: 0.43 at 512^2; 128: 0.62; 256 at 256^2: 0.84; 512 denoised about 0.9), so it stays
 MARGIN = 8  # texels of the chart's own dilated values around it in each cut
 MIN_CUT = 16  # OIDN's filter is unreliable on tinier images: small cuts are grown to this
 FLAT = 0.005  # an input departing less from its local mean is taken as noise-free, filtered less
