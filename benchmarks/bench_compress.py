@@ -31,11 +31,10 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from meshbake.baking.compressed import normal_levels, packed_levels, textures
-from meshbake.baking.material import orm_image
+from meshbake.baking.compressed import normal_levels, packed_levels, rgba8, srgb_rgba, textures
+from meshbake.baking.packing import packed_textures
 from meshbake.baking.settings import BakeSettings
 from meshbake.io import bc
-from meshbake.maps import MAPS
 from meshbake.mesh import mips
 
 
@@ -59,14 +58,13 @@ def make_result(size: int, toksvig: bool):
 
 def floor_inputs(result):
     """[(RGBA uint8 level, format)] of every level the files hold, built outside the timing."""
-    from meshbake.baking.compressed import _rgba  # noqa: PLC2701 (a benchmark may look inside)
-
-    out = [(_rgba(lv), "bc4") for lv in mips.mip_chain(result.maps["ao"])]  # the ORM's ao is also a map
+    out = [(rgba8(lv), "bc4") for lv in mips.mip_chain(result.maps["ao"])]  # the ORM's ao is also a map
     levels, lengths = normal_levels(result)
-    out += [(_rgba(level), "bc5") for level in levels]
-    out += [(_rgba(lv), "bc7") for lv in packed_levels(orm_image(result.maps, "baked"), result.valid, lengths)]
-    image = MAPS["base_color"].image
-    out += [(_rgba(image(result, lv, None)[0]), "bc7_srgb") for lv in mips.mip_chain(result.maps["base_color"])]
+    out += [(rgba8(level), "bc5") for level in levels]
+    orm = packed_textures(result)["orm"][1]  # the one packer, as --compress bc uses it
+    toksvig = lengths if result.settings.toksvig else None
+    out += [(rgba8(lv), "bc7") for lv in packed_levels(orm, result.valid, toksvig)]
+    out += [(srgb_rgba(lv), "bc7_srgb") for lv in mips.mip_chain(result.maps["base_color"], result.valid)]
     return out
 
 

@@ -20,6 +20,9 @@ Contract
   (:func:`meshbake.mesh.mips.toksvig_roughness`); it needs the normal map.
 - ``dds_names(maps, orm)`` -> {key: file suffix}; ``textures(result, occlusion)``
   -> {key: DDS bytes}; ``report_entry(files)`` -> the report's ``compressed``.
+  The levels each file is made of, public for the benchmark: ``normal_levels``,
+  ``packed_levels``, ``srgb_rgba``, and ``rgba8`` (a [0, 1] level -> the RGBA
+  bytes the encoder takes, rounded as the PNG's quantise).
 - UDIM bakes: the DDS files are not written (a warning says so).
 - Packings other than the ORM (``meshbake.baking.packing``, presets): each
   packed texture goes through ``packed_levels`` (its roughness channel, or
@@ -72,7 +75,7 @@ def _unit(a: np.ndarray, top: float) -> np.ndarray:
     return np.minimum(a, np.float32(top), out=a)
 
 
-def _rgba(img: np.ndarray) -> np.ndarray:
+def rgba8(img: np.ndarray) -> np.ndarray:
     """[0, 1] image (H, W), (H, W, 2..4) -> (H, W, 4) uint8 (missing channels 0, alpha 255); RGBA
     uint8 passes."""
     if img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 4:
@@ -91,7 +94,7 @@ def _rgba(img: np.ndarray) -> np.ndarray:
 
 def _file(enc, levels, fmt: str):
     """(the levels submitted to ``enc``, fmt, size): one DDS, its blocks gathered by ``_gather``."""
-    return [enc.submit(_rgba(level), fmt) for level in levels], fmt, levels[0].shape[1::-1]
+    return [enc.submit(rgba8(level), fmt) for level in levels], fmt, levels[0].shape[1::-1]
 
 
 def _gather(files: dict) -> dict:
@@ -135,7 +138,7 @@ def srgb_rgba(linear: np.ndarray) -> np.ndarray:
     idx = _unit(x[..., :3] * np.float32(_SRGB_STEPS - 1), _SRGB_STEPS - 1)
     out[..., :3] = _SRGB_LUT[0][np.rint(idx, out=idx).astype(np.uint16)]
     if x.shape[2] == 4:
-        out[..., 3] = _rgba(x[..., 3])[..., 0]
+        out[..., 3] = rgba8(x[..., 3])[..., 0]
     return out
 
 
