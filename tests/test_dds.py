@@ -1,8 +1,9 @@
 """--compress bc: DDS files checked with a decoder written here (BC4/BC5 in numpy) or Pillow's (BC7),
 never the encoder's; mips against box means computed here; Toksvig against his formula; --padding fill.
 
-Measured (64^2, etcpak 0.9.15): BC5 level 0 p99 0.93 deg from the PNG's normals (mips <= 3 deg at
-16^2 and 8^2, where one block spans the bumps' slopes); every level's x^2 + y^2 <= 0.12 (Z exists,
+Measured (64^2, etcpak 0.9.15): BC5 level 0 p99 0.93 deg from the PNG's normals (mips 1.1 deg at
+32^2, 1.8 deg at 16^2 and 8^2, where one block spans the bumps' slopes: the least-squares optimum of
+each block, found here by trying every endpoint pair; etcpak's own blocks were 1.7, 3.0, 3.0); every level's x^2 + y^2 <= 0.12 (Z exists,
 unit); BC7 sRGB base colour 41.1 dB; Toksvig roughness at mip 4 0.710 for 0.708 expected (+0.3%),
 0.400 where flat.
 """
@@ -135,7 +136,7 @@ def test_bc5_normals_within_a_degree_and_every_level_unit(normal_bake):
             ref = unit(box(truth, k))
             err = np.degrees(np.arccos(np.clip(np.sum(n * ref, -1), -1, 1)))
             worst_level = max(worst_level, np.percentile(err, 99))
-    assert worst_level <= 3.5, worst_level  # BC5 at 16^2 and 8^2, where one block spans wide slopes: ~3 deg
+    assert worst_level <= 2.0, worst_level  # 16^2 and 8^2: one block spans the slopes, 1.8 deg (etcpak's: 3.0)
 
 
 def test_normal_levels_are_renormalised_not_shortened():
@@ -352,15 +353,67 @@ def test_toksvig_on_a_smoothness_channel():
 
 def test_process_pool_gives_the_bytes_of_one_call():
     """Bands encoded in worker processes join into the bytes of encoding the level in one piece."""
+    import etcpak  # BC4 / BC5: the portable build
+
+    from meshbake.io import bc
+    rng = np.random.default_rng(3)
+    rgba = rng.integers(0, 256, (2048, 1024, 4), dtype=np.uint8)  # 2M texels: the pool is used
+    pooled = bc.compress_many([(rgba, "bc4"), (rgba[:64, :64].copy(), "bc5")], threads=2)
+    assert pooled[0] == etcpak.compress_bc4(rgba.tobytes(), 1024, 2048)
+    assert pooled[1] == etcpak.compress_bc5(rgba[:64, :64].tobytes(), 64, 64)
+
+
+def test_small_levels_are_the_best_bc4_blocks():
+    """Levels up to 32^2: each block's squared error is the least of all 65536 endpoint pairs (tried here,
+    each texel at its nearest palette value, as D3D's palette), and never more than etcpak's."""
     import etcpak
 
     from meshbake.io import bc
 
-    rng = np.random.default_rng(3)
-    rgba = rng.integers(0, 256, (2048, 1024, 4), dtype=np.uint8)  # 2M texels: the pool is used
-    pooled = bc.compress_many([(rgba, "bc4"), (rgba[:8, :8].copy(), "bc5")], threads=2)
-    assert pooled[0] == etcpak.compress_bc4(rgba.tobytes(), 1024, 2048)
-    assert pooled[1] == etcpak.compress_bc5(rgba[:8, :8].tobytes(), 8, 8)
+    rng = np.random.default_rng(5)
+    y, x = np.mgrid[0:8, 0:8]
+    slope = np.clip(40 + 17 * x + 6 * y + rng.normal(0, 3, (8, 8)), 0, 255)  # steep: ~70 steps a block
+    rgba = np.dstack([slope, 255 - slope ** 1.1 / 2, slope, np.full_like(slope, 255)]).astype(np.uint8)
+    blocks = np.frombuffer(bc.compress(rgba, "bc5"), np.uint8).reshape(-1, 16)
+    theirs = np.frombuffer(etcpak.compress_bc5(rgba.tobytes(), 8, 8), np.uint8).reshape(-1, 16)
+    texels = rgba[..., :2].reshape(2, 4, 2, 4, 2).transpose(0, 2, 1, 3, 4).reshape(4, 16, 2)
+    best = brute_force_bc4_errors(texels)
+    for c in (0, 1):
+        mine = ((decode_bc4(blocks[:, 8 * c:8 * c + 8]) * 255 - texels[..., c]) ** 2).sum(axis=1)
+        etc = ((decode_bc4(theirs[:, 8 * c:8 * c + 8]) * 255 - texels[..., c]) ** 2).sum(axis=1)
+        assert np.all(mine <= etc + 1e-6) and np.allclose(mine, best[..., c], rtol=1e-5), (mine, best[..., c])
+    assert np.mean(mine) < np.mean(etc)  # etcpak's are not the best on such slopes
+
+
+def brute_force_bc4_errors(texels: np.ndarray) -> np.ndarray:
+    """(N, C) least squared error over every (r0, r1) of each block's 16 uint8 texels (N, 16, C)."""
+    r0, r1 = (a.ravel().astype(np.float32)[:, None] for a in np.meshgrid(np.arange(256), np.arange(256)))
+    i = np.arange(8, dtype=np.float32)[None, :]
+    palette = np.where(r0 > r1, ((8 - i) * r0 + (i - 1) * r1) / 7, ((6 - i) * r0 + (i - 1) * r1) / 5)
+    palette[:, 6:] = np.where(r0 > r1, palette[:, 6:], np.float32([0.0, 255.0]))
+    palette[:, 0], palette[:, 1] = r0[:, 0], r1[:, 0]
+    values, t = np.unique(texels, return_inverse=True)
+    nearest = np.stack([((v - palette) ** 2).min(axis=1) for v in values.astype(np.float32)], axis=1)  # (pairs, values)
+    t = t.reshape(texels.shape)
+    return np.stack([nearest[:, t[..., c]].sum(axis=2).min(axis=0) for c in range(t.shape[2])], axis=1)
+
+
+def test_the_cpus_simd_build_is_used():
+    """etcpak's wheel ships SIMD builds that its own import misses on CPython > 3.7 (their file suffix):
+    the one this CPU runs is used when its files are there."""
+    import os
+
+    archspec = pytest.importorskip("archspec.cpu")
+    from meshbake.io import bc
+
+    folder = os.path.dirname(pytest.importorskip("etcpak").__file__)
+    features = archspec.host().features
+    have = [t for t, needs in (("avx512", {"avx512bw", "avx512vl"}), ("avx2", {"avx2"}), ("sse41", {"sse4_1"}))
+            if needs <= features and any(f.startswith(f"_etcpak_{t}.") for f in os.listdir(folder))]
+    if not have:
+        pytest.skip("no SIMD build of etcpak for this CPU")
+    assert bc.build() == have[0]
+    assert os.path.basename(bc.encoder_module().__file__).startswith(f"_etcpak_{have[0]}.")
 
 
 def test_srgb_levels_match_the_iec_transfer_function():

@@ -5,6 +5,24 @@ Contract
   importing this module costs nothing and needs no extra).
 - ``require()``: ``UsageError`` (one line, how to install) when etcpak is not
   importable; called by the settings check before any work.
+- The build (``build()`` names it): etcpak's wheels ship SIMD builds
+  (``_etcpak_avx512``, ``_avx2``, ``_sse41``) beside the portable one, but
+  name them ``*.cpython-37m-*.so``, a suffix only CPython 3.7 imports: on
+  any later Python etcpak's own import falls back to the portable build
+  (BC7 2.5-3x slower). Their imports are the stable ABI's alone (checked
+  with ``nm``: a subset of the portable abi3 build's), so the one this CPU
+  runs (etcpak's own choice: archspec's features) is loaded from the
+  installed package by its path. It is used only if it encodes a test
+  block that etcpak's portable decoder reads back right; else, or without
+  the files, the portable build. Its blocks differ from the portable
+  build's (other rounding). Used for BC7 only (2.5-3x faster, the same
+  PSNR); BC4 / BC5 stay with the portable build, whose blocks are better
+  (0.93 deg p99 on tests/test_dds.py's normal map, the SIMD builds' 1.15)
+  and cheap anyway. ``encoder_module()`` -> the BC7 build's module.
+- Small BC4 / BC5 levels (up to 32x32, the last mips): each block is the
+  better of etcpak's and :mod:`meshbake.io.bc4`'s search (least squared
+  error; etcpak's blocks there were up to 3 deg off on a normal map's
+  slopes, the search's are the format's best, ~1.8 deg at 16^2 and 8^2).
 - ``compress(rgba, fmt, threads=None)`` -> the blocks of one level: ``rgba``
   is (H, W, 4) uint8; "bc4" encodes R, "bc5" R and G, "bc7"/"bc7_srgb" RGBA
   (the sRGB flag lives in the DDS header, the data is the same). A side that
@@ -34,6 +52,7 @@ import numpy as np
 from meshbake.core import extras
 
 _BAND_BLOCK_ROWS = 64  # 256 texel rows per task
+_SEARCH_TEXELS = 32 * 32  # BC4 / BC5 levels up to this: bc4's block search (etcpak's blocks are ~3 deg off there)
 _PARALLEL_TEXELS = 1 << 21  # below this, a process pool costs more than it saves
 FORMATS = ("bc4", "bc5", "bc7", "bc7_srgb")
 
@@ -46,6 +65,86 @@ def require() -> None:
     extras.require("etcpak", "--compress bc needs the etcpak encoder: pip install 'meshbake[compress]'")
 
 
+_SIMD = (("avx512", ("avx512bw", "avx512vl")), ("avx2", ("avx2",)), ("sse41", ("sse4_1",)))
+_BUILD = []  # [(name, module)] once chosen
+
+
+def _simd_module(tag: str, folder: str):
+    """etcpak's ``_etcpak_{tag}`` extension loaded from ``folder`` by its path, or None."""
+    import importlib.machinery
+    import importlib.util
+    import os
+
+    name = f"etcpak._etcpak_{tag}"
+    files = [f for f in os.listdir(folder) if f.startswith(f"_etcpak_{tag}.") and f.endswith(".so")]
+    if not files:
+        return None
+    loader = importlib.machinery.ExtensionFileLoader(name, os.path.join(folder, files[0]))
+    spec = importlib.util.spec_from_file_location(name, loader.path, loader=loader)
+    try:
+        module = importlib.util.module_from_spec(spec)
+        loader.exec_module(module)
+    except ImportError:
+        return None
+    return module
+
+
+def _reads_back(module, etcpak) -> bool:
+    """Whether ``module`` encodes an 8x8 gradient right: its BC5 blocks decode (``bc4.decode``) within 16
+    steps, its mask-preset BC7 blocks (mode 6) are the portable build's bytes (the same for every build)."""
+    from . import bc4
+
+    ramp = np.linspace(0, 255, 64).reshape(8, 8)
+    rgba = np.dstack([ramp, ramp.T, 255 - ramp, np.full((8, 8), 255.0)]).astype(np.uint8)
+    data = rgba.tobytes()
+    try:
+        bc5 = np.frombuffer(module.compress_bc5(data, 8, 8), np.uint8).reshape(-1, 2, 8)
+        same7 = module.compress_bc7(data, 8, 8, _bc7_params(module, False)) == etcpak.compress_bc7(
+            data, 8, 8, _bc7_params(etcpak, False))
+    except Exception:  # noqa: BLE001 (any failure: not this build)
+        return False
+    truth = rgba[..., :2].reshape(2, 4, 2, 4, 2).transpose(0, 2, 1, 3, 4).reshape(4, 16, 2)
+    got = np.stack([bc4.decode(bc5[:, c]) for c in (0, 1)], axis=-1)
+    return bool(same7 and len(bc5) == 4 and np.abs(got - truth).max() <= 16)
+
+
+def _choose():
+    import os
+    import sys
+
+    import etcpak
+
+    for tag, _ in _SIMD:
+        own = sys.modules.get(f"etcpak._etcpak_{tag}")
+        if own is not None and getattr(own, "compress_bc7", None) is etcpak.compress_bc7:  # etcpak took it itself
+            return tag, etcpak
+    try:
+        from archspec.cpu import host
+
+        features = host().features
+    except Exception:  # noqa: BLE001 (archspec is etcpak's dependency; without it, the portable build)
+        features = set()
+    for tag, needs in _SIMD:
+        if all(f in features for f in needs):
+            module = _simd_module(tag, os.path.dirname(etcpak.__file__))
+            if module is not None and _reads_back(module, etcpak):
+                return tag, module
+    return "portable", etcpak
+
+
+def encoder_module():
+    """The etcpak build's module (``etcpak`` itself, or the SIMD build loaded by path): chosen once."""
+    if not _BUILD:
+        _BUILD.append(_choose())
+    return _BUILD[0][1]
+
+
+def build() -> str:
+    """The etcpak build in use: "avx512", "avx2", "sse41" or "portable"."""
+    encoder_module()
+    return _BUILD[0][0]
+
+
 def _to_blocks(rgba: np.ndarray) -> np.ndarray:
     h, w = rgba.shape[:2]
     ph, pw = -h % 4, -w % 4
@@ -55,22 +154,37 @@ def _to_blocks(rgba: np.ndarray) -> np.ndarray:
 
 
 def _encoder(fmt: str):
-    import etcpak
+    import etcpak  # BC4 / BC5: the portable build (the SIMD builds' blocks are worse: 1.15 deg p99, not 0.93)
 
     if fmt == "bc4":
         return etcpak.compress_bc4
     if fmt == "bc5":
         return etcpak.compress_bc5
+    bc7 = encoder_module()
+    params = _bc7_params(bc7, fmt == "bc7_srgb")
+    return lambda data, w, h: bc7.compress_bc7(data, w, h, params)
+
+
+def _bc7_params(etcpak, colour: bool):
+    """The presets of the contract (never etcpak's default: its mode 5 crashes on some blocks)."""
     params = etcpak.BC7CompressBlockParams()
-    colour = fmt == "bc7_srgb"
     params.m_mode_mask = (1 << 6) | (1 << 1) if colour else 1 << 6
     params.m_max_partitions = 1 if colour else 0
     params.m_try_least_squares = colour
-    return lambda data, w, h: etcpak.compress_bc7(data, w, h, params)
+    return params
 
 
 def _encode(data: bytes, width: int, height: int, fmt: str) -> bytes:
     return _encoder(fmt)(data, width, height)
+
+
+def _searched(rgba: np.ndarray, fmt: str, encoded: bytes) -> bytes:
+    """The blocks of a small BC4 / BC5 level: :mod:`meshbake.io.bc4`'s search, or etcpak's where better."""
+    from . import bc4
+
+    if fmt == "bc4":
+        return bc4.encode(rgba[..., 0], np.frombuffer(encoded, np.uint8)).tobytes()
+    return bc4.encode_bc5(rgba, np.frombuffer(encoded, np.uint8)).tobytes()
 
 
 def _tasks(rgba: np.ndarray, fmt: str) -> list:
@@ -109,6 +223,7 @@ class Encoder:
     def __init__(self, threads: int | None = None, texels: int = 0):
         from meshbake.core.threads import default_threads
 
+        encoder_module()  # chosen before the pool forks: the workers inherit it
         self._pool = _pool(threads or default_threads()) if texels >= _PARALLEL_TEXELS else None
 
     def __enter__(self):
@@ -120,6 +235,9 @@ class Encoder:
 
     def submit(self, rgba: np.ndarray, fmt: str):
         tasks = _tasks(rgba, fmt)
+        if fmt in ("bc4", "bc5") and rgba.shape[0] * rgba.shape[1] <= _SEARCH_TEXELS:
+            data = _searched(_to_blocks(rgba), fmt, b"".join(_encode(*t) for t in tasks))
+            return lambda: data
         if self._pool is None:
             data = b"".join(_encode(*t) for t in tasks)
             return lambda: data
