@@ -168,6 +168,63 @@ def test_bc4_levels_are_box_means_of_the_png(normal_bake):
         assert err.max() <= 6 / 255, (k, err.max())
 
 
+# --- UDIM: every tile gets its DDS files and its packed texture -----------------------------------
+
+def two_tile_low():
+    """The unit square as 2 x 2 quads, u doubled: x in [0, 0.5] is tile 1001, [0.5, 1] tile 1002."""
+    low = flat_grid(3)
+    low.visual = type(low.visual)(uv=low.vertices[:, :2] * [2.0, 1.0])
+    return low
+
+
+@pytest.fixture(scope="module")
+def udim_bake(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bc_udim")
+    result = meshbake.bake(heightfield_mesh(96), two_tile_low(), size=32, samples=1, maps="normal,ao,height",
+                           ao_rays=8, compress="bc", padding="fill", udim="on", pack="r=ao,g=height")
+    return result, result.save(out, stem="u")
+
+
+def test_udim_tiles_each_get_their_dds(udim_bake):
+    result, files = udim_bake
+    assert result.report["udim"]["tiles"] == [1001, 1002]
+    assert not any("DDS" in w or "PNG only" in w for w in result.report["warnings"])
+    for tile in (1001, 1002):
+        for key in ("normal", "ao", "height"):
+            dds_path = files[f"{key}.{tile}.dds"]
+            assert dds_path.name == f"u_{key}.{tile}.dds" == files[f"{key}.{tile}"].name[:-4] + ".dds"
+            head, levels = dds_levels(dds_path.read_bytes())
+            assert head["mips"] == 6 and head["width"] == head["height"] == 32
+            entry = result.report["udim"]["per_tile"][str(tile)]
+            assert entry["compressed"][key]["file"] == dds_path.name and entry["maps"][key]["dds"] == dds_path.name
+        png, _ = read_png(files[f"normal.{tile}"])
+        head, levels = dds_levels(files[f"normal.{tile}.dds"].read_bytes())
+        xy = decode_level(*levels[0], head["dxgi"]) * 2 - 1
+        n = np.dstack([xy, np.sqrt(np.clip(1 - np.sum(xy ** 2, -1), 0, 1))])
+        err = np.degrees(np.arccos(np.clip(np.sum(n * unit(png * 2 - 1), -1), -1, 1)))
+        assert np.percentile(err, 99) <= 1.0, (tile, np.percentile(err, 99))  # this tile's own normals
+        ao, _ = read_png(files[f"ao.{tile}"])
+        head, levels = dds_levels(files[f"ao.{tile}.dds"].read_bytes())
+        assert np.abs(decode_level(*levels[0], head["dxgi"]) - ao).max() <= 6 / 255
+    a, b = (read_png(files[f"normal.{t}"])[0] for t in (1001, 1002))
+    assert np.abs(a - b).max() > 0.1  # two halves of the bumps: a tile written twice would not tell
+    assert result.report["compressed"]["normal"]["file"] == "u_normal.1001.dds"  # the first tile's
+
+
+def test_udim_tiles_each_get_their_packed_texture(udim_bake):
+    result, files = udim_bake
+    for tile in (1001, 1002):
+        path = files[f"pack.{tile}"]
+        assert path.name == f"u_pack.{tile}.png"
+        assert result.report["udim"]["per_tile"][str(tile)]["packing"]["pack"]["file"] == path.name
+        packed, _ = read_png(path)
+        ao, _ = read_png(files[f"ao.{tile}"])
+        height, _ = read_png(files[f"height.{tile}"])
+        assert np.abs(packed[..., 0] - ao).max() <= 1 / 255  # R: this tile's ao, G: its height (8-bit)
+        assert np.abs(packed[..., 1] - height).max() <= 1 / 255 + 1e-9
+    assert result.report["packing"]["pack"]["file"] == "u_pack.1001.png"
+
+
 # --- base colour: BC7 sRGB, PSNR against the PNG --------------------------------------------------
 
 def colours(u, v):

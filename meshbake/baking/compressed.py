@@ -23,7 +23,9 @@ Contract
   The levels each file is made of, public for the benchmark: ``normal_levels``,
   ``packed_levels``, ``srgb_rgba``, and ``rgba8`` (a [0, 1] level -> the RGBA
   bytes the encoder takes, rounded as the PNG's quantise).
-- UDIM bakes: the DDS files are not written (a warning says so).
+- UDIM bakes: ``textures`` runs on each tile's result, and the files are
+  named like the tile PNGs (``{stem}_normal.1001.dds``:
+  :mod:`meshbake.baking.output`).
 - Packings other than the ORM (``meshbake.baking.packing``, presets): each
   packed texture goes through ``packed_levels`` (its roughness channel, or
   smoothness = 1 - roughness, named) and is written BC7_UNORM.
@@ -186,15 +188,13 @@ def _submit_all(enc, result, names, occlusion) -> dict:
     return out
 
 
-def warnings_for(settings, maps, udim: bool) -> list:
+def warnings_for(settings, maps) -> list:
     out = []
     if settings.toksvig and settings.compress != "bc":
         out.append("--toksvig has no effect without --compress bc (it shapes the DDS roughness mips)")
     elif settings.toksvig and (NORMAL not in maps or not (set(PACKED) & set(maps))):
         out.append("--toksvig needs the normal and metallic-roughness maps (it widens the packed roughness by "
                    "the normal map's variance)")
-    if settings.compress == "bc" and udim:
-        out.append("--compress bc: UDIM tiles are written as PNG only (no DDS)")
     return out
 
 

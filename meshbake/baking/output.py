@@ -25,8 +25,13 @@ Contract
   ``{stem}_mask.png``, ``{stem}_pack.png``) come from the one packer,
   :func:`meshbake.baking.packing.packed_textures`, 8-bit linear;
   ``report["packing"][name]["file"]`` names each. alphaMode / alphaCutoff / doubleSided come from the high's material
-  the report names (``material.source``). UDIM bakes: the ORM of the first
-  tile (the one the GLB shows).
+  the report names (``material.source``).
+- UDIM bakes: every map, packed texture and DDS file once per tile, named
+  like the tile PNGs (``{stem}_normal.1001.png``, ``{stem}_orm.1001.png``,
+  ``{stem}_normal.1001.dds``; keys ``normal.1001``, ``orm.1001``,
+  ``normal.1001.dds``); ``report["udim"]["per_tile"][tile]`` has each
+  tile's ``maps``, ``packing`` and ``compressed``; the report's own are the
+  first tile's (the one the GLB shows).
 - ``compress="bc"``: the DDS files of :mod:`meshbake.baking.compressed` too
   (keys ``{name}.dds`` in the returned files, ``report["compressed"]``, and
   each map's ``dds`` in ``report["maps"]``); the PNGs and the GLB are unchanged.
@@ -166,39 +171,36 @@ def save_result(result, out_dir, stem: str = "bake") -> dict:
     planned = output_files(out_dir, stem, result.maps, getattr(result.settings, "format", "png"), sheet is not None,
                            result.settings)
     tiles = sorted(result.tiles)
-    if tiles:
-        planned = {k: v for k, v in planned.items() if not k.endswith(".dds")}
-    if tiles:  # UDIM: {stem}_normal.1001.png, ... (meshbake.mesh.udim)
-        from meshbake.mesh.udim import tile_path
-
-        for name in result.maps:
-            base = planned.pop(name)
-            planned.update({f"{name}.{t}": tile_path(base, t) for t in tiles})
+    if tiles:  # UDIM: {stem}_normal.1001.png, {stem}_orm.1001.png, {stem}_normal.1001.dds, ... (meshbake.mesh.udim)
+        planned = _tile_files(planned, tiles)
     check_outputs(planned.values(), result.inputs)
     ensure_folder(out_dir)
     t0 = time.perf_counter()
     files, textures = {}, None
+    compress = getattr(result.settings, "compress", "none") == "bc"
     for tile in tiles or [None]:
         r = result if tile is None else result.tiles[tile]
         packs = _encoded_packs(r)
         encoded, slots = _encoded_maps(r, (result.report.get("material") or {}).get("occlusion"), packs)
         textures = slots if textures is None else textures  # the GLB shows the first tile
+        entries = _tile_report(result, tile)
         for name, png in packs.items():
-            if name not in files:  # UDIM: the first tile's (the one the GLB shows)
-                files[name] = write_bytes(planned[name], png)
-                result.report.setdefault("packing", {}).setdefault(name, {})["file"] = files[name].name
-        if "metallicRoughnessTexture" in slots and "orm" in files:
-            result.report["material"]["orm"] = files["orm"].name
+            files[_key(name, tile)] = path = write_bytes(planned[_key(name, tile)], png)
+            entries.setdefault("packing", {}).setdefault(name, {})["file"] = path.name
         for name in r.maps:
-            key = name if tile is None else f"{name}.{tile}"
-            files[key] = path = write_bytes(planned[key], encoded[name])
-            entry = result.report["maps"] if tile is None else result.report["udim"]["per_tile"][str(tile)]["maps"]
-            entry.setdefault(name, {})["file"] = path.name
-    if tiles:
-        for name in result.maps:
-            result.report["maps"].setdefault(name, {})["file"] = files[f"{name}.{tiles[0]}"].name
-    if getattr(result.settings, "compress", "none") == "bc" and not tiles:
-        _write_dds(result, planned, files)
+            files[_key(name, tile)] = path = write_bytes(planned[_key(name, tile)], encoded[name])
+            entries["maps"].setdefault(name, {})["file"] = path.name
+        if compress:
+            _write_dds(r, planned, files, tile, entries, (result.report.get("material") or {}).get("occlusion"))
+    if tiles:  # the first tile's, the one the GLB shows, stand for the bake
+        first = result.report["udim"]["per_tile"][str(tiles[0])]
+        for part in ("maps", "packing"):
+            for name, entry in first.get(part, {}).items():
+                result.report.setdefault(part, {}).setdefault(name, {}).update(entry)
+        if "compressed" in first:
+            result.report["compressed"] = first["compressed"]
+    if "metallicRoughnessTexture" in textures and "orm" in result.report.get("packing", {}):
+        result.report["material"]["orm"] = result.report["packing"]["orm"]["file"]
     if sheet is not None:
         files["qa"] = write_bytes(planned["qa"], encode_png(sheet, bit_depth=8))
         result.report["qa"]["sheet"] = files["qa"].name
@@ -217,16 +219,45 @@ def save_result(result, out_dir, stem: str = "bake") -> dict:
     return files
 
 
-def _write_dds(result, planned, files) -> None:
-    """The DDS files (meshbake.baking.compressed) and the report's ``compressed`` entry."""
+def _key(name: str, tile) -> str:
+    """The key of a file in the returned files: ``name``, or ``name.1001`` for a UDIM tile (``x.dds``: ``x.1001.dds``)."""
+    if tile is None:
+        return name
+    base, dds = (name[:-len(".dds")], ".dds") if name.endswith(".dds") else (name, "")
+    return f"{base}.{tile}{dds}"
+
+
+def _tile_files(planned: dict, tiles) -> dict:
+    """The planned files of a UDIM bake: each map, packed texture and DDS once per tile (``tile_path``)."""
+    from meshbake.mesh.udim import tile_path
+
+    out = {}
+    for key, path in planned.items():
+        if key in ("glb", "report", "qa"):
+            out[key] = path
+        else:
+            out.update({_key(key, t): tile_path(path, t) for t in tiles})
+    return out
+
+
+def _tile_report(result, tile) -> dict:
+    """The report entry holding a tile's ``maps`` / ``packing`` / ``compressed`` (the report itself without tiles)."""
+    report = result.report if tile is None else result.report["udim"]["per_tile"][str(tile)]
+    report.setdefault("maps", {})
+    return report
+
+
+def _write_dds(r, planned, files, tile, entries: dict, occlusion) -> None:
+    """One tile's (or the bake's) DDS files (meshbake.baking.compressed) and its ``compressed`` entry."""
     from .compressed import report_entry, textures
 
     written = {}
-    for key, data in textures(result, (result.report.get("material") or {}).get("occlusion")).items():
-        written[key] = files[f"{key}.dds"] = write_bytes(planned[f"{key}.dds"], data)
-        if key in result.report["maps"]:
-            result.report["maps"][key]["dds"] = written[key].name
-    result.report["compressed"] = report_entry(written)
+    for key, data in textures(r, occlusion).items():
+        name = _key(f"{key}.dds", tile)
+        written[key] = files[name] = write_bytes(planned[name], data)
+        if key in entries["maps"]:
+            entries["maps"][key]["dds"] = written[key].name
+    entries["compressed"] = report_entry(written)
 
 
 def jsonable(obj):

@@ -200,7 +200,7 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, qa_figures=False
     tiles = _plan_tiles(settings, low_mesh, warn)  # before the scene: a refusal costs no casting
     from .compressed import warnings_for
 
-    warn.extend(warnings_for(settings, settings.maps, bool(tiles.tiles)))
+    warn.extend(warnings_for(settings, settings.maps))
     if cage_mesh is not None:
         cage_mesh = _remap_cage(cage_mesh, low_mesh, vertex_map)
     prepared = {m: MAPS[m].prepare(high_mesh, settings, warn) for m in settings.maps if MAPS[m].prepare}
