@@ -77,20 +77,31 @@ def _unit(a: np.ndarray, top: float) -> np.ndarray:
     return np.minimum(a, np.float32(top), out=a)
 
 
+_BAND_VALUES = 1 << 18  # floats quantised per step: the temporaries stay in the cache (2x faster at 4096^2)
+
+
+def _bands(x: np.ndarray):
+    """Row slices of ``x`` of about ``_BAND_VALUES`` values each."""
+    rows = max(1, _BAND_VALUES // max(1, x[0].size))
+    return [slice(y, y + rows) for y in range(0, x.shape[0], rows)]
+
+
 def rgba8(img: np.ndarray) -> np.ndarray:
     """[0, 1] image (H, W), (H, W, 2..4) -> (H, W, 4) uint8 (missing channels 0, alpha 255); RGBA
     uint8 passes."""
     if img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 4:
         return img
     x = np.asarray(img, dtype=np.float32)
-    if np.isnan(x).any():
-        raise ValueError("cannot encode NaN values")
     x = x[..., None] if x.ndim == 2 else x
     out = np.zeros(x.shape[:2] + (4,), dtype=np.uint8)
     out[..., 3] = 255
-    # round(clip(x, 0, 1) * 255), as the PNG's quantise, in float32 and into the output directly
-    scaled = _unit(x * np.float32(255.0), 255.0)
-    out[..., :x.shape[2]] = np.rint(scaled, out=scaled)
+    c = x.shape[2]
+    for band in _bands(x):
+        # round(clip(x, 0, 1) * 255), as the PNG's quantise, in float32 and into the output directly
+        scaled = x[band] * np.float32(255.0)
+        if np.isnan(scaled).any():
+            raise ValueError("cannot encode NaN values")
+        out[band, :, :c] = np.rint(_unit(scaled, 255.0), out=scaled)
     return out
 
 
@@ -105,12 +116,12 @@ def _gather(files: dict) -> dict:
 
 
 def normal_levels(result) -> tuple:
-    """([0, 1] RG(B) images per level in the PNG's convention, |N_avg| per level)."""
+    """([0, 1] RG images per level in the PNG's convention (BC5 holds X and Y alone), |N_avg| per level)."""
     from meshbake.mesh.encode import vectors_to_rgb
 
     units, lengths = mips.normal_mips(result.maps[NORMAL], result.valid)
     convention = result.settings.normal_convention
-    return [vectors_to_rgb(u, convention) for u in units], lengths
+    return [vectors_to_rgb(u[..., :2], convention) for u in units], lengths
 
 
 def _map_levels(result, name: str) -> list:
@@ -137,8 +148,9 @@ def srgb_rgba(linear: np.ndarray) -> np.ndarray:
         _SRGB_LUT.append(np.rint(linear_to_srgb(np.linspace(0.0, 1.0, _SRGB_STEPS)) * 255).astype(np.uint8))
     x = np.asarray(linear, dtype=np.float32)
     out = np.full(x.shape[:2] + (4,), 255, dtype=np.uint8)
-    idx = _unit(x[..., :3] * np.float32(_SRGB_STEPS - 1), _SRGB_STEPS - 1)
-    out[..., :3] = _SRGB_LUT[0][np.rint(idx, out=idx).astype(np.uint16)]
+    for band in _bands(x):
+        idx = _unit(x[band, :, :3] * np.float32(_SRGB_STEPS - 1), _SRGB_STEPS - 1)
+        out[band, :, :3] = _SRGB_LUT[0][np.rint(idx, out=idx).astype(np.uint16)]
     if x.shape[2] == 4:
         out[..., 3] = rgba8(x[..., 3])[..., 0]
     return out
@@ -166,26 +178,30 @@ def textures(result, occlusion) -> dict:
 
 
 def _submit_all(enc, result, names, occlusion) -> dict:
+    """{key: submitted file}, the BC7 files first (the encoder's heaviest work starts while the other
+    levels are made) unless --toksvig needs the normal map's lengths before the packed roughness."""
+    toksvig = result.settings.toksvig and NORMAL in names
     lengths = None
     out = {}
-    if NORMAL in names:
+    if toksvig:
         levels, lengths = normal_levels(result)
         out[NORMAL] = _file(enc, levels, "bc5")
-    toksvig = lengths if result.settings.toksvig else None
-    for key in names:
-        if key == NORMAL:
+    for key in sorted(names, key=lambda k: k not in ("orm", *PACKED) and _kind(k) != "bc7_srgb"):
+        if key in out:
             continue
-        if key == "orm":
+        if key == NORMAL:
+            out[key] = _file(enc, normal_levels(result)[0], "bc5")
+        elif key == "orm":
             from .packing import packed_textures  # the one packer: the same ORM as {stem}_orm.png
 
             packed = packed_textures(result)["orm"][1]
-            out[key] = _file(enc, packed_levels(packed, result.valid, toksvig), "bc7")
+            out[key] = _file(enc, packed_levels(packed, result.valid, lengths), "bc7")
         elif key in PACKED:
-            packed = np.clip(np.asarray(result.maps[key], dtype=np.float64), 0.0, 1.0)
-            out[key] = _file(enc, packed_levels(packed, result.valid, toksvig), "bc7")
+            packed = np.clip(np.asarray(result.maps[key], dtype=np.float32), 0.0, 1.0)
+            out[key] = _file(enc, packed_levels(packed, result.valid, lengths), "bc7")
         else:
             out[key] = _file(enc, _map_levels(result, key), _kind(key))
-    return out
+    return {key: out[key] for key in names}
 
 
 def warnings_for(settings, maps) -> list:
