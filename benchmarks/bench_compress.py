@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import resource
 import time
 from types import SimpleNamespace
 
@@ -68,28 +70,43 @@ def floor_inputs(result):
     return out
 
 
+def cpu_s() -> float:
+    """CPU seconds of this process and its reaped children (the encoder's pool): less load-dependent than wall."""
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def timed(fn, *args):
+    """(result, wall s, CPU s) of ``fn(*args)``."""
+    t0, c0 = time.perf_counter(), cpu_s()
+    out = fn(*args)
+    return out, time.perf_counter() - t0, cpu_s() - c0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--size", type=int, default=4096)
     ap.add_argument("--toksvig", action="store_true")
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--portable", action="store_true", help="etcpak's portable build (as before the SIMD builds)")
     args = ap.parse_args(argv)
+    if args.portable:
+        os.environ["MESHBAKE_ETCPAK_BUILD"] = "portable"
+    load = os.getloadavg()
     result = make_result(args.size, args.toksvig)
     inputs = floor_inputs(result)
     rows = []
     for _ in range(args.repeat):
-        t0 = time.perf_counter()
-        files = textures(result, "baked")
-        full = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        bc.compress_many(inputs)
-        floor = time.perf_counter() - t0
-        rows.append((full, floor))
-    full, floor = (float(np.median([r[i] for r in rows])) for i in (0, 1))
+        files, full, full_cpu = timed(textures, result, "baked")
+        _, floor, floor_cpu = timed(bc.compress_many, inputs)
+        rows.append((full, floor, full_cpu, floor_cpu))
+    full, floor, full_cpu, floor_cpu = (float(np.median([r[i] for r in rows])) for i in range(4))
     out = {"size": args.size, "files": sorted(files), "bytes": sum(map(len, files.values())),
-           "textures_s": round(full, 3), "encoder_floor_s": round(floor, 3), "ratio": round(full / floor, 3),
-           "target_s": 10.0, "meets_target": full < 10.0}
+           "etcpak_build": bc.build(), "textures_s": round(full, 3), "encoder_floor_s": round(floor, 3),
+           "ratio": round(full / floor, 3), "textures_cpu_s": round(full_cpu, 2),
+           "encoder_floor_cpu_s": round(floor_cpu, 2), "target_s": 10.0, "meets_target": full < 10.0,
+           "load_average_before_after": [round(load[0], 2), round(os.getloadavg()[0], 2)]}
     print(json.dumps(out) if args.json else "\n".join(f"{k}: {v}" for k, v in out.items()))
     return 0
 

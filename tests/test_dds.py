@@ -471,6 +471,12 @@ def test_the_cpus_simd_build_is_used():
         pytest.skip("no SIMD build of etcpak for this CPU")
     assert bc.build() == have[0]
     assert os.path.basename(bc.encoder_module().__file__).startswith(f"_etcpak_{have[0]}.")
+    import subprocess
+
+    code = "from meshbake.io import bc; print(bc.build(), bc.encoder_module().__name__)"
+    env = dict(os.environ, MESHBAKE_ETCPAK_BUILD="portable")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["portable", "etcpak"]  # the way back to etcpak's own choice
 
 
 def test_srgb_levels_match_the_iec_transfer_function():

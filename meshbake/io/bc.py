@@ -13,12 +13,16 @@ Contract
   with ``nm``: a subset of the portable abi3 build's), so the one this CPU
   runs (etcpak's own choice: archspec's features) is loaded from the
   installed package by its path. It is used only if it encodes a test
-  block that etcpak's portable decoder reads back right; else, or without
-  the files, the portable build. Its blocks differ from the portable
+  gradient right (its BC5 blocks decode within 16 steps by
+  :func:`meshbake.io.bc4.decode`; its BC7 blocks of mode 6 with
+  perceptual weights are the portable build's bytes; etcpak 0.9.15's own decoders raise MemoryError); else, or
+  without the files, the portable build. Its blocks differ from the portable
   build's (other rounding). Used for BC7 only (2.5-3x faster, the same
   PSNR); BC4 / BC5 stay with the portable build, whose blocks are better
-  (0.93 deg p99 on tests/test_dds.py's normal map, the SIMD builds' 1.15)
+  (0.93 deg p99 on tests/test_dds.py's normal map, the AVX-512 build's 1.15)
   and cheap anyway. ``encoder_module()`` -> the BC7 build's module.
+  ``MESHBAKE_ETCPAK_BUILD=portable`` (environment) keeps etcpak's own
+  choice, e.g. for a machine where a SIMD build misbehaves.
 - Small BC4 / BC5 levels (up to 32x32, the last mips): each block is the
   better of etcpak's and :mod:`meshbake.io.bc4`'s search (least squared
   error; etcpak's blocks there were up to 3 deg off on a normal map's
@@ -37,12 +41,16 @@ Contract
   prepares the next (the numpy work overlaps the encoding).
 - BC7 presets (etcpak's full mode search is 4-8x slower): colour
   ("bc7_srgb") tries modes 6 and 1 (its first partition pattern) with least
-  squares: 41.2 dB on the baked colour of tests/test_dds.py, where etcpak's
-  full search gives 41.0 and mode 6 alone 36.9 (colour gradients that are not
-  on one line in RGB need mode 1's two subsets); masks ("bc7", the ORM) use
-  mode 6 alone without least squares, ~2.5x faster again (their channels
-  vary slowly and independently; 55 dB on ``benchmarks/bench_compress.py``'s
-  ORM). Mode 5 is never used: etcpak 0.9.15 crashes on some of its blocks.
+  squares and perceptual weights: 41.0 dB on the baked colour of
+  tests/test_dds.py with the portable build, 40.9 with the AVX-512 one
+  (etcpak's full search 41.0, mode 6 alone 37.2: colour gradients that are
+  not on one line in RGB need mode 1's two subsets; without least squares
+  30% faster but 40.4 dB, too near the 40 dB target); masks ("bc7", the ORM)
+  use mode 6 alone without least squares and with equal channel weights,
+  ~3x faster again (their channels vary slowly and independently and are
+  data, not colour; 55 dB on ``benchmarks/bench_compress.py``'s ORM, as with
+  perceptual weights, which cost 25% more). Mode 5 is never used: etcpak
+  0.9.15 crashes on some of its blocks.
 """
 
 from __future__ import annotations
@@ -91,7 +99,7 @@ def _simd_module(tag: str, folder: str):
 
 def _reads_back(module, etcpak) -> bool:
     """Whether ``module`` encodes an 8x8 gradient right: its BC5 blocks decode (``bc4.decode``) within 16
-    steps, its mask-preset BC7 blocks (mode 6) are the portable build's bytes (the same for every build)."""
+    steps, its BC7 blocks of mode 6 (``_mode6``) are the portable build's bytes (the same for every build)."""
     from . import bc4
 
     ramp = np.linspace(0, 255, 64).reshape(8, 8)
@@ -99,13 +107,19 @@ def _reads_back(module, etcpak) -> bool:
     data = rgba.tobytes()
     try:
         bc5 = np.frombuffer(module.compress_bc5(data, 8, 8), np.uint8).reshape(-1, 2, 8)
-        same7 = module.compress_bc7(data, 8, 8, _bc7_params(module, False)) == etcpak.compress_bc7(
-            data, 8, 8, _bc7_params(etcpak, False))
+        same7 = module.compress_bc7(data, 8, 8, _mode6(module)) == etcpak.compress_bc7(data, 8, 8, _mode6(etcpak))
     except Exception:  # noqa: BLE001 (any failure: not this build)
         return False
     truth = rgba[..., :2].reshape(2, 4, 2, 4, 2).transpose(0, 2, 1, 3, 4).reshape(4, 16, 2)
     got = np.stack([bc4.decode(bc5[:, c]) for c in (0, 1)], axis=-1)
     return bool(same7 and len(bc5) == 4 and np.abs(got - truth).max() <= 16)
+
+
+def _mode6(etcpak):
+    """Mode 6, perceptual weights, no least squares: the builds' blocks are the same bytes."""
+    params = _bc7_params(etcpak, False)
+    params.m_perceptual = True
+    return params
 
 
 def _choose():
@@ -114,6 +128,8 @@ def _choose():
 
     import etcpak
 
+    if os.environ.get("MESHBAKE_ETCPAK_BUILD", "").lower() == "portable":
+        return "portable", etcpak
     for tag, _ in _SIMD:
         own = sys.modules.get(f"etcpak._etcpak_{tag}")
         if own is not None and getattr(own, "compress_bc7", None) is etcpak.compress_bc7:  # etcpak took it itself
@@ -171,6 +187,7 @@ def _bc7_params(etcpak, colour: bool):
     params.m_mode_mask = (1 << 6) | (1 << 1) if colour else 1 << 6
     params.m_max_partitions = 1 if colour else 0
     params.m_try_least_squares = colour
+    params.m_perceptual = colour  # a mask's channels are data: equal weights (and 25% faster)
     return params
 
 
