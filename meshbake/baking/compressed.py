@@ -151,7 +151,7 @@ def srgb_rgba(linear: np.ndarray) -> np.ndarray:
     for band in _bands(x):
         idx = _unit(x[band, :, :3] * np.float32(_SRGB_STEPS - 1), _SRGB_STEPS - 1)
         out[band, :, :3] = _SRGB_LUT[0][np.rint(idx, out=idx).astype(np.uint16)]
-    if x.shape[2] == 4:
+    if x.shape[2] == 4 and not x[..., 3].min() >= 1.0:  # opaque (and NaN-free): the 255s stand
         out[..., 3] = rgba8(x[..., 3])[..., 0]
     return out
 

@@ -70,12 +70,13 @@ def _weighted_chain(image: np.ndarray, valid):
     """
     x = np.asarray(image, dtype=np.float32)
     h, w = x.shape[:2]
-    count = np.ones((h, w), dtype=np.float32)
     if valid is None or np.all(valid):  # the plain box filter
+        rows, cols = np.ones(h, dtype=np.float32), np.ones(w, dtype=np.float32)
         while x.shape[:2] != (1, 1):
-            x, count = _box_sum(x), _box_sum(count)
-            yield x, count, None
+            x, rows, cols = _box_sum(x), _fold(rows, 0), _fold(cols, 0)
+            yield x, np.multiply.outer(rows, cols), None  # a footprint's count: its rows' times its columns'
         return
+    count = np.ones((h, w), dtype=np.float32)
     weight = np.asarray(valid, dtype=np.float32)
     sums, plain = (x * weight[..., None] if x.ndim == 3 else x * weight), x
     while sums.shape[:2] != (1, 1):
@@ -98,7 +99,7 @@ def mip_chain(image: np.ndarray, valid=None) -> list:
     """[level 0, level 1, ..., 1x1]: the chart-aware box means of ``image``."""
     out = [image]
     for sums, w, plain in _weighted_chain(image, valid):
-        out.append(_mean(sums, w, plain).astype(np.float32))
+        out.append(_mean(sums, w, plain).astype(np.float32, copy=False))
     return out
 
 
@@ -107,13 +108,22 @@ def normal_mips(normals: np.ndarray, valid=None) -> tuple:
     n = np.asarray(normals, dtype=np.float32)
     levels, lengths = [np.asarray(normals, dtype=np.float32)], [np.ones(n.shape[:2], dtype=np.float32)]
     for sums, w, plain in _weighted_chain(n, valid):
-        mean = _mean(sums, w, plain)
-        length = np.sqrt(np.einsum("...i,...i->...", mean, mean))
-        safe = np.where(length > 1e-12, length, 1.0)
-        unit = np.where((length > 1e-12)[..., None], mean / safe[..., None], (0.0, 0.0, 1.0))
-        levels.append(unit.astype(np.float32))
-        lengths.append(np.clip(length, 0.0, 1.0).astype(np.float32))
+        unit, length = _renormalised(sums, w) if plain is None else _renormalised(_mean(sums, w, plain), 1.0)
+        levels.append(unit)
+        lengths.append(length)
     return levels, lengths
+
+
+def _renormalised(sums: np.ndarray, count) -> tuple:
+    """(sums / |sums|, |sums| / count clipped to [0, 1]) as float32; +Z where the sum vanishes."""
+    sums = np.asarray(sums, dtype=np.float32)
+    norm = np.sqrt(np.einsum("...i,...i->...", sums, sums))
+    length = np.minimum(norm / np.float32(count) if np.isscalar(count) else norm / count, np.float32(1.0))
+    zero = length <= 1e-12
+    unit = sums / np.maximum(norm, np.float32(1e-30))[..., None]  # not in place: the chain sums on from ``sums``
+    if zero.any():
+        unit[zero] = (0.0, 0.0, 1.0)
+    return unit.astype(np.float32, copy=False), length.astype(np.float32, copy=False)
 
 
 def toksvig_roughness(roughness: np.ndarray, length: np.ndarray) -> np.ndarray:
