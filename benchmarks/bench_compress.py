@@ -14,12 +14,13 @@ with ``--padding fill``). Timed:
 
 Prints both and their ratio, as JSON with ``--json``.
 
-Measured on the 2-core development machine while shared (load average 2.5-4), etcpak 0.9.15
-(its portable build: the SIMD builds it ships do not load on CPython 3.11):
-2048^2 4.9 s against a 3.3 s floor (1.49x); 4096^2 28-41 s against 15-19 s. The target
-(< 10 s at 4096^2) is not met: the encoder alone is over it here, BC7 being ~85% of the floor.
+Measured 2026-12-17 on the 2-core development machine while shared (load 7-10), etcpak 0.9.15 on
+CPython 3.11: with the AVX-512 build meshbake loads (meshbake.io.bc) 34.4 s against a 20.9 s floor
+(CPU 17.7 s against 10.3 s); etcpak's portable build in the same conditions 46.0 s against 32.6 s
+(CPU 23.5 s against 15.4 s). Before (portable, load 2.4-4.3): 35.9 s against 23.6 s. The target
+(< 10 s at 4096^2) is not shown met: the work is ~17.7 CPU seconds, ~9 s on two free cores at best.
 
-    nice -n 10 python benchmarks/bench_compress.py [--size 4096] [--toksvig] [--repeat 1]
+    nice -n 10 python benchmarks/bench_compress.py [--size 4096] [--toksvig] [--repeat 1] [--portable]
 """
 
 from __future__ import annotations

@@ -1,11 +1,12 @@
 """--compress bc: DDS files checked with a decoder written here (BC4/BC5 in numpy) or Pillow's (BC7),
 never the encoder's; mips against box means computed here; Toksvig against his formula; --padding fill.
 
-Measured (64^2, etcpak 0.9.15): BC5 level 0 p99 0.93 deg from the PNG's normals (mips 1.1 deg at
-32^2, 1.8 deg at 16^2 and 8^2, where one block spans the bumps' slopes: the least-squares optimum of
-each block, found here by trying every endpoint pair; etcpak's own blocks were 1.7, 3.0, 3.0); every level's x^2 + y^2 <= 0.12 (Z exists,
-unit); BC7 sRGB base colour 41.1 dB; Toksvig roughness at mip 4 0.710 for 0.708 expected (+0.3%),
-0.400 where flat.
+Measured (64^2, etcpak 0.9.15): BC5 level 0 p99 0.93 deg from the PNG's normals; mips 1.1 deg at
+32^2, 1.8 deg at 16^2 and 8^2, where one block spans the bumps' slopes (each block the least-squares
+best of its endpoint pairs, which test_small_levels_are_the_best_bc4_blocks checks against trying all
+65536; etcpak's own blocks were 1.7, 3.0 and 3.0 deg); every level's x^2 + y^2 <= 0.12 (Z exists,
+unit); BC7 sRGB base colour 41.0 dB with etcpak's portable build, 40.9 dB with its AVX-512 one;
+Toksvig roughness at mip 4 0.710 for 0.708 expected (+0.3%), 0.400 where flat.
 """
 
 from __future__ import annotations
