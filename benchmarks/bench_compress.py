@@ -17,8 +17,9 @@ Prints both and their ratio, as JSON with ``--json``.
 Measured 2026-12-17 on the 2-core development machine while shared (load 7-10), etcpak 0.9.15 on
 CPython 3.11: with the AVX-512 build meshbake loads (meshbake.io.bc) 34.4 s against a 20.9 s floor
 (CPU 17.7 s against 10.3 s); etcpak's portable build in the same conditions 46.0 s against 32.6 s
-(CPU 23.5 s against 15.4 s). Before (portable, load 2.4-4.3): 35.9 s against 23.6 s. The target
-(< 10 s at 4096^2) is not shown met: the work is ~17.7 CPU seconds, ~9 s on two free cores at best.
+(CPU 23.5 s against 15.4 s). At load 4.3-4.9: 16.8 s against 10.1 s (CPU 16.9 s against 10.0 s:
+one core's worth was free). Before (portable, load 2.4-4.3): 35.9 s against 23.6 s. The target
+(< 10 s at 4096^2) is not shown met: the work is ~17 CPU seconds, ~8.5 s on two free cores at best.
 
     nice -n 10 python benchmarks/bench_compress.py [--size 4096] [--toksvig] [--repeat 1] [--portable]
 """
