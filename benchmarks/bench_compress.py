@@ -14,28 +14,31 @@ with ``--padding fill``). Timed:
 
 Prints both and their ratio, as JSON with ``--json``.
 
-Measured on the 2-core development machine while shared (load average 2.5-4), etcpak 0.9.15
-(its portable build: the SIMD builds it ships do not load on CPython 3.11):
-2048^2 4.9 s against a 3.3 s floor (1.49x); 4096^2 28-41 s against 15-19 s. The target
-(< 10 s at 4096^2) is not met: the encoder alone is over it here, BC7 being ~85% of the floor.
+Measured 2026-12-17 on the 2-core development machine while shared (load 7-10), etcpak 0.9.15 on
+CPython 3.11: with the AVX-512 build meshbake loads (meshbake.io.bc) 34.4 s against a 20.9 s floor
+(CPU 17.7 s against 10.3 s); etcpak's portable build in the same conditions 46.0 s against 32.6 s
+(CPU 23.5 s against 15.4 s). At load 4.3-4.9: 16.8 s against 10.1 s (CPU 16.9 s against 10.0 s:
+one core's worth was free). Before (portable, load 2.4-4.3): 35.9 s against 23.6 s. The target
+(< 10 s at 4096^2) is not shown met: the work is ~17 CPU seconds, ~8.5 s on two free cores at best.
 
-    nice -n 10 python benchmarks/bench_compress.py [--size 4096] [--toksvig] [--repeat 1]
+    nice -n 10 python benchmarks/bench_compress.py [--size 4096] [--toksvig] [--repeat 1] [--portable]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import resource
 import time
 from types import SimpleNamespace
 
 import numpy as np
 
-from meshbake.baking.compressed import normal_levels, packed_levels, textures
-from meshbake.baking.material import orm_image
+from meshbake.baking.compressed import normal_levels, packed_levels, rgba8, srgb_rgba, textures
+from meshbake.baking.packing import packed_textures
 from meshbake.baking.settings import BakeSettings
 from meshbake.io import bc
-from meshbake.maps import MAPS
 from meshbake.mesh import mips
 
 
@@ -59,15 +62,27 @@ def make_result(size: int, toksvig: bool):
 
 def floor_inputs(result):
     """[(RGBA uint8 level, format)] of every level the files hold, built outside the timing."""
-    from meshbake.baking.compressed import _rgba  # noqa: PLC2701 (a benchmark may look inside)
-
-    out = [(_rgba(lv), "bc4") for lv in mips.mip_chain(result.maps["ao"])]  # the ORM's ao is also a map
+    out = [(rgba8(lv), "bc4") for lv in mips.mip_chain(result.maps["ao"])]  # the ORM's ao is also a map
     levels, lengths = normal_levels(result)
-    out += [(_rgba(level), "bc5") for level in levels]
-    out += [(_rgba(lv), "bc7") for lv in packed_levels(orm_image(result.maps, "baked"), result.valid, lengths)]
-    image = MAPS["base_color"].image
-    out += [(_rgba(image(result, lv, None)[0]), "bc7_srgb") for lv in mips.mip_chain(result.maps["base_color"])]
+    out += [(rgba8(level), "bc5") for level in levels]
+    orm = packed_textures(result)["orm"][1]  # the one packer, as --compress bc uses it
+    toksvig = lengths if result.settings.toksvig else None
+    out += [(rgba8(lv), "bc7") for lv in packed_levels(orm, result.valid, toksvig)]
+    out += [(srgb_rgba(lv), "bc7_srgb") for lv in mips.mip_chain(result.maps["base_color"], result.valid)]
     return out
+
+
+def cpu_s() -> float:
+    """CPU seconds of this process and its reaped children (the encoder's pool): less load-dependent than wall."""
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def timed(fn, *args):
+    """(result, wall s, CPU s) of ``fn(*args)``."""
+    t0, c0 = time.perf_counter(), cpu_s()
+    out = fn(*args)
+    return out, time.perf_counter() - t0, cpu_s() - c0
 
 
 def main(argv=None) -> int:
@@ -76,22 +91,24 @@ def main(argv=None) -> int:
     ap.add_argument("--toksvig", action="store_true")
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--portable", action="store_true", help="etcpak's portable build (as before the SIMD builds)")
     args = ap.parse_args(argv)
+    if args.portable:
+        os.environ["MESHBAKE_ETCPAK_BUILD"] = "portable"
+    load = os.getloadavg()
     result = make_result(args.size, args.toksvig)
     inputs = floor_inputs(result)
     rows = []
     for _ in range(args.repeat):
-        t0 = time.perf_counter()
-        files = textures(result, "baked")
-        full = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        bc.compress_many(inputs)
-        floor = time.perf_counter() - t0
-        rows.append((full, floor))
-    full, floor = (float(np.median([r[i] for r in rows])) for i in (0, 1))
+        files, full, full_cpu = timed(textures, result, "baked")
+        _, floor, floor_cpu = timed(bc.compress_many, inputs)
+        rows.append((full, floor, full_cpu, floor_cpu))
+    full, floor, full_cpu, floor_cpu = (float(np.median([r[i] for r in rows])) for i in range(4))
     out = {"size": args.size, "files": sorted(files), "bytes": sum(map(len, files.values())),
-           "textures_s": round(full, 3), "encoder_floor_s": round(floor, 3), "ratio": round(full / floor, 3),
-           "target_s": 10.0, "meets_target": full < 10.0}
+           "etcpak_build": bc.build(), "textures_s": round(full, 3), "encoder_floor_s": round(floor, 3),
+           "ratio": round(full / floor, 3), "textures_cpu_s": round(full_cpu, 2),
+           "encoder_floor_cpu_s": round(floor_cpu, 2), "target_s": 10.0, "meets_target": full < 10.0,
+           "load_average_before_after": [round(load[0], 2), round(os.getloadavg()[0], 2)]}
     print(json.dumps(out) if args.json else "\n".join(f"{k}: {v}" for k, v in out.items()))
     return 0
 

@@ -1,10 +1,12 @@
 """--compress bc: DDS files checked with a decoder written here (BC4/BC5 in numpy) or Pillow's (BC7),
 never the encoder's; mips against box means computed here; Toksvig against his formula; --padding fill.
 
-Measured (64^2, etcpak 0.9.15): BC5 level 0 p99 0.93 deg from the PNG's normals (mips <= 3 deg at
-16^2 and 8^2, where one block spans the bumps' slopes); every level's x^2 + y^2 <= 0.12 (Z exists,
-unit); BC7 sRGB base colour 41.1 dB; Toksvig roughness at mip 4 0.710 for 0.708 expected (+0.3%),
-0.400 where flat.
+Measured (64^2, etcpak 0.9.15): BC5 level 0 p99 0.93 deg from the PNG's normals; mips 1.1 deg at
+32^2, 1.8 deg at 16^2 and 8^2, where one block spans the bumps' slopes (each block the least-squares
+best of its endpoint pairs, which test_small_levels_are_the_best_bc4_blocks checks against trying all
+65536; etcpak's own blocks were 1.7, 3.0 and 3.0 deg); every level's x^2 + y^2 <= 0.12 (Z exists,
+unit); BC7 sRGB base colour 41.0 dB with etcpak's portable build, 40.9 dB with its AVX-512 one;
+Toksvig roughness at mip 4 0.710 for 0.708 expected (+0.3%), 0.400 where flat.
 """
 
 from __future__ import annotations
@@ -135,7 +137,7 @@ def test_bc5_normals_within_a_degree_and_every_level_unit(normal_bake):
             ref = unit(box(truth, k))
             err = np.degrees(np.arccos(np.clip(np.sum(n * ref, -1), -1, 1)))
             worst_level = max(worst_level, np.percentile(err, 99))
-    assert worst_level <= 3.5, worst_level  # BC5 at 16^2 and 8^2, where one block spans wide slopes: ~3 deg
+    assert worst_level <= 2.0, worst_level  # 16^2 and 8^2: one block spans the slopes, 1.8 deg (etcpak's: 3.0)
 
 
 def test_normal_levels_are_renormalised_not_shortened():
@@ -165,6 +167,63 @@ def test_bc4_levels_are_box_means_of_the_png(normal_bake):
     for k, (w, h, data) in enumerate(levels[:5]):
         err = np.abs(decode_level(w, h, data, head["dxgi"]) - box(png, k))
         assert err.max() <= 6 / 255, (k, err.max())
+
+
+# --- UDIM: every tile gets its DDS files and its packed texture -----------------------------------
+
+def two_tile_low():
+    """The unit square as 2 x 2 quads, u doubled: x in [0, 0.5] is tile 1001, [0.5, 1] tile 1002."""
+    low = flat_grid(3)
+    low.visual = type(low.visual)(uv=low.vertices[:, :2] * [2.0, 1.0])
+    return low
+
+
+@pytest.fixture(scope="module")
+def udim_bake(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bc_udim")
+    result = meshbake.bake(heightfield_mesh(96), two_tile_low(), size=32, samples=1, maps="normal,ao,height",
+                           ao_rays=8, compress="bc", padding="fill", udim="on", pack="r=ao,g=height")
+    return result, result.save(out, stem="u")
+
+
+def test_udim_tiles_each_get_their_dds(udim_bake):
+    result, files = udim_bake
+    assert result.report["udim"]["tiles"] == [1001, 1002]
+    assert not any("DDS" in w or "PNG only" in w for w in result.report["warnings"])
+    for tile in (1001, 1002):
+        for key in ("normal", "ao", "height"):
+            dds_path = files[f"{key}.{tile}.dds"]
+            assert dds_path.name == f"u_{key}.{tile}.dds" == files[f"{key}.{tile}"].name[:-4] + ".dds"
+            head, levels = dds_levels(dds_path.read_bytes())
+            assert head["mips"] == 6 and head["width"] == head["height"] == 32
+            entry = result.report["udim"]["per_tile"][str(tile)]
+            assert entry["compressed"][key]["file"] == dds_path.name and entry["maps"][key]["dds"] == dds_path.name
+        png, _ = read_png(files[f"normal.{tile}"])
+        head, levels = dds_levels(files[f"normal.{tile}.dds"].read_bytes())
+        xy = decode_level(*levels[0], head["dxgi"]) * 2 - 1
+        n = np.dstack([xy, np.sqrt(np.clip(1 - np.sum(xy ** 2, -1), 0, 1))])
+        err = np.degrees(np.arccos(np.clip(np.sum(n * unit(png * 2 - 1), -1), -1, 1)))
+        assert np.percentile(err, 99) <= 1.0, (tile, np.percentile(err, 99))  # this tile's own normals
+        ao, _ = read_png(files[f"ao.{tile}"])
+        head, levels = dds_levels(files[f"ao.{tile}.dds"].read_bytes())
+        assert np.abs(decode_level(*levels[0], head["dxgi"]) - ao).max() <= 6 / 255
+    a, b = (read_png(files[f"normal.{t}"])[0] for t in (1001, 1002))
+    assert np.abs(a - b).max() > 0.1  # two halves of the bumps: a tile written twice would not tell
+    assert result.report["compressed"]["normal"]["file"] == "u_normal.1001.dds"  # the first tile's
+
+
+def test_udim_tiles_each_get_their_packed_texture(udim_bake):
+    result, files = udim_bake
+    for tile in (1001, 1002):
+        path = files[f"pack.{tile}"]
+        assert path.name == f"u_pack.{tile}.png"
+        assert result.report["udim"]["per_tile"][str(tile)]["packing"]["pack"]["file"] == path.name
+        packed, _ = read_png(path)
+        ao, _ = read_png(files[f"ao.{tile}"])
+        height, _ = read_png(files[f"height.{tile}"])
+        assert np.abs(packed[..., 0] - ao).max() <= 1 / 255  # R: this tile's ao, G: its height (8-bit)
+        assert np.abs(packed[..., 1] - height).max() <= 1 / 255 + 1e-9
+    assert result.report["packing"]["pack"]["file"] == "u_pack.1001.png"
 
 
 # --- base colour: BC7 sRGB, PSNR against the PNG --------------------------------------------------
@@ -352,15 +411,73 @@ def test_toksvig_on_a_smoothness_channel():
 
 def test_process_pool_gives_the_bytes_of_one_call():
     """Bands encoded in worker processes join into the bytes of encoding the level in one piece."""
+    import etcpak  # BC4 / BC5: the portable build
+
+    from meshbake.io import bc
+    rng = np.random.default_rng(3)
+    rgba = rng.integers(0, 256, (2048, 1024, 4), dtype=np.uint8)  # 2M texels: the pool is used
+    pooled = bc.compress_many([(rgba, "bc4"), (rgba[:64, :64].copy(), "bc5")], threads=2)
+    assert pooled[0] == etcpak.compress_bc4(rgba.tobytes(), 1024, 2048)
+    assert pooled[1] == etcpak.compress_bc5(rgba[:64, :64].tobytes(), 64, 64)
+
+
+def test_small_levels_are_the_best_bc4_blocks():
+    """Levels up to 32^2: each block's squared error is the least of all 65536 endpoint pairs (tried here,
+    each texel at its nearest palette value, as D3D's palette), and never more than etcpak's."""
     import etcpak
 
     from meshbake.io import bc
 
-    rng = np.random.default_rng(3)
-    rgba = rng.integers(0, 256, (2048, 1024, 4), dtype=np.uint8)  # 2M texels: the pool is used
-    pooled = bc.compress_many([(rgba, "bc4"), (rgba[:8, :8].copy(), "bc5")], threads=2)
-    assert pooled[0] == etcpak.compress_bc4(rgba.tobytes(), 1024, 2048)
-    assert pooled[1] == etcpak.compress_bc5(rgba[:8, :8].tobytes(), 8, 8)
+    rng = np.random.default_rng(5)
+    y, x = np.mgrid[0:8, 0:8]
+    slope = np.clip(40 + 17 * x + 6 * y + rng.normal(0, 3, (8, 8)), 0, 255)  # steep: ~70 steps a block
+    rgba = np.dstack([slope, 255 - slope ** 1.1 / 2, slope, np.full_like(slope, 255)]).astype(np.uint8)
+    blocks = np.frombuffer(bc.compress(rgba, "bc5"), np.uint8).reshape(-1, 16)
+    theirs = np.frombuffer(etcpak.compress_bc5(rgba.tobytes(), 8, 8), np.uint8).reshape(-1, 16)
+    texels = rgba[..., :2].reshape(2, 4, 2, 4, 2).transpose(0, 2, 1, 3, 4).reshape(4, 16, 2)
+    best = brute_force_bc4_errors(texels)
+    for c in (0, 1):
+        mine = ((decode_bc4(blocks[:, 8 * c:8 * c + 8]) * 255 - texels[..., c]) ** 2).sum(axis=1)
+        etc = ((decode_bc4(theirs[:, 8 * c:8 * c + 8]) * 255 - texels[..., c]) ** 2).sum(axis=1)
+        assert np.all(mine <= etc + 1e-6) and np.allclose(mine, best[..., c], rtol=1e-5), (mine, best[..., c])
+    assert np.mean(mine) < np.mean(etc)  # etcpak's are not the best on such slopes
+
+
+def brute_force_bc4_errors(texels: np.ndarray) -> np.ndarray:
+    """(N, C) least squared error over every (r0, r1) of each block's 16 uint8 texels (N, 16, C)."""
+    r0, r1 = (a.ravel().astype(np.float32)[:, None] for a in np.meshgrid(np.arange(256), np.arange(256)))
+    i = np.arange(8, dtype=np.float32)[None, :]
+    palette = np.where(r0 > r1, ((8 - i) * r0 + (i - 1) * r1) / 7, ((6 - i) * r0 + (i - 1) * r1) / 5)
+    palette[:, 6:] = np.where(r0 > r1, palette[:, 6:], np.float32([0.0, 255.0]))
+    palette[:, 0], palette[:, 1] = r0[:, 0], r1[:, 0]
+    values, t = np.unique(texels, return_inverse=True)
+    nearest = np.stack([((v - palette) ** 2).min(axis=1) for v in values.astype(np.float32)], axis=1)  # (pairs, values)
+    t = t.reshape(texels.shape)
+    return np.stack([nearest[:, t[..., c]].sum(axis=2).min(axis=0) for c in range(t.shape[2])], axis=1)
+
+
+def test_the_cpus_simd_build_is_used():
+    """etcpak's wheel ships SIMD builds that its own import misses on CPython > 3.7 (their file suffix):
+    the one this CPU runs is used when its files are there."""
+    import os
+
+    archspec = pytest.importorskip("archspec.cpu")
+    from meshbake.io import bc
+
+    folder = os.path.dirname(pytest.importorskip("etcpak").__file__)
+    features = archspec.host().features
+    have = [t for t, needs in (("avx512", {"avx512bw", "avx512vl"}), ("avx2", {"avx2"}), ("sse41", {"sse4_1"}))
+            if needs <= features and any(f.startswith(f"_etcpak_{t}.") for f in os.listdir(folder))]
+    if not have:
+        pytest.skip("no SIMD build of etcpak for this CPU")
+    assert bc.build() == have[0]
+    assert os.path.basename(bc.encoder_module().__file__).startswith(f"_etcpak_{have[0]}.")
+    import subprocess
+
+    code = "from meshbake.io import bc; print(bc.build(), bc.encoder_module().__name__)"
+    env = dict(os.environ, MESHBAKE_ETCPAK_BUILD="portable")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["portable", "etcpak"]  # the way back to etcpak's own choice
 
 
 def test_srgb_levels_match_the_iec_transfer_function():
