@@ -488,3 +488,19 @@ def test_srgb_levels_match_the_iec_transfer_function():
     out = srgb_rgba(x).astype(int)
     assert np.abs(out[..., :3] - np.rint(srgb * 255)).max() <= 1
     assert np.array_equal(out[..., 3], np.rint(x[..., 3] * 255).astype(int))
+
+
+def test_a_unity_mask_and_a_one_channel_pack_get_their_dds(tmp_path):
+    """Packed textures other than the ORM are written as DDS too, named like their PNGs: Unity's mask
+    (RGBA) as BC7, a one-channel spec as BC4; each decoded level 0 is its PNG."""
+    for pack, key, dxgi in (("unity-mask", "mask", "BC7_UNORM"), ("r=ao", "pack", "BC4_UNORM")):
+        result = meshbake.bake(heightfield_mesh(24), flat_grid(2), size=SIZE, samples=1, maps="normal,ao",
+                               ao_rays=8, compress="bc", padding="fill", pack=pack)
+        files = result.save(tmp_path / key, stem="m")
+        png, _ = read_png(files[key])
+        head, levels = dds_levels(files[f"{key}.dds"].read_bytes())
+        assert files[f"{key}.dds"].name == f"m_{key}.dds" and head["dxgi"] == DXGI[dxgi] and head["mips"] == 7
+        w, h, data = levels[0]
+        got = pillow_level(head, w, h, data) if dxgi == "BC7_UNORM" else decode_level(w, h, data, head["dxgi"])
+        want = png if png.ndim == got.ndim else png[..., 0]
+        assert np.abs(got - want).mean() < 2 / 255, (key, np.abs(got - want).mean())

@@ -28,7 +28,8 @@ Contract
   :mod:`meshbake.baking.output`).
 - Packings other than the ORM (``meshbake.baking.packing``, presets): each
   packed texture goes through ``packed_levels`` (its roughness channel, or
-  smoothness = 1 - roughness, named) and is written BC7_UNORM.
+  smoothness = 1 - roughness, named) and is written BC7_UNORM (BC4_UNORM
+  when it has one channel), named like its PNG (``{stem}_mask.dds``).
 """
 
 from __future__ import annotations
@@ -58,8 +59,9 @@ def _kind(name: str) -> str | None:
     return None
 
 
-def dds_names(maps, orm: bool | None = None) -> dict:
-    """{key: file suffix} of the DDS files of a bake of ``maps`` ("orm" for the packed texture)."""
+def dds_names(maps, orm: bool | None = None, packs=()) -> dict:
+    """{key: file suffix} of the DDS files of a bake of ``maps`` ("orm" for the packed texture); ``packs``
+    (:func:`meshbake.baking.packing.plan`): the other packed textures too, keyed by their names."""
     orm = orm_wanted(maps) if orm is None else orm
     out = {}
     for name in maps:
@@ -68,6 +70,7 @@ def dds_names(maps, orm: bool | None = None) -> dict:
         out[name] = MAPS[name].suffix[:-len(".png")] + ".dds"
     if orm:
         out["orm"] = "_orm.dds"
+    out.update({p.name: f"{p.suffix}.dds" for p in packs if p.name != "orm"})
     return out
 
 
@@ -171,7 +174,9 @@ def packed_levels(packed: np.ndarray, valid, lengths=None, channel: int = 1, smo
 def textures(result, occlusion) -> dict:
     """{key: DDS bytes} of every texture ``dds_names`` lists for this result."""
     threads = result.settings.threads
-    names = dds_names(result.maps, orm_wanted(result.maps) and occlusion is not None)
+    from .packing import plan
+
+    names = dds_names(result.maps, orm_wanted(result.maps) and occlusion is not None, plan(result.settings))
     h, w = result.valid.shape
     with bc.Encoder(threads, texels=w * h * len(names)) as enc:
         return _gather(_submit_all(enc, result, names, occlusion))
@@ -186,7 +191,8 @@ def _submit_all(enc, result, names, occlusion) -> dict:
     if toksvig:
         levels, lengths = normal_levels(result)
         out[NORMAL] = _file(enc, levels, "bc5")
-    for key in sorted(names, key=lambda k: k not in ("orm", *PACKED) and _kind(k) != "bc7_srgb"):
+    packs = _packs(result)
+    for key in sorted(names, key=lambda k: k not in ("orm", *PACKED, *packs) and _kind(k) != "bc7_srgb"):
         if key in out:
             continue
         if key == NORMAL:
@@ -196,12 +202,32 @@ def _submit_all(enc, result, names, occlusion) -> dict:
 
             packed = packed_textures(result)["orm"][1]
             out[key] = _file(enc, packed_levels(packed, result.valid, lengths), "bc7")
+        elif key in packs:
+            out[key] = _packed_file(enc, result, key, lengths)
         elif key in PACKED:
             packed = np.clip(np.asarray(result.maps[key], dtype=np.float32), 0.0, 1.0)
             out[key] = _file(enc, packed_levels(packed, result.valid, lengths), "bc7")
         else:
             out[key] = _file(enc, _map_levels(result, key), _kind(key))
     return {key: out[key] for key in names}
+
+
+def _packs(result) -> dict:
+    from .packing import plan
+
+    return {p.name: p for p in plan(result.settings) if p.name != "orm"}
+
+
+def _packed_file(enc, result, key, lengths):
+    """A packed texture other than the ORM (Unity's mask, a channel spec): BC7, or BC4 when it is one channel;
+    Toksvig on its roughness (or smoothness) channel when it has one."""
+    from .packing import packed_textures
+
+    pack, image = _packs(result)[key], packed_textures(result)[key][1]
+    rough = [i for i, c in enumerate(pack.channels) if c in ("roughness", "smoothness")]
+    levels = packed_levels(image, result.valid, lengths if rough else None, rough[0] if rough else 1,
+                           bool(rough) and pack.channels[rough[0]] == "smoothness")
+    return _file(enc, levels, "bc4" if image.shape[2] == 1 else "bc7")
 
 
 def warnings_for(settings, maps) -> list:

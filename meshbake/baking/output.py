@@ -80,7 +80,8 @@ def output_files(out_dir, stem: str, maps, file_format: str = "png", qa: bool = 
     if getattr(settings, "compress", "none") == "bc":
         from .compressed import dds_names
 
-        files.update({f"{key}.dds": out / f"{stem}{suffix}" for key, suffix in dds_names(maps).items()})
+        names = dds_names(maps, None, plan(settings))
+        files.update({f"{key}.dds": out / f"{stem}{suffix}" for key, suffix in names.items()})
     if qa:
         files["qa"] = out / f"{stem}_qa.png"
     files["glb"] = out / f"{stem}.glb"
