@@ -57,10 +57,12 @@ def check_convention(convention: str) -> str:
 
 def vectors_to_rgb(v: np.ndarray, convention: str = "opengl") -> np.ndarray:
     """Unit vectors -> colours in [0, 1]; DirectX stores -B in green."""
-    rgb = v * 0.5 + 0.5
+    rgb = v * 0.5
+    rgb += 0.5
     if check_convention(convention) == "directx":
         rgb[..., 1] = 1.0 - rgb[..., 1]
-    return np.clip(rgb, 0.0, 1.0)
+    np.maximum(rgb, 0.0, out=rgb)  # in place: np.clip is several times slower on large float arrays
+    return np.minimum(rgb, 1.0, out=rgb)
 
 
 def rgb_to_vectors(rgb: np.ndarray, convention: str = "opengl") -> np.ndarray:
