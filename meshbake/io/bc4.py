@@ -8,9 +8,11 @@ Contract
   ``encode_bc5(rg, others=None)``: BC5 = the BC4 blocks of R then G per block.
 - The search: for each block, every endpoint pair (r0, r1) with one endpoint
   within ``w`` steps of the block's minimum and the other within ``w`` of its
-  maximum (``w`` = ``WINDOW`` + a fifth of the widest range in the group of
-  blocks searched together: an optimal endpoint lies up to about one palette
-  step, a seventh of the range, outside it), in both orders (r0 > r1: the 8-value palette;
+  maximum (``w`` = ``WINDOW`` + a fifth of the block's own range, rounded up
+  to a multiple of 4: an optimal endpoint lies up to about one palette step,
+  a seventh of the range, outside it; blocks of one ``w`` are searched
+  together; above ``EXHAUSTIVE`` steps, every sixth of the window first, then
+  every pair within two of those strides of the best), in both orders (r0 > r1: the 8-value palette;
   r0 <= r1: 6 values plus 0 and 255), each texel taking its nearest palette
   value; the pair of least squared error wins. Palettes as D3D's BC4_UNORM
   (interpolated in float: ``palettes``), which is what decoders compute.
@@ -25,6 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 WINDOW = 4
+EXHAUSTIVE = 24  # windows up to this are searched pair by pair; wider ones coarse to fine (15x fewer pairs)
 _STEP_VALUES = 1 << 22  # (blocks, pairs, 16, 8) float32 temporaries per step: 16 MB
 
 
@@ -46,18 +49,28 @@ def _blocks(level: np.ndarray) -> np.ndarray:
     return level.reshape(h // 4, 4, w // 4, 4).transpose(0, 2, 1, 3).reshape(-1, 16)
 
 
-def _window(v: np.ndarray) -> int:
-    return WINDOW + -(-int((v.max(axis=1) - v.min(axis=1)).max()) // 5)
+def _windows(v: np.ndarray) -> np.ndarray:
+    """Each block's own window, rounded up to a multiple of 4 (blocks of one window are searched together)."""
+    w = WINDOW + -(-(v.max(axis=1) - v.min(axis=1)) // 5)
+    return -(-w // 4) * 4
 
 
-def _candidates(v: np.ndarray, w: int) -> tuple:
+def _candidates(v: np.ndarray, w: int, stride: int = 1) -> tuple:
     """(r0, r1) of every pair searched, (N, C) int each."""
-    d = np.arange(-w, w + 1)
+    d = np.arange(-w, w + 1, stride)
     lo = np.clip(v.min(axis=1)[:, None] + d, 0, 255)
     hi = np.clip(v.max(axis=1)[:, None] + d, 0, 255)
     a = np.repeat(hi, len(d), axis=1)
     b = np.tile(lo, (1, len(d)))
     return np.concatenate([a, b], axis=1), np.concatenate([b, a], axis=1)
+
+
+def _around(r0: np.ndarray, r1: np.ndarray, reach: int) -> tuple:
+    """Every pair within ``reach`` steps of each block's (r0, r1), in the same order (N, C) int each."""
+    d = np.arange(-reach, reach + 1)
+    a = np.clip(r0[:, None] + d, 0, 255)
+    b = np.clip(r1[:, None] + d, 0, 255)
+    return np.repeat(a, len(d), axis=1), np.tile(b, (1, len(d)))
 
 
 def _fit(v: np.ndarray, r0: np.ndarray, r1: np.ndarray) -> tuple:
@@ -86,8 +99,14 @@ def decode(blocks: np.ndarray) -> np.ndarray:
 
 def _search(v: np.ndarray, w: int) -> tuple:
     """(blocks (N, 8), squared errors (N,)) of the best pair of each block."""
-    r0, r1 = _candidates(v, w)
+    stride = 1 if w <= EXHAUSTIVE else w // 6
+    r0, r1 = _candidates(v, w, stride)
     err, idx = _fit(v, r0, r1)
+    if stride > 1:  # the wide windows of steep blocks: a coarse grid, then every pair around its best
+        best = err.argmin(axis=1)
+        pick = np.arange(len(v))
+        r0, r1 = _around(r0[pick, best], r1[pick, best], 2 * stride)
+        err, idx = _fit(v, r0, r1)
     best = err.argmin(axis=1)
     pick = np.arange(len(v))
     return _pack(r0[pick, best], r1[pick, best], idx[pick, best]), err[pick, best]
@@ -96,13 +115,16 @@ def _search(v: np.ndarray, w: int) -> tuple:
 def encode(values: np.ndarray, others=None) -> np.ndarray:
     """(N, 8) uint8 BC4 blocks of an (H, W) uint8 level (sides multiples of 4); see the contract."""
     v = _blocks(np.asarray(values, dtype=np.uint8)).astype(np.int32)
-    w = _window(v) if len(v) else WINDOW
-    step = max(1, _STEP_VALUES // (2 * (2 * w + 1) ** 2 * 128))
-    found = [_search(v[i:i + step], w) for i in range(0, len(v), step)]
-    blocks = np.concatenate([f[0] for f in found]) if found else np.zeros((0, 8), np.uint8)
+    blocks, mine = np.zeros((len(v), 8), np.uint8), np.zeros(len(v), np.float32)
+    windows = _windows(v) if len(v) else np.zeros(0, int)
+    for w in np.unique(windows):  # a flat block searches 8 pairs' steps, not the steepest block's
+        group = np.flatnonzero(windows == w)
+        step = max(1, _STEP_VALUES // (2 * (2 * int(w) + 1) ** 2 * 128))
+        for i in range(0, len(group), step):
+            pick = group[i:i + step]
+            blocks[pick], mine[pick] = _search(v[pick], int(w))
     if others is not None:
         other = np.asarray(others, dtype=np.uint8).reshape(-1, 8)
-        mine = np.concatenate([f[1] for f in found])
         theirs = ((decode(other) - v) ** 2).sum(axis=1)
         blocks = np.where((theirs < mine)[:, None], other, blocks)
     return blocks
