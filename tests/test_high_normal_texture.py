@@ -285,6 +285,25 @@ def test_a_normal_texture_that_cannot_be_decoded(tmp_path):
     assert "height" in bake(high, maps="height").maps  # a map that does not read it still bakes
 
 
+def test_a_normal_texture_whose_size_is_not_what_it_claims(tmp_path):
+    """Its PNG header says twice the width its pixel data holds: one line naming the file, the material and
+    the slot, for the maps that read it only."""
+    import struct
+    import zlib
+
+    png = normal_png()
+    at = png.index(b"IHDR")  # length (4 bytes) sits before the type; data 13 bytes; CRC after
+    width, height = struct.unpack(">II", png[at + 4:at + 12])
+    data = struct.pack(">II", 2 * width, height) + png[at + 12:at + 17]
+    lying = png[:at + 4] + data + struct.pack(">I", zlib.crc32(b"IHDR" + data)) + png[at + 21:]
+    high = high_glb(tmp_path / "high.glb", png=lying)
+    with pytest.raises(InputError) as e:
+        bake(high, maps="normal")
+    msg = str(e.value)
+    assert "\n" not in msg and "'relief'" in msg and "normalTexture" in msg and "high.glb" in msg, msg
+    assert "height" in bake(high, maps="height").maps
+
+
 def test_a_texcoord_the_primitive_lacks(tmp_path):
     high = high_glb(tmp_path / "high.glb", info={"texCoord": 2})
     with pytest.raises(InputError, match=r"high\.glb: material 'relief': normalTexture reads TEXCOORD_2"):
