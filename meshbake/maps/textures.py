@@ -132,8 +132,8 @@ def texels(s, state):
             continue
         key = (i, id(sampler), k, id(matrix))
         if key not in seen:
-            if k not in at:  # float32 corner table: a third of the time of Samples.interpolate
-                at[k] = state["uv_table"].at(s.face, s.bary)[f"uv{k}"].astype(np.float64)
+            if k not in at:  # float32 corner table: a third of the time of Samples.interpolate; every set at once
+                at.update((int(name[2:]), uv) for name, uv in state["uv_table"].at(s.face, s.bary).items())
             seen[key] = lookup(sampler, k, matrix, lambda k: at[k] if everywhere else at[k][:, on],
                                shared=where.setdefault(i, {}))
         values = seen[key]
