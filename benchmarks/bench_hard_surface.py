@@ -60,17 +60,16 @@ def meshbake_side(size, repeats):
     high, low = hs.high_mesh(), hs.low_box()
     scene = meshbake.prepare_high(high)  # the scene built once: the times compare the bakes themselves
     common = dict(size=size, samples=4, maps=["object_normal", "height"], padding=4)
-    times, figures = {}, {}
-    for name, kw in CASES.items():
-        best, result = float("inf"), None
-        for _ in range(repeats):
+    times, figures, results = {name: float("inf") for name in CASES}, {}, {}
+    for _ in range(repeats):  # the cases interleaved, best of each: a slow spell of the machine hits them all
+        for name, kw in CASES.items():
             t = time.perf_counter()
-            result = meshbake.bake(scene, low, **common, **kw)
-            best = min(best, time.perf_counter() - t)
-        times[name] = best
+            results[name] = meshbake.bake(scene, low, **common, **kw)
+            times[name] = min(times[name], time.perf_counter() - t)
+    for name, result in results.items():
         figures[name] = m = hs.measure(result, size)
         print(line(name, m, f", ray distance {result.report['ray_distance']:.4f} "
-                            f"({result.report['ray_distance_source']}), {best:.2f} s"), flush=True)
+                            f"({result.report['ray_distance_source']}), {times[name]:.2f} s"), flush=True)
     plain = times["averaged (skew off)"]
     print(json.dumps({"skew_auto_overhead": times["skew auto"] / plain - 1,
                       "cage_auto_overhead": times["cage auto"] / plain - 1}))

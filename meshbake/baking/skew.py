@@ -153,12 +153,11 @@ class Skew:
     def direction(self, face, bary, p, n_avg, side):
         """Unit ray directions (3, N); ``side`` the interpolated side normals, not yet normalised."""
         near, w = self.weight(face, bary, p)
-        out = side
+        out = normalised(side)  # a new array: the bent ones are written into it
         if len(near):
-            n_side = normalised(side[:, near])
-            out = side.copy()
-            out[:, near] = n_side + w * (n_avg[:, near] - n_side)
-        return normalised(out)
+            n_side = out[:, near]
+            out[:, near] = normalised(n_side + w * (n_avg[:, near] - n_side))
+        return out
 
 
 def load_skew_map(path, size) -> np.ndarray:
