@@ -124,16 +124,26 @@ class TextureSampler:
         x0, y0 = np.floor(x), np.floor(y)
         # clip: u folded to exactly 1 sits on the border's far edge; NaN UVs read a border texel
         a = np.clip(y0.astype(np.int64), 0, h) * (w + 2) + np.clip(x0.astype(np.int64), 0, w)
-        return a, (x - x0)[:, None], (y - y0)[:, None]
+        return a, x - x0, y - y0
 
     def sample(self, uv, channels=None, coordinates=None) -> np.ndarray:
         a, fx, fy = self.coordinates(uv) if coordinates is None else coordinates
-        row = self.width + 2
-        top = self.flat.take(a, axis=0)
-        top += (self.flat.take(a + 1, axis=0) - top) * fx
-        bottom = self.flat.take(a + row, axis=0)
-        bottom += (self.flat.take(a + row + 1, axis=0) - bottom) * fx
-        top += (bottom - top) * fy
+        row, c = self.width + 2, self.channels
+        # The lerps on the flat (N * C) rows with the fractions repeated per channel: broadcasting an (N, 1)
+        # column over (N, C) rows runs numpy's inner loop C texels at a time (~25% slower here).
+        fx, fy = np.repeat(fx, c), np.repeat(fy, c)
+        top, right = self.flat.take(a, axis=0).reshape(-1), self.flat.take(a + 1, axis=0).reshape(-1)
+        right -= top
+        right *= fx
+        top += right
+        bottom, right = self.flat.take(a + row, axis=0).reshape(-1), self.flat.take(a + row + 1, axis=0).reshape(-1)
+        right -= bottom
+        right *= fx
+        bottom += right
+        bottom -= top
+        bottom *= fy
+        top += bottom
+        top = top.reshape(-1, c)
         return (top if channels is None else top[:, list(channels)]).T
 
 
