@@ -47,13 +47,17 @@ def prepare(high, settings, warn):
 
 
 def sample(s):
-    from .textures import texels
+    from .textures import everywhere, texels
 
     st = s.prepared["base_color"]
+    found = list(texels(s, st))
+    one = everywhere(found, st["factor"])
+    if one is not None:
+        return one
     out = st["factor"][st["face_material"][s.face]].T.copy()  # (4, N)
     if st["colors"] is not None:
         out *= s.interpolate(st["colors"])
-    for i, on, values in texels(s, st):
+    for i, on, values in found:
         out[:, on] = st["factor"][i][:, None] * values
     return out
 

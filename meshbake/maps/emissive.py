@@ -26,12 +26,16 @@ def prepare(high, settings, warn):
 def sample(s):
     import numpy as np
 
-    from .textures import texels
+    from .textures import everywhere, texels
 
     st = s.prepared["emissive"]
     factor = np.array([m.emissive for m in st["materials"]], dtype=np.float64)
+    found = list(texels(s, st))
+    one = everywhere(found, factor)
+    if one is not None:
+        return one
     out = factor[st["face_material"][s.face]].T.copy()  # (3, N)
-    for i, on, values in texels(s, st):
+    for i, on, values in found:
         out[:, on] = factor[i][:, None] * values[:3]
     return out
 

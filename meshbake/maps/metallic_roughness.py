@@ -30,14 +30,21 @@ def prepare(high, settings, warn):
 def sample(s):
     import numpy as np
 
-    from .textures import texels
+    from .textures import everywhere, texels
 
     st = s.prepared["metallic_roughness"]
-    mat = st["roughness"]["face_material"][s.face]
+    mat = None
     out = np.ones((3, len(s)))
     for row, slot in ((1, "roughness"), (2, "metallic")):
-        out[row] = np.array([getattr(m, slot) for m in st[slot]["materials"]])[mat]
-        for _, on, values in texels(s, st[slot]):
+        factor = np.array([getattr(m, slot) for m in st[slot]["materials"]])
+        found = list(texels(s, st[slot]))
+        one = everywhere(found, factor[:, None])
+        if one is not None:
+            out[row] = one[0]
+            continue
+        mat = st[slot]["face_material"][s.face] if mat is None else mat
+        out[row] = factor[mat]
+        for _, on, values in found:
             out[row, on] *= values[0]
     return out
 

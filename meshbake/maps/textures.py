@@ -126,15 +126,27 @@ def texels(s, state):
         hit = mat == i
         if missing is not None:
             hit &= ~missing[s.face]
-        everywhere = bool(hit.all())
-        on = slice(None) if everywhere else np.flatnonzero(hit)
-        if not everywhere and not len(on):
+        whole = bool(hit.all())
+        on = slice(None) if whole else np.flatnonzero(hit)
+        if not whole and not len(on):
             continue
         key = (i, id(sampler), k, id(matrix))
         if key not in seen:
             if k not in at:  # float32 corner table: a third of the time of Samples.interpolate; every set at once
                 at.update((int(name[2:]), uv) for name, uv in state["uv_table"].at(s.face, s.bary).items())
-            seen[key] = lookup(sampler, k, matrix, lambda k: at[k] if everywhere else at[k][:, on],
+            seen[key] = lookup(sampler, k, matrix, lambda k: at[k] if whole else at[k][:, on],
                                shared=where.setdefault(i, {}))
         values = seen[key]
         yield i, on, values if channel is None else values[channel:channel + 1]
+
+
+def everywhere(found, factors) -> np.ndarray | None:
+    """The material's factor (``factors``: (materials, C)) x its texels, (C, N) C-ordered, when one textured
+    material covers every hit of the band (``texels`` gave one entry over ``slice(None)``), else None: the
+    map then starts from its per-material values."""
+    if len(found) != 1 or not isinstance(found[0][1], slice):
+        return None
+    material, _, values = found[0]
+    factor = np.asarray(factors, dtype=np.float64)[material]
+    values = values[:len(factor)]
+    return np.multiply(factor[:, None], values, out=np.empty(values.shape))
