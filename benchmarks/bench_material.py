@@ -6,7 +6,7 @@ with a prepared high (``prepare_high``: no BVH build in the times). A texture ma
 of its own; what it adds is sampling at the hits, so its cost is
 ``(t(normal + maps) - t(normal)) / len(maps)``, printed as a fraction of ``t(normal)``
 (target: <= 0.10 per map). Best of ``--repeat`` runs. Measured on the quiet 2-core machine on
-2026-12-17: 0.26 per map (0.76 before the texture lookups were rebuilt that day).
+2026-12-17: 0.19-0.24 per map (0.76 before the texture lookups were rebuilt that day).
 
     python benchmarks/bench_material.py [--size 1024] [--samples 4] [--repeat 3]
 """
