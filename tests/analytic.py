@@ -16,6 +16,15 @@ def unit(v):
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
+def bumpy_sphere(subdivisions=5, amp=0.03):
+    """A unit icosphere whose radius is 1 + amp * sin(4x) sin(4y + 1) sin(4z + 2), with its smooth vertex normals."""
+    s = trimesh.creation.icosphere(subdivisions=subdivisions)
+    d = unit(np.asarray(s.vertices))
+    r = 1 + amp * np.sin(4 * d[:, 0]) * np.sin(4 * d[:, 1] + 1) * np.sin(4 * d[:, 2] + 2)
+    m = trimesh.Trimesh(d * r[:, None], s.faces, process=False)
+    return trimesh.Trimesh(m.vertices, m.faces, vertex_normals=m.vertex_normals, process=False)
+
+
 def bumps(x, y, amp=AMP):
     """h, h_x, h_y of a smooth heightfield over the unit square."""
     kx, ky = 2 * np.pi * 1.0, 2 * np.pi * 1.5

@@ -14,7 +14,7 @@ import sys
 import numpy as np
 import pytest
 import trimesh
-from analytic import bumps, flat_grid, heightfield_mesh, texel_uv, unit
+from analytic import bumps, bumpy_sphere, flat_grid, heightfield_mesh, texel_uv
 from helpers import assert_one_line_error, run_cli, run_cli_process
 
 import meshbake
@@ -40,14 +40,6 @@ def with_uv(mesh):
     """The heightfield with UV = (x, y), so a checker lands where it does on the flat plate."""
     mesh.visual = trimesh.visual.TextureVisuals(uv=np.asarray(mesh.vertices)[:, :2].copy())
     return mesh
-
-
-def bumpy_sphere(subdivisions=5, amp=0.03):
-    s = trimesh.creation.icosphere(subdivisions=subdivisions)
-    d = unit(np.asarray(s.vertices))
-    r = 1 + amp * np.sin(4 * d[:, 0]) * np.sin(4 * d[:, 1] + 1) * np.sin(4 * d[:, 2] + 2)
-    m = trimesh.Trimesh(d * r[:, None], s.faces, process=False)
-    return trimesh.Trimesh(m.vertices, m.faces, vertex_normals=m.vertex_normals, process=False)
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,7 @@ import json
 import numpy as np
 import pytest
 import trimesh
-from analytic import flat_grid, heightfield_mesh, texel_uv, unit
+from analytic import bumpy_sphere, flat_grid, heightfield_mesh, texel_uv
 
 import meshbake
 from meshbake.core.errors import MeshbakeError
@@ -81,14 +81,6 @@ def test_a_chart_scaled_to_a_quarter_is_flagged_by_its_density():
     assert same.report["qa"]["density_p5"] > 0.9  # no chart scaled: nothing flagged
 
 
-def bumpy_sphere(subdivisions=5, amp=0.06):
-    s = trimesh.creation.icosphere(subdivisions=subdivisions)
-    d = unit(np.asarray(s.vertices))
-    r = 1 + amp * np.sin(4 * d[:, 0]) * np.sin(4 * d[:, 1] + 1) * np.sin(4 * d[:, 2] + 2)
-    m = trimesh.Trimesh(d * r[:, None], s.faces, process=False)
-    return trimesh.Trimesh(m.vertices, m.faces, vertex_normals=m.vertex_normals, process=False)
-
-
 def gl_available():
     from meshbake.preview.renderer import get_context
 
@@ -105,7 +97,7 @@ def test_flipped_green_doubles_the_rendered_error(tmp_path):
         pytest.skip(why)
     from meshbake.preview.qa import rendered_error
 
-    high = bumpy_sphere()
+    high = bumpy_sphere(amp=0.06)
     ico = trimesh.creation.icosphere(subdivisions=2)
     low = trimesh.Trimesh(ico.vertices, ico.faces, process=False)
     r = meshbake.bake(high, low, size=128, samples=1, maps=("normal",), qa=True)
