@@ -8,22 +8,13 @@ time of the result separately (8- and 16-bit).
 
 import argparse
 import json
-import time
 
 import numpy as np
+from timing import best
 
 import meshbake
 from meshbake.io.png import encode_png
 from meshbake.mesh.encode import vectors_to_rgb
-
-
-def best(fn, repeat=5):
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 def main():

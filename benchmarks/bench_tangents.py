@@ -14,23 +14,13 @@ normals and UVs. Timed, best of 5 (wall and CPU seconds):
 
 import argparse
 import json
-import time
 
 import numpy as np
 import trimesh
+from timing import best
 
 from meshbake.mesh.mikktspace import corner_tangents
 from meshbake.mesh.tangent_space import split_tangent_space, tangents
-
-
-def best(fn, repeat=5):
-    wall, cpu = [], []
-    for _ in range(repeat):
-        t0, c0 = time.perf_counter(), time.process_time()
-        fn()
-        wall.append(time.perf_counter() - t0)
-        cpu.append(time.process_time() - c0)
-    return min(wall), min(cpu)
 
 
 def wavy_grid(n):
