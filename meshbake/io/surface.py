@@ -27,7 +27,7 @@ Contract
   "emissive", "occlusion") or None.
 - ``TextureRef(source, wrap, texcoord, uv_matrix, channel, srgb)``: one
   texture reference: its :class:`Texture`, sampler wraps, UV set and
-  transform, the channel a scalar slot reads (None: RGBA), whether texels
+  transform (the fields of ``TextureSlot``, which ``NormalTexture`` shares), the channel a scalar slot reads (None: RGBA), whether texels
   are sRGB colour (decoded to linear) or linear data. ``decoded(material)``:
   (H, W, 4) float32, cached on the Texture per encoding.
 - ``Texture(label, read)``: ``read()`` -> encoded image bytes (PNG, JPEG...);
@@ -110,11 +110,17 @@ class Texture:
 
 
 @dataclass
-class TextureRef:
+class TextureSlot:
+    """Where a material reads a texture: the image, its sampler wraps, UV set and UV transform."""
+
     source: Texture
     wrap: tuple = ("repeat", "repeat")
     texcoord: int = 0
     uv_matrix: np.ndarray | None = None
+
+
+@dataclass
+class TextureRef(TextureSlot):
     channel: int | None = None
     srgb: bool = False
 
@@ -185,11 +191,7 @@ def _decode(tex: Texture, material: str, srgb: bool = True) -> np.ndarray:
 
 # --- the normal texture (issue 19: the high's normal texture in the normal maps) ---------------
 @dataclass
-class NormalTexture:
-    source: Texture
-    wrap: tuple = ("repeat", "repeat")
-    texcoord: int = 0
-    uv_matrix: np.ndarray | None = None
+class NormalTexture(TextureSlot):
     scale: float = 1.0
     guessed: bool = False  # an MTL bump texture: a normal texture only if it looks like one
     _decoded: np.ndarray | None = field(default=None, repr=False)
