@@ -191,19 +191,17 @@ def _submit_all(enc, result, names, occlusion) -> dict:
     if toksvig:
         levels, lengths = normal_levels(result)
         out[NORMAL] = _file(enc, levels, "bc5")
-    packs = _packs(result)
-    for key in sorted(names, key=lambda k: k not in ("orm", *PACKED, *packs) and _kind(k) != "bc7_srgb"):
+    from .packing import pack_of, plan
+
+    packs = {p.name: p for p in plan(result.settings)}
+    packs.setdefault("orm", pack_of("orm"))  # the GLB's ORM whenever dds_names lists it
+    for key in sorted(names, key=lambda k: k not in (*PACKED, *packs) and _kind(k) != "bc7_srgb"):
         if key in out:
             continue
         if key == NORMAL:
             out[key] = _file(enc, normal_levels(result)[0], "bc5")
-        elif key == "orm":
-            from .packing import packed_textures  # the one packer: the same ORM as {stem}_orm.png
-
-            packed = packed_textures(result)["orm"][1]
-            out[key] = _file(enc, packed_levels(packed, result.valid, lengths), "bc7")
         elif key in packs:
-            out[key] = _packed_file(enc, result, key, lengths)
+            out[key] = _packed_file(enc, result, packs[key], lengths)
         elif key in PACKED:
             packed = np.clip(np.asarray(result.maps[key], dtype=np.float32), 0.0, 1.0)
             out[key] = _file(enc, packed_levels(packed, result.valid, lengths), "bc7")
@@ -212,18 +210,12 @@ def _submit_all(enc, result, names, occlusion) -> dict:
     return {key: out[key] for key in names}
 
 
-def _packs(result) -> dict:
-    from .packing import plan
+def _packed_file(enc, result, pack, lengths):
+    """A packed texture (the ORM, Unity's mask, a channel spec), made by the one packer as its PNG is: BC7,
+    or BC4 when it is one channel; Toksvig on its roughness (or smoothness) channel when it has one."""
+    from .packing import pack_image
 
-    return {p.name: p for p in plan(result.settings) if p.name != "orm"}
-
-
-def _packed_file(enc, result, key, lengths):
-    """A packed texture other than the ORM (Unity's mask, a channel spec): BC7, or BC4 when it is one channel;
-    Toksvig on its roughness (or smoothness) channel when it has one."""
-    from .packing import packed_textures
-
-    pack, image = _packs(result)[key], packed_textures(result)[key][1]
+    image = pack_image(result, pack)
     rough = [i for i, c in enumerate(pack.channels) if c in ("roughness", "smoothness")]
     levels = packed_levels(image, result.valid, lengths if rough else None, rough[0] if rough else 1,
                            bool(rough) and pack.channels[rough[0]] == "smoothness")
