@@ -49,7 +49,8 @@ def test_denoised_ao_at_the_default_rays_matches_the_closed_form(wall, samples):
     high, low = wall
     size = 64
     r = meshbake.bake(high, low, size=size, samples=samples, maps=["ao"], ray_distance=0.1, padding=0)
-    assert r.report["map_rays"]["ao"] == size * size * denoise.DENOISED_AO_RAYS < size * size * 128
+    full = size * size * denoise.DENOISED_AO_RAYS  # the wall is in sight of (nearly) every texel
+    assert 0.99 * full <= r.report["map_rays"]["ao"] <= full < size * size * 128
     assert set(r.report["denoise"]) == {"ao"} and r.report["denoise"]["ao"] > 0
     assert r.report["timings_s"]["denoise"] > 0
     truth = 1.0 - form_factor(texel_points(size), WALL).reshape(size, size)
@@ -183,7 +184,7 @@ def test_without_the_extra_auto_is_a_silent_no_op(wall, no_oidn):
     assert not denoise.available()
     high, low = wall
     r = meshbake.bake(high, low, size=16, samples=1, maps=["ao", "thickness"], ray_distance=0.1, padding=0)
-    assert r.report["denoise"] == {} and r.report["map_rays"]["ao"] == 16 * 16 * 128  # today's default
+    assert r.report["denoise"] == {} and 0.99 * 16 * 16 * 128 <= r.report["map_rays"]["ao"] <= 16 * 16 * 128
     assert not any("denois" in w for w in r.report["warnings"])
 
 

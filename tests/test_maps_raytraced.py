@@ -80,7 +80,8 @@ def test_ao_beside_a_wall_matches_lamberts_form_factor(floor_and_wall, samples):
     err = np.abs(quantise(r.maps["ao"], 8) - truth)
     assert err.mean() <= 0.01 and np.quantile(err, 0.99) <= 0.03, (err.mean(), np.quantile(err, 0.99))
     assert truth.min() < 0.7  # the wall does occlude: the case is not trivially open
-    assert r.report["map_rays"]["ao"] == size * size * default_ao_rays()  # spread over the samples, not multiplied
+    full = size * size * default_ao_rays()  # spread over the samples, not multiplied
+    assert 0.99 * full <= r.report["map_rays"]["ao"] <= full  # the wall is in sight of (nearly) every texel
 
 
 def test_ao_of_an_open_floor_is_one_and_of_an_enclosed_floor_zero():
@@ -94,6 +95,51 @@ def test_ao_of_an_open_floor_is_one_and_of_an_enclosed_floor_zero():
     enclosed = trimesh.util.concatenate([mesh(low.vertices, low.faces), box])  # seen from inside: back faces
     r = meshbake.bake(enclosed, low, size=32, samples=1, maps=["ao"], ray_distance=0.1, padding=0, ao_rays=32)
     assert np.all(r.maps["ao"] == 0.0)
+
+
+def test_adaptive_rays_stop_at_the_probe_where_nothing_is_in_sight_and_change_nothing_elsewhere(floor_and_wall,
+                                                                                                 monkeypatch):
+    from meshbake.maps import ao
+
+    size, samples, rays = 32, 4, 80
+    kw = dict(size=size, samples=samples, maps=["ao", "bent_normal"], ray_distance=0.1, padding=0, ao_rays=rays,
+              denoise="off")
+    low = flat_grid(2)
+    r = meshbake.bake(mesh(low.vertices, low.faces), low, **kw)  # nothing to meet: every texel open
+    probe = len(range(0, -(-rays // samples), ao.PROBE_EVERY)) * samples
+    assert r.report["map_rays"]["ao"] == size * size * probe == size * size * 12
+    assert np.all(r.maps["ao"] == 1.0)
+    assert angle_deg(r.maps["bent_normal"].reshape(-1, 3), np.array([0.0, 0.0, 1.0])).max() <= 0.01
+    # Beside a wall every texel has the wall in sight: the two passes give the one-pass bake.
+    high, low = floor_and_wall
+    adaptive = meshbake.bake(high, low, **kw)
+    monkeypatch.setattr(ao, "PROBE_FROM", 1 << 30)
+    one_pass = meshbake.bake(high, low, **kw)
+    assert one_pass.report["map_rays"]["ao"] == size * size * rays
+    for name in ("ao", "bent_normal"):
+        assert np.abs(adaptive.maps[name] - one_pass.maps[name]).max() <= 1e-6
+
+
+def test_adaptive_rays_cast_the_rest_near_a_small_occluder(monkeypatch):
+    """A thin post on an open floor: texels that see it (and their neighbours) get every ray, the far ones the
+    probe only; against a 2048-ray bake the map is no worse than the one-pass bake."""
+    from meshbake.maps import ao
+
+    low = flat_grid(2)
+    post = trimesh.creation.box(extents=(0.05, 0.05, 0.3), transform=trimesh.transformations.translation_matrix(
+        (0.5, 0.5, 0.15)))
+    high = trimesh.util.concatenate([mesh(low.vertices, low.faces), post])
+    size = 32
+    kw = dict(size=size, samples=1, maps=["ao"], ray_distance=0.01, padding=0, ao_rays=80, ao_distance=0.4,
+              denoise="off")
+    adaptive = meshbake.bake(high, low, **kw)
+    monkeypatch.setattr(ao, "PROBE_FROM", 1 << 30)
+    one_pass = meshbake.bake(high, low, **kw)
+    assert size * size * 16 < adaptive.report["map_rays"]["ao"] < size * size * 80  # both kinds of texel
+    assert one_pass.maps["ao"].min() < 0.9  # next to the post it is occluded
+    reference = meshbake.bake(high, low, **{**kw, "ao_rays": 2048}).maps["ao"]
+    err, err_one = np.abs(adaptive.maps["ao"] - reference), np.abs(one_pass.maps["ao"] - reference)
+    assert err.mean() <= 1.1 * err_one.mean() and err.max() <= err_one.max() + 1 / 255
 
 
 def test_ao_distance_limits_the_occluders():
@@ -115,7 +161,8 @@ def test_bent_normals_beside_a_wall_match_quadrature(floor_and_wall):
     got = decode_rgb(quantise(vectors_to_rgb(r.maps["bent_normal"]), 8)).reshape(-1, 3)
     err = angle_deg(got, bent_truth(texel_points(size)))
     assert err.mean() <= 1.5 and np.quantile(err, 0.99) <= 3.0, (err.mean(), np.quantile(err, 0.99))
-    assert r.report["map_rays"] == {"ao": size * size * default_ao_rays()}  # one set of rays for both maps
+    full = size * size * default_ao_rays()
+    assert set(r.report["map_rays"]) == {"ao"} and 0.99 * full <= r.report["map_rays"]["ao"] <= full  # one set
 
 
 def test_ray_maps_do_not_depend_on_threads(floor_and_wall):

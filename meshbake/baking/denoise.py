@@ -22,7 +22,8 @@ Contract
   meeting its Laplacian target there; on the koala scan RTLightmap keeps more, measured in
   docs/maps.md) and only the chart's hit texels are written back; where the input is smooth (departs from its 3 x 3 mean by less than
   :data:`FLAT` within 5 x 5 texels) it is kept, blended towards the filtered value as that grows
-  (OIDN moves a constant or smooth image by up to a few percent, measured). ao is clipped to [0, 1], thickness stays >= 0 (filtered over its
+  (OIDN moves a constant or smooth image by up to a few percent, measured); only the box around the rough
+  texels, grown by :data:`MARGIN`, is filtered, and a constant chart not at all. ao is clipped to [0, 1], thickness stays >= 0 (filtered over its
   chart's maximum), bent normals are filtered as directions ((v + 1) / 2 per component) and
   renormalised. Returns {name: seconds}.
 """
@@ -96,12 +97,11 @@ def face_charts(uv, faces, vertices) -> np.ndarray:
     return connected_components(graph, directed=False)[1][:len(faces)]
 
 
-def _cut(mask):
-    """(row slice, column slice) of the chart's box grown by MARGIN (and to MIN_CUT where the map allows)."""
-    h, w = mask.shape
-    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+def _cut(box, shape):
+    """(row slice, column slice) of the chart's ``box`` grown by MARGIN (and to MIN_CUT where the map allows)."""
     out = []
-    for lo, hi, n in ((rows[0], rows[-1] + 1, h), (cols[0], cols[-1] + 1, w)):
+    for sl, n in zip(box, shape):
+        lo, hi = sl.start, sl.stop
         grow = max(MARGIN, -(-(MIN_CUT - (hi - lo)) // 2))
         out.append(slice(max(0, lo - grow), min(n, hi + grow)))
     return tuple(out)
@@ -133,15 +133,34 @@ def _filter(img):
     return out[:h, :w]
 
 
-def _kept_flat(img, out):
-    """The filtered image, but the input where it is smooth: OIDN moves a constant or smoothly varying
-    image by up to a few percent (an open chart of AO 1 came out 0.98, an open bent normal 2 degrees
-    off its normal). Noise estimate: the input's largest departure from its 3 x 3 mean within 5 x 5
-    texels; the blend weight is it over :data:`FLAT`, at most 1."""
+def _blend_weight(img):
+    """Per texel, how much of the filtered value to take: OIDN moves a constant or smoothly varying image by up
+    to a few percent (an open chart of AO 1 came out 0.98, an open bent normal 2 degrees off its normal), so
+    where the input is smooth it is kept. Noise estimate: the input's largest departure from its 3 x 3 mean
+    within 5 x 5 texels; the weight is it over :data:`FLAT`, at most 1."""
     from scipy import ndimage
 
     rough = np.abs(img - ndimage.uniform_filter(img, size=(3, 3, 1))).max(axis=-1)
-    w = np.minimum(ndimage.maximum_filter(rough, size=5) / FLAT, 1.0)[..., None]
+    return np.minimum(ndimage.maximum_filter(rough, size=5) / FLAT, 1.0)[..., None]
+
+
+def _filtered(img):
+    """The cut filtered where it is rough (see :func:`_blend_weight`), the input where it is smooth. Only the
+    rough texels' surroundings go through OIDN: each group of rough texels (grown by MARGIN, so the filter sees
+    their neighbourhood) in a box of its own. A mostly open chart with a few occluded texels costs a few small
+    filters, not one over its whole cut; a noisy chart is one group, its whole cut."""
+    from scipy import ndimage
+
+    w = _blend_weight(img)
+    near = ndimage.maximum_filter(w[..., 0] > 0, size=2 * MARGIN + 1)
+    if not near.any():
+        return img
+    groups, _ = ndimage.label(near, structure=np.ones((3, 3)))
+    out = img.copy()
+    for k, box in enumerate(ndimage.find_objects(groups), start=1):
+        box = _cut(box, near.shape) if any(b.stop - b.start < MIN_CUT for b in box) else box
+        mine = groups[box] == k
+        out[box][mine] = _filter(img[box])[mine]
     return img + w * (out - img)
 
 
@@ -151,18 +170,22 @@ def denoise_maps(maps: dict, chart: np.ndarray, hit: np.ndarray, names) -> dict:
     from scipy import ndimage
 
     seconds = dict.fromkeys(names, 0.0)
-    labels = np.unique(chart[hit])
-    for k in labels:
-        own_all = (chart == k) & hit
-        rs, cs = _cut(own_all)
-        own = own_all[rs, cs]
+    label = np.where(hit, chart, -1)
+    for k, box in enumerate(ndimage.find_objects(label + 1)):  # the bounding box of each chart's hit texels
+        if box is None:
+            continue
+        rs, cs = _cut(box, label.shape)
+        own = label[rs, cs] == k
         _, (ri, ci) = ndimage.distance_transform_edt(~own, return_indices=True)
         for name in names:
             t0 = time.perf_counter()
             m = maps[name]
+            values = m[rs, cs][own]
+            if not (values != values[0]).any():  # a constant chart (an open one: AO 1): the filter would keep it
+                continue
             cut = m[rs, cs][ri, ci]  # the chart's own values, dilated over the cut
             img, back = _to_rgb(name, cut, own)
-            filtered = back(_kept_flat(img, _filter(img)))
+            filtered = back(_filtered(img))
             m[rs, cs][own] = filtered[own]
             seconds[name] += time.perf_counter() - t0
     return {name: round(s, 4) for name, s in seconds.items()}

@@ -11,6 +11,14 @@ Contract
   its red channel); background 1.
 - :func:`hemisphere_rays` is shared with the bent normal map: with both
   asked, the same rays make both.
+- Adaptive (from :data:`PROBE_FROM` rays per texel): the rays are cast in
+  two passes. The probe is every :data:`PROBE_EVERY`-th of each sample's
+  lattice points (a stratified eighth of the texel's rays). A texel where no
+  probe ray of it, nor of any texel within :data:`OPEN_RADIUS` texels (in
+  its band of rows), met the high is open: AO 1, bent normal the normal,
+  and the rest is not cast. Everywhere else the rest is cast, and the texel
+  is what the one-pass bake gives (the same rays, summed in another order).
+  ``map_rays`` in the report counts the rays cast.
 """
 
 from __future__ import annotations
@@ -21,6 +29,11 @@ from .spec import MapSpec, raw
 LIFT = 1e-5  # ray origins leave the surface by this fraction of the high's diagonal
 UNLIMITED = 3.4028234663852886e38  # float32's largest value: Embree's tfar for "no limit"
 NEEDS = frozenset({"high_normal", "position", "rays"})
+# Adaptive rays (see the contract). The neighbourhood guards against a faint occluder that all of one texel's
+# probe rays miss: 25 texels' probes (300 rays at the default 80) must all miss it.
+PROBE_EVERY = 8
+PROBE_FROM = 40  # fewer rays per texel: one pass
+OPEN_RADIUS = 2
 
 
 def hemisphere_rays(s) -> tuple:
@@ -31,38 +44,77 @@ def hemisphere_rays(s) -> tuple:
         return s.shared["ao"]
     st = s.settings
     rays, k = st.option("ao_rays"), st.samples
-    reach = st.option("ao_distance") or UNLIMITED
-    want_bent = "bent_normal" in st.maps
-    m, lift = rays_per_sample(rays, k), LIFT * s.scene.diagonal
-    fraction = np.empty(len(s))
-    bent = np.empty((len(s), 3)) if want_bent else None
-    for sl in sample_chunks(len(s), m):
-        ng = s.geometric_normal[:, sl]
-        d, owner = directions(s.high_normal[:, sl], ng, s.texel[sl], s.stratum[sl], rays, k)
-        origin = (s.position[:, sl] + lift * ng).T.astype(np.float32)
-        origin = np.repeat(origin, m, axis=0) if owner is None else origin[owner]
-        free = ~s.occluders.occluded(origin, d, reach, threads=1)
-        count = sl.stop - sl.start
-        fraction[sl] = per_sample_sum(free.astype(np.float32), owner, count) / ray_counts(owner, count, m)
-        if want_bent:
-            bent[sl] = _bent_mean(d, free, owner, s.high_normal[:, sl], fraction[sl], m)
-        s.count("ao", len(d))
+    m = rays_per_sample(rays, k)
+    sums = _Sums(len(s), "bent_normal" in st.maps)
+    probe = np.arange(0, m, PROBE_EVERY) if max(rays, k) >= PROBE_FROM else None
+    if probe is None:
+        _cast(s, sums, slice(None), None)
+    else:  # the probe's points first; the rest only where some probe ray of the texel or a neighbour met the high
+        _cast(s, sums, slice(None), probe)
+        full = np.flatnonzero(_near_blocked(s.texel, sums.free < sums.rays, st.size[0]))
+        if len(full):
+            _cast(s, sums, full, np.setdiff1d(np.arange(m), probe))
+    fraction = sums.free / sums.rays
+    bent = None
+    if sums.d is not None:
+        # The mean of all of a sample's directions is known exactly, 2/3 n for cosine weighting; the lattice's
+        # error in it (the points' own imbalance) is taken off in proportion to the open fraction: an open
+        # surface gets exactly its normal, a half-open one half the correction.
+        rays_ = sums.rays[:, None]
+        bent = sums.free_d / rays_ - fraction[:, None] * (sums.d / rays_ - (2.0 / 3.0) * s.high_normal.T)
     s.shared["ao"] = fraction, bent
     return s.shared["ao"]
 
 
-def _bent_mean(d, free, owner, normal, fraction, m):
-    """Mean of the unoccluded directions per ray of each sample (N, 3), with a control variate.
+class _Sums:
+    """Per sample: rays cast, rays that met nothing, and (for bent normals) the sums of their directions."""
 
-    The mean of all of a sample's directions is known exactly, 2/3 n for cosine weighting; the
-    lattice's error in it (the points' own imbalance) is taken off in proportion to the open
-    fraction: an open surface gets exactly its normal, a half-open one half the correction.
-    """
-    count = len(fraction)
-    rays = ray_counts(owner, count, m)[:, None]  # per ray, so samples with fewer rays weigh the same
-    free_mean = per_sample_sum(d * free[:, None], owner, count) / rays
-    lattice_error = per_sample_sum(d, owner, count) / rays - (2.0 / 3.0) * normal.T
-    return free_mean - fraction[:, None] * lattice_error
+    def __init__(self, n, want_bent):
+        import numpy as np
+
+        self.rays, self.free = np.zeros(n), np.zeros(n)
+        self.d = np.zeros((n, 3)) if want_bent else None
+        self.free_d = np.zeros((n, 3)) if want_bent else None
+
+
+def _cast(s, sums, which, columns):
+    """Cast the points ``columns`` (all when None) of the samples ``which`` and add them to ``sums``."""
+    import numpy as np
+
+    st = s.settings
+    rays, k = st.option("ao_rays"), st.samples
+    reach = st.option("ao_distance") or UNLIMITED
+    lift = LIFT * s.scene.diagonal
+    index = np.arange(len(s))[which]
+    m = rays_per_sample(rays, k) if columns is None else len(columns)
+    for sl in sample_chunks(len(index), m):
+        at = index[sl]
+        ng = s.geometric_normal[:, at]
+        d, owner = directions(s.high_normal[:, at], ng, s.texel[at], s.stratum[at], rays, k, columns=columns)
+        origin = (s.position[:, at] + lift * ng).T.astype(np.float32)
+        origin = np.repeat(origin, m, axis=0) if owner is None else origin[owner]
+        free = ~s.occluders.occluded(origin, d, reach, threads=1)
+        count = len(at)
+        sums.rays[at] += ray_counts(owner, count, m)
+        sums.free[at] += per_sample_sum(free.astype(np.float32), owner, count)
+        if sums.d is not None:
+            sums.d[at] += per_sample_sum(d, owner, count)
+            sums.free_d[at] += per_sample_sum(d * free[:, None], owner, count)
+        s.count("ao", len(d))
+
+
+def _near_blocked(texel, blocked, width):
+    """(N,) bool per sample: some sample of its texel or of a texel within OPEN_RADIUS had a blocked probe ray."""
+    import numpy as np
+    from scipy import ndimage
+
+    row, col = texel // width, texel % width
+    r0 = int(row.min()) if len(row) else 0
+    grid = np.zeros((int(row.max(initial=r0)) - r0 + 1, width), dtype=bool)
+    grid[row[blocked] - r0, col[blocked]] = True
+    side = 2 * OPEN_RADIUS + 1
+    grid = ndimage.maximum_filter(grid, size=side, mode="constant")
+    return grid[row - r0, col]
 
 
 def ao_rays(settings) -> int:

@@ -84,13 +84,17 @@ def _frame(n):
     return b1, b2
 
 
-def directions(normal, geometric, texel, stratum, rays: int, samples: int, salt: int = 0):
-    """(dirs (M, 3), owner or None) of the samples' rays; see the module contract. ``salt`` varies the rotation."""
+def directions(normal, geometric, texel, stratum, rays: int, samples: int, salt: int = 0, columns=None):
+    """(dirs (M, 3), owner or None) of the samples' rays; see the module contract. ``salt`` varies the rotation;
+    ``columns`` (an index into each sample's points, all by default) casts only those of each sample's points."""
     import numpy as np
 
     count = max(rays, samples)
-    m = rays_per_sample(rays, samples)
-    x0, c0, s0, valid = (table[stratum] for table in _lattice(count, samples, m))  # (N, m) each
+    tables = _lattice(count, samples, rays_per_sample(rays, samples))
+    if columns is not None:
+        tables = tuple(t[:, columns] for t in tables)
+    x0, c0, s0, valid = (table[stratum] for table in tables)  # (N, m) each
+    m = x0.shape[1]
     shift, turn = _hash01(texel, salt)
     n = normal.astype(np.float32)
     b1, b2 = _frame(n)
