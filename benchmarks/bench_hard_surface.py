@@ -60,19 +60,24 @@ def meshbake_side(size, repeats):
     high, low = hs.high_mesh(), hs.low_box()
     scene = meshbake.prepare_high(high)  # the scene built once: the times compare the bakes themselves
     common = dict(size=size, samples=4, maps=["object_normal", "height"], padding=4)
-    times, figures, results = {name: float("inf") for name in CASES}, {}, {}
-    for _ in range(repeats):  # the cases interleaved, best of each: a slow spell of the machine hits them all
+    wall, cpu, figures, results = {name: [] for name in CASES}, {name: [] for name in CASES}, {}, {}
+    for _ in range(repeats):  # the cases interleaved: a slow spell of the machine hits them all
         for name, kw in CASES.items():
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             results[name] = meshbake.bake(scene, low, **common, **kw)
-            times[name] = min(times[name], time.perf_counter() - t)
+            wall[name].append(time.perf_counter() - t)
+            cpu[name].append(time.process_time() - c)
     for name, result in results.items():
         figures[name] = m = hs.measure(result, size)
         print(line(name, m, f", ray distance {result.report['ray_distance']:.4f} "
-                            f"({result.report['ray_distance_source']}), {times[name]:.2f} s"), flush=True)
-    plain = times["averaged (skew off)"]
-    print(json.dumps({"skew_auto_overhead": times["skew auto"] / plain - 1,
-                      "cage_auto_overhead": times["cage auto"] / plain - 1}))
+                            f"({result.report['ray_distance_source']}), {min(wall[name]):.2f} s"), flush=True)
+    plain = "averaged (skew off)"
+    overhead = {}
+    for name, key in (("skew auto", "skew_auto"), ("cage auto", "cage_auto")):
+        for what, series in (("wall_best", wall), ("wall_median", wall), ("cpu_best", cpu), ("cpu_median", cpu)):
+            pick = min if what.endswith("best") else np.median
+            overhead[f"{key}_{what}"] = round(float(pick(series[name]) / pick(series[plain]) - 1), 3)
+    print(json.dumps(overhead))
     return figures
 
 

@@ -132,3 +132,41 @@ def test_cage_of_another_topology_is_refused(case, tmp_path):
     with pytest.raises(UsageError, match="same topology") as err:
         meshbake.bake(high, low, cage=str(path), size=32)
     assert "\n" not in str(err.value)
+
+
+def test_skew_lattice_follows_the_exact_directions():
+    """--skew auto's per-face lattice against the exact rule (the distance to every hard edge) at random
+    points: within a fraction of a degree in the band, the side normal beyond it, the averaged normal on
+    the hard edges (both sides of an edge alike)."""
+    from meshbake.baking.skew import SkewLattice, hard_edges, plan_skew, side_normals
+    from meshbake.mesh.interp import CornerTable, dot, normalised
+    from meshbake.mesh.normals import ray_normals
+
+    low = load_mesh(hs.low_box(), "low")
+    averaged = ray_normals(low, "averaged")
+    skew = plan_skew(low, averaged, "auto", 0.15, (256, 256))
+    side = side_normals(low, averaged)
+    lattice = SkewLattice(skew, low, averaged, side)
+    rng = np.random.default_rng(3)
+    n = 20000
+    face = rng.integers(0, len(low.faces), n)
+    bary = rng.dirichlet((1.0, 1.0, 1.0), n).astype(np.float32)
+    bary[: n // 10, 0] = 0.0  # a tenth on the edge opposite corner 0
+    bary[: n // 10] /= bary[: n // 10].sum(axis=1, keepdims=True)
+    a = CornerTable(low.faces, p=low.vertices, n=averaged, m=side).at(face, bary)
+    exact = skew.direction(face, bary, a["p"], normalised(a["n"]), a["m"])
+    got = lattice.direction(face, bary)
+    angle = np.degrees(np.arccos(np.clip(dot(got, exact), -1.0, 1.0)))
+    near, _ = skew.weight(face, bary, a["p"])
+    far = np.setdiff1d(np.arange(n), near)
+    assert len(near) > n // 10 and len(far) > n // 10
+    # within the band, to a fraction of a degree; the largest near the box's corners, where the exact
+    # field turns fastest (the corner's averaged normal against its edges')
+    assert np.quantile(angle[near], 0.99) <= 0.5 and angle.max() <= 6.0, (np.quantile(angle[near], 0.99), angle.max())
+    # beyond the band the side normal, but for the lattice cells the band's edge cuts (a smoothstep's tail)
+    assert np.mean(angle[far] > 0.01) <= 0.03 and angle[far].max() <= 0.5
+    hard, _ = hard_edges(low.faces, np.asarray(low.vertices), np.asarray(low.vertex_normals))
+    edge = np.flatnonzero(hard[face[: n // 10], 1])  # on the edge from corner 1 to corner 2, a hard one
+    assert len(edge)
+    to_avg = np.degrees(np.arccos(np.clip(dot(got[:, edge], normalised(a["n"][:, edge])), -1.0, 1.0)))
+    assert to_avg.max() <= 0.1  # the averaged normal, followed along the edge by the lattice

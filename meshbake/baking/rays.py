@@ -15,7 +15,9 @@ Contract
   :mod:`meshbake.baking.reach`) is interpolated over each face and replaces d.
 - Skew (``skew``, a :class:`meshbake.baking.skew.Skew`; not with a cage): n is
   the skewed direction instead (the face's own normal, bending to the averaged
-  one near hard edges); heights are measured along it.
+  one near hard edges); heights are measured along it. ``auto`` reads it from
+  a :class:`meshbake.baking.skew.SkewLattice` made here once (the ray normals
+  then only interpolated where they are the frame's N).
 - The second try for a missed ray: from p along +n and along -n, up to 2 d
   or a quarter of the low's bounding-box diagonal each way (whichever is
   longer), nearest hit wins. Outward (+n) a hit from behind counts: it means
@@ -87,13 +89,19 @@ class RaySetup:
     def __init__(self, low, normals, distance: float, cage=None, extra=None, coincident=None, vertex_distance=None,
                  skew=None):
         self.coincident = coincident  # meshbake.baking.coincident.Coincident: faces that take their own hit
-        side = None
+        side, self.skew = None, None
         if skew is not None and cage is None:  # meshbake.baking.skew: a cage gives the directions itself
-            from .skew import side_normals
+            from .skew import SkewLattice, side_normals
 
             side = side_normals(low, normals)
-        self.skew = None if side is None else skew
-        self.table = CornerTable(low.faces, p=low.vertices, n=normals,
+            if skew.segments is not None:  # auto: the directions made once on a lattice per face
+                self.skew, side = SkewLattice(skew, low, normals, side), None
+            else:
+                self.skew = skew
+        # With the lattice the ray normals are read only as the frame's N, and only when no extra gives it.
+        lattice = self.skew is not None and side is None
+        keep_n = not lattice or (extra is not None and "N" not in extra)
+        self.table = CornerTable(low.faces, p=low.vertices, n=normals if keep_n else None,
                                  c=None if cage is None else cage.vertices, m=side, d=vertex_distance,
                                  **(extra or {}))
         self.has_cage = cage is not None
@@ -106,8 +114,9 @@ class RaySetup:
     def rays(self, face, bary) -> dict:
         """Channel-major p, n, origin, direction (3, N), tmax (N,) and the extras."""
         a = self.table.at(face, bary)
-        a.setdefault("N", a["n"])  # the unnormalised interpolation, as a viewer's N
-        a["n"] = normalised(a["n"])
+        if "n" in a:
+            a.setdefault("N", a["n"])  # the unnormalised interpolation, as a viewer's N
+            a["n"] = normalised(a["n"])
         if self.skew is not None:
             from .skew import skewed
 
@@ -122,11 +131,18 @@ class RaySetup:
             return a
         span = a["c"] - p
         length = np.sqrt(dot(span, span))
-        flat = length <= 1e-7 * max(1.0, d)
-        a["direction"] = np.where(flat, -n, -span / np.where(flat, 1.0, length))
-        a["origin"] = np.where(flat, p + d * n, a["c"])
+        flat = np.flatnonzero(length <= 1e-7 * max(1.0, float(np.max(d))))
+        length[flat] = 1.0
+        span *= -1.0 / length
+        a["direction"], a["origin"] = span, a["c"]
         # Past p by as much as the cage is in front of it (the ray distance where they touch).
-        a["tmax"] = 2.0 * np.where(flat, d, length)
+        a["tmax"] = 2.0 * length
+        if len(flat):  # where the cage touches the low: along the normal, as without a cage
+            dd = d[flat] if np.ndim(d) else d
+            span[:, flat] = -n[:, flat]
+            a["origin"] = a["c"].copy()
+            a["origin"][:, flat] = p[:, flat] + dd * n[:, flat]
+            a["tmax"][flat] = 2.0 * dd
         return a
 
     def first_hits(self, scene, a, low_face, bary, keep_backfaces, threads=None):

@@ -18,6 +18,12 @@ Contract
   distance (the auto one before details are added, or the one given). At the
   edge both sides use the averaged normal (seamless), from one band in they
   leave along the face's own normal (details land straight above the face).
+  The bake reads this rule through a :class:`SkewLattice`: made once per
+  bake, the rule's exact directions at the vertices of a triangular lattice
+  over each face with a hard edge in reach (CELLS_PER_BAND cells across a
+  band), a sample taking its cell's linear interpolation, renormalised
+  (within 0.5 deg of the rule at the 99th percentile, tested): a lookup per
+  sample instead of a distance to every hard edge.
 - "MAP.png": w = the map's grey value (0 = face normal, 1 = averaged) at the
   texel of the sample's UV (wrapped into [0, 1]); the map must be greyscale
   (L, I;16, I, or RGB(A) with equal channels) and exactly the bake's size:
@@ -32,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from meshbake.core.errors import InputError
-from meshbake.mesh.interp import dot, normalised
+from meshbake.mesh.interp import CornerTable, dot, normalised
 from meshbake.mesh.normals import position_groups
 
 HARD_DEGREES = 1.0
@@ -160,6 +166,95 @@ class Skew:
         return out
 
 
+CELLS_PER_BAND = 8  # lattice cells across one band
+MAX_LATTICE = 128  # lattice side per face at most
+LATTICE_BUDGET = 2_000_000  # lattice vertices per bake at most (12 bytes each): beyond, every side shrinks
+
+
+class SkewLattice:
+    """``--skew auto``'s directions, made once per bake on a triangular lattice over each face and interpolated
+    per sample: the per-sample cost is a lookup, not a distance to every hard edge.
+
+    A face with a hard edge in reach (``Skew.reach`` finite) gets a lattice of side L (L^2 cells, the face cut
+    in its barycentric coordinates: vertex (i, j) at b1 = i / L, b2 = j / L) fine enough for CELLS_PER_BAND
+    cells across a band; any other face is its own cell (L = 1: its corners). At each lattice vertex the
+    direction is the exact one (:meth:`Skew.direction`); a sample takes the linear interpolation of its cell's
+    three and renormalises. Beyond the band every vertex holds its side normal, so there the direction is what
+    the rays had without skew; at the hard edge every vertex holds the averaged normal on both sides.
+    """
+
+    def __init__(self, skew: Skew, low, averaged, side):
+        faces = np.asarray(low.faces)
+        vertices = np.asarray(low.vertices, dtype=np.float64)
+        tri = vertices[faces]
+        edge = np.linalg.norm(np.roll(tri, -1, axis=1) - tri, axis=2)
+        # the lattice's spacing across a band is at most the face's largest altitude over L
+        altitude = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1) / np.maximum(
+            edge.min(axis=1), 1e-30)
+        del tri
+        near = np.isfinite(skew.reach).any(axis=1)
+        side_cells = np.ceil(altitude * CELLS_PER_BAND / skew.band)
+        side_cells = np.where(near, np.clip(side_cells, 1, MAX_LATTICE), 1)
+        total = float(((side_cells + 1) * (side_cells + 2) / 2).sum())
+        if total > LATTICE_BUDGET:
+            side_cells = np.maximum(np.floor(side_cells * np.sqrt(LATTICE_BUDGET / total)), 1)
+        self.side = side_cells.astype(np.int64)
+        count = (self.side + 1) * (self.side + 2) // 2
+        self.offset = np.concatenate([[0], np.cumsum(count)[:-1]]).astype(np.int64)
+        face, bary = _lattice_points(self.side, count)
+        at = CornerTable(faces, p=vertices, a=averaged, s=side).at(face, bary)
+        n_avg, n_side = normalised(at["a"]), normalised(at["s"])
+        w_near, w = skew.weight(face, bary, at["p"])
+        d = n_side
+        d[:, w_near] = normalised(n_side[:, w_near] + w * (n_avg[:, w_near] - n_side[:, w_near]))
+        self.directions = np.ascontiguousarray(d, dtype=np.float32)  # (3, lattice vertices)
+        self.side_f, self.start_f = self.side.astype(np.float32), self.offset.astype(np.float32)
+
+    @property
+    def vertices(self) -> int:
+        return self.directions.shape[1]
+
+    def direction(self, face, bary):
+        """(3, N) unit ray directions of channel-major samples on ``face`` at ``bary`` ((N, 3))."""
+        b = np.asarray(bary, dtype=np.float32)
+        side, start = self.side_f.take(face), self.start_f.take(face)
+        x, y = b[:, 1] * side, b[:, 2] * side
+        i = np.clip(np.floor(x), 0, side - 1)
+        j = np.clip(np.floor(y), 0, side - 1 - i)
+        fx, fy = x - i, y - j
+        rest = 1 - fx - fy
+        # the cell's upper triangle, corners (i + 1, j + 1), (i + 1, j), (i, j + 1): where the point is past the
+        # cell's diagonal and the cell has one (not on the lattice's last row)
+        up = ((rest < 0) & (i + j <= side - 2)).astype(np.float32)
+        w1 = fx + up * rest  # (i + 1, j): fx below the diagonal, 1 - fy above
+        w2 = fy + up * rest  # (i, j + 1): fy below, 1 - fx above
+        # Vertex (i, j) of a face's lattice: row i holds side + 1 - i vertices (float32 is exact here: the
+        # lattice has fewer than 2^24 vertices).
+        v00 = start + i * (side + 1 - 0.5 * (i - 1)) + j
+        v10 = v00 + (side + 1 - i)
+        corner = (v00 + up * (v10 + 1 - v00)).astype(np.int64)
+        v10, v01 = v10.astype(np.int64), v00.astype(np.int64) + 1
+        d = self.directions
+        out = d.take(corner, axis=1, mode="clip") * (1 - w1 - w2)
+        out += d.take(v10, axis=1, mode="clip") * w1
+        out += d.take(v01, axis=1, mode="clip") * w2
+        return normalised(out)
+
+
+def _lattice_points(side, count):
+    """(face (M,), barycentrics (M, 3)) of every lattice vertex, face by face, row i then column j."""
+    face = np.repeat(np.arange(len(side)), count)
+    local = np.arange(len(face)) - np.repeat(np.cumsum(count) - count, count)
+    i, j = np.empty(len(face), dtype=np.int64), np.empty(len(face), dtype=np.int64)
+    s = side[face]
+    for n in np.unique(side):  # few sides: one (i, j) template each
+        ti, tj = np.nonzero(np.add.outer(np.arange(n + 1), np.arange(n + 1)) <= n)  # row-major, j fastest
+        on = np.flatnonzero(s == n)
+        i[on], j[on] = ti[local[on]], tj[local[on]]
+    b1, b2 = (i / s).astype(np.float32), (j / s).astype(np.float32)
+    return face, np.column_stack([1.0 - b1 - b2, b1, b2])
+
+
 def load_skew_map(path, size) -> np.ndarray:
     """The painted skew map as (H, W) float32 in [0, 1]; InputError naming the file otherwise."""
     from PIL import Image
@@ -205,7 +300,10 @@ def plan_skew(low, averaged, mode: str, band: float, size):
 
 
 def skewed(a, skew, face, bary):
-    """Replace a["n"] (channel-major) by the skewed direction; a["m"] holds the side normals."""
-    a["n"] = skew.direction(face, bary, a["p"], a["n"], a.pop("m"))
+    """Replace a["n"] (channel-major) by the skewed direction; a["m"] holds the side normals (painted maps)."""
+    if isinstance(skew, SkewLattice):
+        a["n"] = skew.direction(face, bary)
+    else:
+        a["n"] = skew.direction(face, bary, a["p"], a["n"], a.pop("m"))
     return a
 
