@@ -31,8 +31,7 @@ from meshbake.core.errors import MeshbakeError
 from meshbake.maps import MAPS
 
 from .denoise import chosen, face_charts
-from .options import OPTIONS
-from .options import padding_texels
+from .options import OPTIONS, padding_texels
 from .pad import apply_padding, padding_plan
 from .qa import figures as qa_figures_of
 
