@@ -217,7 +217,7 @@ class SkewLattice:
     def direction(self, face, bary):
         """(3, N) unit ray directions of channel-major samples on ``face`` at ``bary`` ((N, 3))."""
         b = np.asarray(bary, dtype=np.float32)
-        side, start = self.side_f.take(face), self.start_f.take(face)
+        side, start = self.side_f.take(face, mode="clip"), self.start_f.take(face, mode="clip")
         x, y = b[:, 1] * side, b[:, 2] * side
         i = np.clip(np.floor(x), 0, side - 1)
         j = np.clip(np.floor(y), 0, side - 1 - i)

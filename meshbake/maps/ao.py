@@ -92,7 +92,7 @@ def _cast(s, sums, which, columns):
         ng = s.geometric_normal[:, at]
         d, owner = directions(s.high_normal[:, at], ng, s.texel[at], s.stratum[at], rays, k, columns=columns)
         origin = (s.position[:, at] + lift * ng).T.astype(np.float32)
-        origin = np.repeat(origin, m, axis=0) if owner is None else origin[owner]
+        origin = np.repeat(origin, m, axis=0) if owner is None else origin.take(owner, axis=0, mode="clip")
         free = ~s.occluders.occluded(origin, d, reach, threads=1)
         count = len(at)
         sums.rays[at] += ray_counts(owner, count, m)

@@ -34,7 +34,7 @@ def sample(s):
     one = everywhere(found, factor)
     if one is not None:
         return one
-    out = factor[st["face_material"][s.face]].T.copy()  # (3, N)
+    out = factor.take(st["face_material"][s.face], axis=0, mode="clip").T.copy()  # (3, N)
     for i, on, values in found:
         out[:, on] = factor[i][:, None] * values[:3]
     return out

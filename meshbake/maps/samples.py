@@ -32,7 +32,7 @@ from functools import cached_property
 import numpy as np
 
 from meshbake.mesh.encode import to_tangent_space
-from meshbake.mesh.interp import cross, dot, normalised
+from meshbake.mesh.interp import cross, dot, normalised, rows
 
 
 class Samples:
@@ -56,8 +56,8 @@ class Samples:
     @cached_property
     def _corners(self):
         v = self.scene.vertices
-        f = self.scene.faces[self.face]
-        return v[f[:, 0]].T, v[f[:, 1]].T, v[f[:, 2]].T
+        f = rows(self.scene.faces, self.face)
+        return rows(v, f[:, 0]).T, rows(v, f[:, 1]).T, rows(v, f[:, 2]).T
 
     @cached_property
     def position(self) -> np.ndarray:
@@ -77,14 +77,13 @@ class Samples:
         return self.high_normal if stage is None else stage.normals(self)
 
     def interpolate_at(self, per_vertex: np.ndarray, on: np.ndarray) -> np.ndarray:
-        f = self.scene.faces[self.face[on]]
+        f = rows(self.scene.faces, self.face[on])
         w = np.asarray(self.bary, dtype=np.float64)[on]
-        return (per_vertex[f[:, 0]] * w[:, :1] + per_vertex[f[:, 1]] * w[:, 1:2] + per_vertex[f[:, 2]] * w[:, 2:]).T
+        return _weighted(per_vertex, f, w)
 
     def interpolate(self, per_vertex: np.ndarray) -> np.ndarray:
-        f = self.scene.faces[self.face]
-        w = np.asarray(self.bary, dtype=np.float64)
-        return (per_vertex[f[:, 0]] * w[:, :1] + per_vertex[f[:, 1]] * w[:, 1:2] + per_vertex[f[:, 2]] * w[:, 2:]).T
+        f = rows(self.scene.faces, self.face)
+        return _weighted(per_vertex, f, np.asarray(self.bary, dtype=np.float64))
 
     def to_tangent(self, v: np.ndarray) -> np.ndarray:
         normal, tangent, w = self._frame
@@ -92,3 +91,9 @@ class Samples:
 
     def count(self, name: str, n: int) -> None:
         self.counts[name] = self.counts.get(name, 0) + int(n)
+
+
+def _weighted(per_vertex, f, w):
+    """(C, N): per-vertex values at the corners ``f`` (N, 3) weighted by ``w`` (N, 3)."""
+    return (rows(per_vertex, f[:, 0]) * w[:, :1] + rows(per_vertex, f[:, 1]) * w[:, 1:2]
+            + rows(per_vertex, f[:, 2]) * w[:, 2:]).T

@@ -34,7 +34,7 @@ def sample(s):
         inward = -s.geometric_normal[:, sl]
         d, owner = directions(-s.high_normal[:, sl], inward, s.texel[sl], s.stratum[sl], rays, k, salt=1)
         origin = (s.position[:, sl] + lift * inward).T.astype(np.float32)
-        origin = np.repeat(origin, m, axis=0) if owner is None else origin[owner]
+        origin = np.repeat(origin, m, axis=0) if owner is None else origin.take(owner, axis=0, mode="clip")
         hits = s.occluders.intersect(origin, d, reach, keep_backfaces=True, threads=1)
         length = np.where(hits.hit, hits.t, reach)
         count = sl.stop - sl.start

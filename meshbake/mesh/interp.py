@@ -19,6 +19,9 @@ Contract
   lookup that depends only on ``.layout`` (size, wrap, dtype), so textures
   of one layout read at the same UVs share it (``sample(..., coordinates=)``).
   ``bilinear(texture, uv, wrap, channels)``: the same, for one-off lookups.
+- ``rows(array, index)``: ``array[index]`` along axis 0 for indices known to
+  be valid (the gathers of the per-sample stages; much faster than fancy
+  indexing of rows).
 """
 
 from __future__ import annotations
@@ -47,12 +50,18 @@ class CornerTable:
                 self.table[k, c] = column[corner]
 
     def at(self, face: np.ndarray, bary: np.ndarray) -> dict:
-        g = self.table.take(face, axis=2)  # (3, C, N)
+        g = self.table.take(face, axis=2, mode="clip")  # (3, C, N); "clip": no per-index check (3x faster)
         b = np.asarray(bary, dtype=np.float32)
         out = g[0] * b[:, 0]
         out += g[1] * b[:, 1]
         out += g[2] * b[:, 2]
         return {name: out[sl] for name, sl in self.slices.items()}
+
+
+def rows(array, index):
+    """``array[index]`` along axis 0 for valid indices: ``take`` without its per-index check, 3-5x faster than
+    fancy indexing for rows of a 2-D array (and the same for 1-D)."""
+    return array.take(index, axis=0, mode="clip")
 
 
 def dot(a, b):
