@@ -59,7 +59,7 @@ import numpy as np
 
 from meshbake.core import memory, validate
 from meshbake.core.errors import InputError, MeshbakeError, UsageError
-from meshbake.core.threads import default_threads, wait_all
+from meshbake.core.threads import close, default_threads, submit_all, wait_all
 from meshbake.io.load import load_mesh
 from meshbake.maps import MAPS, shading
 from meshbake.mesh.normals import bounding_diagonal
@@ -324,9 +324,9 @@ def _cast_map(uv, scene, low_mesh, frames, rays, settings, timer, progress, grou
     pool = ThreadPoolExecutor(max_workers=threads)
     try:
         with timer.parallel():  # the bands' wall time, shared among their stages
-            wait_all([pool.submit(baker.run, band) for band in bands])  # wakes for Ctrl-C / SIGTERM
+            wait_all(submit_all(pool, baker.run, bands))  # wakes for Ctrl-C / SIGTERM
     finally:  # on Ctrl-C / SIGTERM, bands not yet started are dropped, not run to the end
-        pool.shutdown(wait=True, cancel_futures=True)
+        close(pool)
         if bar is not None:
             bar.close()
     return rasteriser, baker

@@ -23,14 +23,13 @@ Contract
 
 from __future__ import annotations
 
-import contextlib
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
-from meshbake.core.threads import default_threads, in_order
+from meshbake.core.threads import close, default_threads, in_order, submit_all
 from meshbake.io.load import load_mesh
 from meshbake.mesh.interp import CornerTable, normalised
 
@@ -161,11 +160,15 @@ def _over_chunks(n, work, threads=None, progress=None):
     chunks = [slice(start, min(n, start + _CHUNK)) for start in range(0, n, _CHUNK)]
     threads = threads or default_threads()
     serial = threads == 1 or n <= _CHUNK
-    with contextlib.nullcontext() if serial else ThreadPoolExecutor(threads) as pool:
-        done = map(work, chunks) if serial else in_order([pool.submit(work, c) for c in chunks])
+    pool = None if serial else ThreadPoolExecutor(threads)
+    try:
+        done = map(work, chunks) if serial else in_order(submit_all(pool, work, chunks))
         for sl, _ in zip(chunks, done):
             if progress is not None:
                 progress(sl.stop - sl.start)
+    finally:
+        if pool is not None:
+            close(pool)
 
 
 def prepare_high(high) -> HighScene:

@@ -1,6 +1,13 @@
-"""Threads: how many meshbake uses by default (the cores this process may run on), and waiting for work
-on a pool so that the main thread still handles Ctrl-C and SIGTERM at once (it does so only when it wakes;
-a blocking wait on a long cast would hold a scheduler's SIGTERM back until the cast ends)."""
+"""Threads: how many meshbake uses by default (the cores this process may run on), and using a pool from the
+main thread so that Ctrl-C and SIGTERM are handled within ``POLL_S`` and never inside the pool's own locks.
+
+A signal's handler raises in the main thread between any two bytecodes, also inside ``threading``'s
+primitives that a pool's ``submit``, ``shutdown`` and a future's ``result`` take: raised after a lock is
+acquired but before its ``with`` block is entered, the lock stays held, and the pool's threads wait on it for
+ever (a bake SIGTERMed while submitting its bands hung, its workers stuck in ``Semaphore.release``). So every
+main-thread call into a pool here runs with the signals held back (``meshbake.core.signals.deferred``),
+and they are raised between calls: ``submit_all``, ``in_order`` / ``wait_all`` (a wait of at most
+``POLL_S`` at a time), ``close``."""
 
 from __future__ import annotations
 
@@ -17,17 +24,37 @@ def default_threads() -> int:
 POLL_S = 0.1  # how often a waiting main thread wakes
 
 
+def submit_all(pool, fn, items) -> list:
+    """``[pool.submit(fn, item) for item in items]``, the signals held back until all are in."""
+    from .signals import deferred
+
+    with deferred():
+        return [pool.submit(fn, item) for item in items]
+
+
+def close(pool) -> None:
+    """Shut ``pool`` down, dropping work not yet started and waiting for the running; the signals held back."""
+    from .signals import deferred
+
+    with deferred():
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
 def in_order(futures):
-    """The results of ``futures`` in order, waking every ``POLL_S``."""
+    """The results of ``futures`` in order, waking every ``POLL_S`` (a signal is raised when it wakes)."""
     from concurrent.futures import TimeoutError as WaitedTooLong
+
+    from .signals import deferred
 
     for future in futures:
         while True:
-            try:
-                yield future.result(timeout=POLL_S)
-                break
-            except WaitedTooLong:
-                continue
+            with deferred():
+                try:
+                    value = future.result(timeout=POLL_S)
+                except WaitedTooLong:
+                    continue
+            yield value
+            break
 
 
 def wait_all(futures) -> None:

@@ -391,19 +391,28 @@ def read_obj(path, progress=None, threads=None) -> ObjData:
     """
     from concurrent.futures import ThreadPoolExecutor
 
-    from meshbake.core.threads import default_threads
+    from meshbake.core.signals import deferred
+    from meshbake.core.threads import close, default_threads
 
     path = Path(path)
     parser = _Parser(path)
     threads = threads or default_threads()
-    with open(path, "rb") as fh, ThreadPoolExecutor(threads) as pool:
-        pending = []
-        for buf, nbytes, plain in _blocks(fh):
-            pending.append((pool.submit(parser.parse, buf, plain), nbytes))
-            while len(pending) > 2 * threads or (pending and pending[0][0].done()):
-                _commit(parser, pending.pop(0), progress)
-        while pending:
-            _commit(parser, pending.pop(0), progress)
+    pool = ThreadPoolExecutor(threads)
+    try:
+        with open(path, "rb") as fh:
+            pending = []
+            for buf, nbytes, plain in _blocks(fh):
+                # Ctrl-C / SIGTERM held back while the pool's locks are in use (meshbake.core.threads): raised
+                # between blocks.
+                with deferred():
+                    pending.append((pool.submit(parser.parse, buf, plain), nbytes))
+                    while len(pending) > 2 * threads or (pending and pending[0][0].done()):
+                        _commit(parser, pending.pop(0), progress)
+            with deferred():
+                while pending:
+                    _commit(parser, pending.pop(0), progress)
+    finally:
+        close(pool)
     return parser.finish()
 
 
