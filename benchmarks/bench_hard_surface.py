@@ -1,6 +1,7 @@
 """Issue 20's hard-surface case (tests/hard_surface_case.py) at 1024^2, 4 samples: the figures of
 --skew auto, --ray-normals averaged (skew off), mesh (skew off) and --cage auto, and the time of
---skew auto and --cage auto against the plain bake (skew off, no cage; target <= +10 %).
+--skew auto and --cage auto against the plain bake (skew off, no cage) and of --cage auto against the
+default bake (skew auto), best and median of REPEATS interleaved runs, wall and CPU (target <= +10 %).
 
 ``--blender PY`` (a Python with ``bpy``, Blender 5.0.1: not a project dependency) adds Blender's bake of the
 same case, judged by the same figure code (``hard_surface_case.measure``): the meshes written as OBJ (the same
@@ -71,12 +72,15 @@ def meshbake_side(size, repeats):
         figures[name] = m = hs.measure(result, size)
         print(line(name, m, f", ray distance {result.report['ray_distance']:.4f} "
                             f"({result.report['ray_distance_source']}), {min(wall[name]):.2f} s"), flush=True)
-    plain = "averaged (skew off)"
     overhead = {}
-    for name, key in (("skew auto", "skew_auto"), ("cage auto", "cage_auto")):
+    # --skew auto against the same bake with --skew off; --cage auto against that and against the bake it is
+    # added to by default (--skew auto: a cage turns the skew off)
+    for name, base, key in (("skew auto", "averaged (skew off)", "skew_auto"),
+                            ("cage auto", "averaged (skew off)", "cage_auto"),
+                            ("cage auto", "skew auto", "cage_auto_vs_default")):
         for what, series in (("wall_best", wall), ("wall_median", wall), ("cpu_best", cpu), ("cpu_median", cpu)):
             pick = min if what.endswith("best") else np.median
-            overhead[f"{key}_{what}"] = round(float(pick(series[name]) / pick(series[plain]) - 1), 3)
+            overhead[f"{key}_{what}"] = round(float(pick(series[name]) / pick(series[base]) - 1), 3)
     print(json.dumps(overhead))
     return figures
 
