@@ -10,7 +10,9 @@ Contract
   high surface up to d outside and d inside the low.
 - With a cage (same topology as the low): the ray starts at the cage point
   at the same face and barycentrics and runs toward p, on to as far beyond
-  p as the cage is in front of it.
+  p as the cage is in front of it; n is then the ray's own direction
+  (outward), so heights are measured along the ray and the second try goes
+  along it (where the cage touches the low, the ray normal).
 - A ray distance per low vertex (``vertex_distance``, from
   :mod:`meshbake.baking.reach`) is interpolated over each face and replaces d.
 - Skew (``skew``, a :class:`meshbake.baking.skew.Skew`; not with a cage): n is
@@ -24,7 +26,8 @@ Contract
   the high surface lies further out than d there (a spike taller than the
   ray distance), and its point and normal are the right answer; inward the
   back-face rule applies as for the first ray.
-- Height = signed distance from p to the hit measured along n.
+- Height = signed distance from p to the hit measured along n (with a cage:
+  along the ray).
 - A low face that is one of the high's own triangles (re-projection,
   :mod:`meshbake.baking.coincident`) casts no ray: its samples hit the same
   point of that triangle (``first_hits``), height 0.
@@ -98,9 +101,11 @@ class RaySetup:
                 self.skew, side = SkewLattice(skew, low, normals, side), None
             else:
                 self.skew = skew
-        # With the lattice the ray normals are read only as the frame's N, and only when no extra gives it.
-        lattice = self.skew is not None and side is None
-        keep_n = not lattice or (extra is not None and "N" not in extra)
+        # With the lattice or a cage the ray normals are read only as the frame's N, and only when no extra
+        # gives it (a cage's samples take them one by one where the cage touches the low).
+        own_directions = (self.skew is not None and side is None) or cage is not None
+        keep_n = not own_directions or (extra is not None and "N" not in extra)
+        self.normals = CornerTable(low.faces, n=normals) if cage is not None and not keep_n else None
         self.table = CornerTable(low.faces, p=low.vertices, n=normals if keep_n else None,
                                  c=None if cage is None else cage.vertices, m=side, d=vertex_distance,
                                  **(extra or {}))
@@ -121,7 +126,7 @@ class RaySetup:
             from .skew import skewed
 
             skewed(a, self.skew, face, bary)
-        p, n = a["p"], a["n"]
+        p, n = a["p"], a.get("n")
         d = self.distance if self.face_distance is None else self.face_distance[face]
         if "d" in a:  # a ray distance per low vertex (meshbake.baking.reach), interpolated
             d = a.pop("d")[0]
@@ -133,16 +138,19 @@ class RaySetup:
         length = np.sqrt(dot(span, span))
         flat = np.flatnonzero(length <= 1e-7 * max(1.0, float(np.max(d))))
         length[flat] = 1.0
-        span *= -1.0 / length
-        a["direction"], a["origin"] = span, a["c"]
+        outward = span / length
+        a["direction"], a["origin"] = -outward, a["c"]
         # Past p by as much as the cage is in front of it (the ray distance where they touch).
         a["tmax"] = 2.0 * length
         if len(flat):  # where the cage touches the low: along the normal, as without a cage
             dd = d[flat] if np.ndim(d) else d
-            span[:, flat] = -n[:, flat]
+            nf = n[:, flat] if n is not None else normalised(self.normals.at(face[flat], np.asarray(bary)[flat])["n"])
+            outward[:, flat] = nf
+            a["direction"][:, flat] = -nf
             a["origin"] = a["c"].copy()
-            a["origin"][:, flat] = p[:, flat] + dd * n[:, flat]
+            a["origin"][:, flat] = p[:, flat] + dd * nf
             a["tmax"][flat] = 2.0 * dd
+        a["n"] = outward  # heights are measured along the ray, the second try goes along it
         return a
 
     def first_hits(self, scene, a, low_face, bary, keep_backfaces, threads=None):

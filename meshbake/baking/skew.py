@@ -131,7 +131,7 @@ class Skew:
         b = np.asarray(bary, dtype=np.float32)
         # A lower bound of the distance to any hard edge in reach: to the own face's edges that are hard or lead
         # to a face with hard edges (a corner's bary x its altitude over the opposite edge). Most samples stop here.
-        r = self.reach[face]
+        r = self.reach.take(face, axis=0, mode="clip")
         bound = np.minimum(np.minimum(b[:, 0] * r[:, 0], b[:, 1] * r[:, 1]), b[:, 2] * r[:, 2])
         near = np.flatnonzero(bound < self.band)
         return near, self._near(face[near], p[:, near])
@@ -140,11 +140,12 @@ class Skew:
         starts, dirs, lengths, masks = self.segments  # (K, 3, F), (K, 3, F), (K, F), (K, F)
         best = np.full(len(face), np.inf, dtype=np.float32)
         for a, e, length, mask in zip(starts, dirs, lengths, masks):
-            r = p - a[:, face]
-            along = dot(r, e[:, face])
-            t = np.clip(along, 0.0, length[face])
+            r = p - a.take(face, axis=1, mode="clip")
+            along = dot(r, e.take(face, axis=1, mode="clip"))
+            t = np.minimum(np.maximum(along, 0.0), length.take(face, mode="clip"))
             gap2 = dot(r, r) - 2.0 * t * along + t * t
-            best = np.minimum(best, np.where(mask[face], gap2, np.inf))
+            gap2[~mask.take(face, mode="clip")] = np.inf
+            np.minimum(best, gap2, out=best, casting="unsafe")
         x = np.clip(np.sqrt(np.maximum(best, 0.0)) / self.band, 0.0, 1.0)
         return (1.0 - x * x * (3.0 - 2.0 * x)).astype(np.float32)
 
@@ -206,9 +207,11 @@ class SkewLattice:
         n_avg, n_side = normalised(at["a"]), normalised(at["s"])
         w_near, w = skew.weight(face, bary, at["p"])
         d = n_side
-        d[:, w_near] = normalised(n_side[:, w_near] + w * (n_avg[:, w_near] - n_side[:, w_near]))
+        bent = n_side.take(w_near, axis=1, mode="clip")
+        bent += w * (n_avg.take(w_near, axis=1, mode="clip") - bent)
+        d[:, w_near] = normalised(bent)
         self.directions = np.ascontiguousarray(d, dtype=np.float32)  # (3, lattice vertices)
-        self.side_f, self.start_f = self.side.astype(np.float32), self.offset.astype(np.float32)
+        self.cell = np.column_stack([self.side, self.offset]).astype(np.float32)  # per face: side, first vertex
 
     @property
     def vertices(self) -> int:
@@ -217,27 +220,36 @@ class SkewLattice:
     def direction(self, face, bary):
         """(3, N) unit ray directions of channel-major samples on ``face`` at ``bary`` ((N, 3))."""
         b = np.asarray(bary, dtype=np.float32)
-        side, start = self.side_f.take(face, mode="clip"), self.start_f.take(face, mode="clip")
+        cell = self.cell.take(face, axis=0, mode="clip")  # (N, 2): lattice side, first vertex
+        side, start = cell[:, 0], cell[:, 1]
+        last = side - 1
         x, y = b[:, 1] * side, b[:, 2] * side
-        i = np.clip(np.floor(x), 0, side - 1)
-        j = np.clip(np.floor(y), 0, side - 1 - i)
+        i = np.floor(x)
+        np.minimum(i, last, out=i)
+        np.maximum(i, 0, out=i)
+        j = np.floor(y)
+        last -= i
+        np.minimum(j, last, out=j)
+        np.maximum(j, 0, out=j)
         fx, fy = x - i, y - j
         rest = 1 - fx - fy
         # the cell's upper triangle, corners (i + 1, j + 1), (i + 1, j), (i, j + 1): where the point is past the
-        # cell's diagonal and the cell has one (not on the lattice's last row)
-        up = ((rest < 0) & (i + j <= side - 2)).astype(np.float32)
-        w1 = fx + up * rest  # (i + 1, j): fx below the diagonal, 1 - fy above
-        w2 = fy + up * rest  # (i, j + 1): fy below, 1 - fx above
+        # cell's diagonal and the cell has one (not on the lattice's last row: i + j < side - 1)
+        up = ((rest < 0) & (j < last)).astype(np.float32)
+        rest *= up
+        w1 = fx + rest  # (i + 1, j): fx below the diagonal, 1 - fy above
+        w2 = fy + rest  # (i, j + 1): fy below, 1 - fx above
         # Vertex (i, j) of a face's lattice: row i holds side + 1 - i vertices (float32 is exact here: the
         # lattice has fewer than 2^24 vertices).
-        v00 = start + i * (side + 1 - 0.5 * (i - 1)) + j
-        v10 = v00 + (side + 1 - i)
-        corner = (v00 + up * (v10 + 1 - v00)).astype(np.int64)
-        v10, v01 = v10.astype(np.int64), v00.astype(np.int64) + 1
+        width = side + 1 - i  # row i's vertices
+        v00 = start + i * (width + 0.5 * (i + 1)) + j  # start + i (side + 1) - i (i - 1) / 2 + j
+        v10 = v00 + width
+        corner = v00 + up * (v10 + 1 - v00)
         d = self.directions
-        out = d.take(corner, axis=1, mode="clip") * (1 - w1 - w2)
-        out += d.take(v10, axis=1, mode="clip") * w1
-        out += d.take(v01, axis=1, mode="clip") * w2
+        w0 = 1 - w1 - w2
+        out = d.take(corner.astype(np.int64), axis=1, mode="clip") * w0
+        out += d.take(v10.astype(np.int64), axis=1, mode="clip") * w1
+        out += d.take(v00.astype(np.int64) + 1, axis=1, mode="clip") * w2
         return normalised(out)
 
 
@@ -252,7 +264,7 @@ def _lattice_points(side, count):
         on = np.flatnonzero(s == n)
         i[on], j[on] = ti[local[on]], tj[local[on]]
     b1, b2 = (i / s).astype(np.float32), (j / s).astype(np.float32)
-    return face, np.column_stack([1.0 - b1 - b2, b1, b2])
+    return face, np.stack([1.0 - b1 - b2, b1, b2]).T  # (M, 3) over (3, M): each barycentric one row
 
 
 def load_skew_map(path, size) -> np.ndarray:
