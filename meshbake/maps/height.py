@@ -1,6 +1,6 @@
 """The height map: ``{stem}_height.png``.
 
-Signed distance from the low to the hit along the ray normal, object units,
+Signed distance from the low to the hit along the ray normal (with a cage: along the ray), object units,
 mean over a texel's samples (float64 sums); background 0; 16-bit grayscale
 normalised over the baked texels, the range in ``meshbake:height_min`` /
 ``meshbake:height_max`` and in the report (``maps.height.min/max``).
