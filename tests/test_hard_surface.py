@@ -170,3 +170,21 @@ def test_skew_lattice_follows_the_exact_directions():
     assert len(edge)
     to_avg = np.degrees(np.arccos(np.clip(dot(got[:, edge], normalised(a["n"][:, edge])), -1.0, 1.0)))
     assert to_avg.max() <= 0.1  # the averaged normal, followed along the edge by the lattice
+
+
+def test_with_a_cage_heights_are_measured_along_the_ray():
+    """A flat low, a flat high 0.1 above it, a cage sheared off the normal: each ray runs from the cage point
+    to its low point, and the height is the distance along that ray to the high, 0.1 / cos(tilt)."""
+    from analytic import flat_grid
+
+    low = flat_grid(4)
+    wide = (low.vertices - [0.5, 0.5, 0.0]) * [2.0, 2.0, 1.0] + [0.5, 0.5, 0.1]  # past the sheared rays' reach
+    high = trimesh.Trimesh(wide, low.faces, process=False)
+    shear = np.array([0.2, 0.0, 0.5])
+    cage = trimesh.Trimesh(low.vertices + shear, low.faces, process=False)
+    r = meshbake.bake(high, low, cage=cage, size=32, samples=1, maps=["height"], padding=0, skew="off")
+    along = 0.1 * np.linalg.norm(shear) / shear[2]
+    h = r.maps["height"]
+    assert r.report["misses"] == 0
+    assert np.abs(h - along).max() <= 1e-4, (h.min(), h.max(), along)
+    assert along > 0.1 + 0.007  # not the height along the normal

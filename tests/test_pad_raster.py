@@ -87,6 +87,25 @@ def test_shared_edge_has_no_gap_and_no_double_cover():
     assert covered.reshape(128, 128)[inner].all()
 
 
+def test_samples_exactly_on_a_shared_diagonal_belong_to_one_triangle():
+    """Grids of quads split along either diagonal, at sizes where texel centres fall exactly on the
+    diagonals: every sample of the unit square is owned exactly once (the two triangles of an edge walk it in
+    opposite directions and must agree on its crossing to the bit)."""
+    for cells, size, samples, anti in ((3, 32, 1, True), (4, 32, 1, True), (4, 32, 4, False), (5, 50, 4, True),
+                                       (7, 56, 9, False)):
+        g = np.linspace(0.0, 1.0, cells + 1)
+        uv = np.array([(x, y) for y in g for x in g])
+        faces = []
+        for r in range(cells):
+            for c in range(cells):
+                a, b, d, e = r * (cells + 1) + c, r * (cells + 1) + c + 1, (r + 1) * (cells + 1) + c, \
+                    (r + 1) * (cells + 1) + c + 1
+                faces += [[a, b, e], [a, e, d]] if not anti else [[a, b, d], [b, e, d]]
+        rec = rasterise(uv, np.array(faces), size, size, samples)
+        assert rec.stats["overlapping_samples"] == 0
+        assert len(rec) == size * size * samples, (cells, size, samples, size * size * samples - len(rec))
+
+
 def test_padding_fills_from_nearest_chart_texel_up_to_the_limit():
     img = np.zeros((20, 20, 3))
     valid = np.zeros((20, 20), bool)

@@ -123,8 +123,13 @@ class UVRasteriser:
         xs = []
         for a, b in ((0, 1), (1, 2), (2, 0)):
             ya, yb, xa, xb = y[:, a], y[:, b], x[:, a], x[:, b]
-            lo, hi = np.minimum(ya, yb), np.maximum(ya, yb)
-            crosses = (yc >= lo) & (yc < hi)
+            # Each edge from its lower end (then its left one): the two triangles sharing an edge walk it in
+            # opposite directions, and must find the same crossing to the last bit, or a sample exactly on the
+            # edge belongs to neither (a hole of a texel on a diagonal seen at 32^2).
+            flip = (ya > yb) | ((ya == yb) & (xa > xb))
+            ya, yb = np.where(flip, yb, ya), np.where(flip, ya, yb)
+            xa, xb = np.where(flip, xb, xa), np.where(flip, xa, xb)
+            crosses = (yc >= ya) & (yc < yb)
             t = (yc - ya) / np.where(crosses, yb - ya, 1.0)
             xs.append(np.where(crosses, xa + t * (xb - xa), np.nan))
         xs = np.stack(xs, axis=1)
