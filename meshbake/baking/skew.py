@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from meshbake.core.errors import InputError
-from meshbake.mesh.interp import CornerTable, dot, normalised
+from meshbake.mesh.interp import CornerTable, dot, normalised, rows
 from meshbake.mesh.normals import position_groups
 
 HARD_DEGREES = 1.0
@@ -131,7 +131,7 @@ class Skew:
         b = np.asarray(bary, dtype=np.float32)
         # A lower bound of the distance to any hard edge in reach: to the own face's edges that are hard or lead
         # to a face with hard edges (a corner's bary x its altitude over the opposite edge). Most samples stop here.
-        r = self.reach.take(face, axis=0, mode="clip")
+        r = rows(self.reach, face)
         bound = np.minimum(np.minimum(b[:, 0] * r[:, 0], b[:, 1] * r[:, 1]), b[:, 2] * r[:, 2])
         near = np.flatnonzero(bound < self.band)
         return near, self._near(face[near], p[:, near])
@@ -142,9 +142,9 @@ class Skew:
         for a, e, length, mask in zip(starts, dirs, lengths, masks):
             r = p - a.take(face, axis=1, mode="clip")
             along = dot(r, e.take(face, axis=1, mode="clip"))
-            t = np.minimum(np.maximum(along, 0.0), length.take(face, mode="clip"))
+            t = np.minimum(np.maximum(along, 0.0), rows(length, face))
             gap2 = dot(r, r) - 2.0 * t * along + t * t
-            gap2[~mask.take(face, mode="clip")] = np.inf
+            gap2[~rows(mask, face)] = np.inf
             np.minimum(best, gap2, out=best, casting="unsafe")
         x = np.clip(np.sqrt(np.maximum(best, 0.0)) / self.band, 0.0, 1.0)
         return (1.0 - x * x * (3.0 - 2.0 * x)).astype(np.float32)
@@ -162,8 +162,9 @@ class Skew:
         near, w = self.weight(face, bary, p)
         out = normalised(side)  # a new array: the bent ones are written into it
         if len(near):
-            n_side = out[:, near]
-            out[:, near] = normalised(n_side + w * (n_avg[:, near] - n_side))
+            bent = out.take(near, axis=1, mode="clip")
+            bent += w * (n_avg.take(near, axis=1, mode="clip") - bent)
+            out[:, near] = normalised(bent)
         return out
 
 
@@ -204,12 +205,7 @@ class SkewLattice:
         self.offset = np.concatenate([[0], np.cumsum(count)[:-1]]).astype(np.int64)
         face, bary = _lattice_points(self.side, count)
         at = CornerTable(faces, p=vertices, a=averaged, s=side).at(face, bary)
-        n_avg, n_side = normalised(at["a"]), normalised(at["s"])
-        w_near, w = skew.weight(face, bary, at["p"])
-        d = n_side
-        bent = n_side.take(w_near, axis=1, mode="clip")
-        bent += w * (n_avg.take(w_near, axis=1, mode="clip") - bent)
-        d[:, w_near] = normalised(bent)
+        d = skew.direction(face, bary, at["p"], normalised(at["a"]), at["s"])  # the exact rule at each vertex
         self.directions = np.ascontiguousarray(d, dtype=np.float32)  # (3, lattice vertices)
         self.cell = np.column_stack([self.side, self.offset]).astype(np.float32)  # per face: side, first vertex
 
@@ -220,7 +216,7 @@ class SkewLattice:
     def direction(self, face, bary):
         """(3, N) unit ray directions of channel-major samples on ``face`` at ``bary`` ((N, 3))."""
         b = np.asarray(bary, dtype=np.float32)
-        cell = self.cell.take(face, axis=0, mode="clip")  # (N, 2): lattice side, first vertex
+        cell = rows(self.cell, face)  # (N, 2): lattice side, first vertex
         side, start = cell[:, 0], cell[:, 1]
         last = side - 1
         x, y = b[:, 1] * side, b[:, 2] * side

@@ -81,6 +81,8 @@ def _cast(s, sums, which, columns):
     """Cast the points ``columns`` (all when None) of the samples ``which`` and add them to ``sums``."""
     import numpy as np
 
+    from meshbake.mesh.interp import rows
+
     st = s.settings
     rays, k = st.option("ao_rays"), st.samples
     reach = st.option("ao_distance") or UNLIMITED
@@ -92,7 +94,7 @@ def _cast(s, sums, which, columns):
         ng = s.geometric_normal[:, at]
         d, owner = directions(s.high_normal[:, at], ng, s.texel[at], s.stratum[at], rays, k, columns=columns)
         origin = (s.position[:, at] + lift * ng).T.astype(np.float32)
-        origin = np.repeat(origin, m, axis=0) if owner is None else origin.take(owner, axis=0, mode="clip")
+        origin = np.repeat(origin, m, axis=0) if owner is None else rows(origin, owner)
         free = ~s.occluders.occluded(origin, d, reach, threads=1)
         count = len(at)
         sums.rays[at] += ray_counts(owner, count, m)

@@ -47,6 +47,8 @@ def prepare(high, settings, warn):
 
 
 def sample(s):
+    from meshbake.mesh.interp import rows
+
     from .textures import everywhere, texels
 
     st = s.prepared["base_color"]
@@ -54,7 +56,7 @@ def sample(s):
     one = everywhere(found, st["factor"])
     if one is not None:
         return one
-    out = st["factor"].take(st["face_material"][s.face], axis=0, mode="clip").T.copy()  # (4, N)
+    out = rows(st["factor"], st["face_material"][s.face]).T.copy()  # (4, N)
     if st["colors"] is not None:
         out *= s.interpolate(st["colors"])
     for i, on, values in found:

@@ -26,6 +26,8 @@ def prepare(high, settings, warn):
 def sample(s):
     import numpy as np
 
+    from meshbake.mesh.interp import rows
+
     from .textures import everywhere, texels
 
     st = s.prepared["emissive"]
@@ -34,7 +36,7 @@ def sample(s):
     one = everywhere(found, factor)
     if one is not None:
         return one
-    out = factor.take(st["face_material"][s.face], axis=0, mode="clip").T.copy()  # (3, N)
+    out = rows(factor, st["face_material"][s.face]).T.copy()  # (3, N)
     for i, on, values in found:
         out[:, on] = factor[i][:, None] * values[:3]
     return out

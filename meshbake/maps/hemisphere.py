@@ -93,7 +93,9 @@ def directions(normal, geometric, texel, stratum, rays: int, samples: int, salt:
     tables = _lattice(count, samples, rays_per_sample(rays, samples))
     if columns is not None:
         tables = tuple(t[:, columns] for t in tables)
-    x0, c0, s0, valid = (table.take(stratum, axis=0, mode="clip") for table in tables)  # (N, m) each
+    from meshbake.mesh.interp import rows
+
+    x0, c0, s0, valid = (rows(table, stratum) for table in tables)  # (N, m) each
     m = x0.shape[1]
     shift, turn = _hash01(texel, salt)
     n = normal.astype(np.float32)

@@ -25,6 +25,8 @@ from .spec import MapSpec, range_image, range_report, raw
 def sample(s):
     import numpy as np
 
+    from meshbake.mesh.interp import rows
+
     st = s.settings
     rays, k = st.option("thickness_rays"), st.samples
     reach = st.option("thickness_distance") or s.scene.diagonal
@@ -34,7 +36,7 @@ def sample(s):
         inward = -s.geometric_normal[:, sl]
         d, owner = directions(-s.high_normal[:, sl], inward, s.texel[sl], s.stratum[sl], rays, k, salt=1)
         origin = (s.position[:, sl] + lift * inward).T.astype(np.float32)
-        origin = np.repeat(origin, m, axis=0) if owner is None else origin.take(owner, axis=0, mode="clip")
+        origin = np.repeat(origin, m, axis=0) if owner is None else rows(origin, owner)
         hits = s.occluders.intersect(origin, d, reach, keep_backfaces=True, threads=1)
         length = np.where(hits.hit, hits.t, reach)
         count = sl.stop - sl.start
