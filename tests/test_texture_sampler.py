@@ -67,3 +67,19 @@ def test_shared_coordinates_give_the_same_lookup_and_nan_uvs_do_not_crash():
     assert np.array_equal(b.sample(None, coordinates=shared), b.sample(uv))
     uv[:, 0] = np.nan
     assert np.isfinite(a.sample(uv)[:, 1:]).all()
+
+
+def test_channel_subsets_and_constant_channels_read_as_the_whole_image():
+    rng = np.random.default_rng(11)
+    img = rng.random((6, 9, 4))
+    img[..., 3] = 0.25  # an alpha that holds one value: the sampler keeps only the value
+    uv = rng.uniform(-1.5, 2.5, (2, 300))
+    wrap = ("mirror", "repeat")
+    want = np.array([reference(img, u, v, wrap) for u, v in uv.T]).T
+    whole = TextureSampler(img, wrap)
+    assert whole.constant == {3: 0.25} and whole.planes.shape[0] == 3
+    assert np.abs(whole.sample(uv) - want).max() < 1e-12
+    two = TextureSampler(img, wrap, channels=(2, 0))
+    assert np.abs(two.sample(uv) - want[[2, 0]]).max() < 1e-12
+    flat = TextureSampler(np.full((4, 4, 1), 0.5), wrap)  # nothing varies (a zero height map)
+    assert np.array_equal(flat.sample(uv), np.full((1, 300), 0.5))

@@ -38,13 +38,16 @@ from .qa import figures as qa_figures_of
 _BAND = 1 << 20  # texels combined per step: contiguous rows, small temporaries at 8192^2
 
 
-def _combined(spec, sums, hits):
+def _combined(spec, sums, hits, share=None):
     """(texels, channels) values of one map: its samples combined on hit texels, background elsewhere.
 
-    Band by band over contiguous texels, row-major, no masks: a texel without hits has zero sums,
-    so its combined value is 0 and the background is added where the divisor says "none".
+    In place in ``sums`` (the map's accumulator, not read again): at 4096^2 a fresh copy is hundreds of
+    megabytes of page faults. Band by band over contiguous texels, row-major, no masks: a texel without
+    hits has zero sums, so its combined value is 0 and the background is added where the divisor says
+    "none". ``share``: a dict the maps of one bake share, for the means' 1 / hits per band.
     """
-    out = np.empty(sums.shape, dtype=sums.dtype)
+    out = sums
+    share = {} if share is None else share
     background = np.broadcast_to(np.asarray(spec.background, dtype=sums.dtype), sums.shape[1:])
     for s in range(0, len(sums), _BAND):
         sl = slice(s, s + _BAND)
@@ -54,10 +57,13 @@ def _combined(spec, sums, hits):
             empty = ~(length > 1e-30)  # no hit (or vectors that cancel): the background
             np.divide(x, np.where(empty, 1.0, length)[:, None], out=out[sl])
         elif spec.combine == "majority":  # the winning label, chosen per band (background where none)
-            out[sl], empty = x, False
+            empty = False
         else:  # mean
-            empty = hits[sl] == 0
-            np.divide(x, np.maximum(hits[sl], 1)[:, None], out=out[sl])
+            key = (s, sums.dtype)
+            if key not in share:
+                share[key] = ((1.0 / np.maximum(hits[sl], 1)).astype(sums.dtype), hits[sl] == 0)
+            inverse, empty = share[key]
+            x *= inverse[:, None]
         for c in np.flatnonzero(background):
             out[sl, c] += background[c] * empty
     return out
@@ -66,13 +72,13 @@ def _combined(spec, sums, hits):
 def _maps(acc, width, height, plan, names, denoised=(), charts=None):
     """{name: finished map}: combined, the ``denoised`` ones filtered chart by chart, padded; and
     {name: seconds denoising}."""
-    out, pad = {}, []
+    out, pad, share = {}, [], {}
     for name in names:
         spec = MAPS[name]
         if spec.combine == "mask":  # the misses map: chart texels with no hit, not padded
             out[name] = ((acc.covered > 0) & (acc.hits == 0)).reshape(height, width).astype(np.float32)
             continue
-        values = _combined(spec, acc.sums[name], acc.hits)
+        values = _combined(spec, acc.sums[name], acc.hits, share)
         shape = (height, width) if spec.channels == 1 else (height, width, spec.channels)
         out[name] = values.reshape(shape)
         pad.append(name)

@@ -173,6 +173,9 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, qa_figures=False
     The options (:data:`meshbake.baking.options.OPTIONS`, each checked by its declaration):
     {options}
     """
+    from meshbake.core.memory import keep_freed_memory
+
+    keep_freed_memory()
     for h in high if isinstance(high, (list, tuple)) and high else [high]:
         validate.mesh_source("high", h, extra=(HighScene,))
     if low is not None:

@@ -7,6 +7,15 @@ Contract
   memory limit of every cgroup the process is in (v2 ``memory.max``, v1
   ``memory.limit_in_bytes``: the container limit of a build farm).
 - Unknown or unlimited sources are skipped; 8 GiB when nothing is known.
+- ``keep_freed_memory()``: with glibc, freed memory stays in the process
+  for the next allocation (``mallopt(M_TOP_PAD, 256 MiB)``) instead of
+  going back to the system. The per-sample stages allocate and free
+  megabytes of numpy temporaries per band; fresh pages from the system are
+  page faults, and on a virtual machine they made a bake about a quarter
+  slower. It changes nothing but speed and how much the process keeps
+  after a bake (at most the pad above its peak). Once per process, from
+  :func:`meshbake.bake` and the command line; ``MESHBAKE_KEEP_MEMORY=0``
+  leaves the allocator alone; a no-op without glibc.
 """
 
 from __future__ import annotations
@@ -15,6 +24,25 @@ import os
 from pathlib import Path
 
 _UNLIMITED = 1 << 60
+_TOP_PAD = 256 << 20
+_kept = []  # [True] once keep_freed_memory has run
+
+
+def keep_freed_memory() -> bool:
+    """Whether glibc's allocator now keeps freed memory (see the contract)."""
+    if _kept:
+        return _kept[0]
+    _kept.append(False)
+    if os.environ.get("MESHBAKE_KEEP_MEMORY", "1") == "0" or not os.uname().sysname == "Linux":
+        return False
+    import ctypes
+
+    try:
+        mallopt = ctypes.CDLL(None).mallopt  # the process's own C library
+    except (OSError, AttributeError):  # not glibc (musl has no mallopt)
+        return False
+    _kept[0] = bool(mallopt(-2, _TOP_PAD))  # -2: M_TOP_PAD
+    return _kept[0]
 
 
 def available_bytes() -> int:

@@ -92,20 +92,21 @@ def linear_to_srgb(c):
 class Texture:
     label: str
     read: object  # () -> bytes
-    _cache: dict = field(default_factory=dict, repr=False)  # {srgb: decoded (H, W, 4), (srgb, wrap): sampler}
+    _cache: dict = field(default_factory=dict, repr=False)  # {srgb: decoded (H, W, 4), (srgb, wrap, channels): sampler}
 
     def decoded(self, material: str, srgb: bool = True) -> np.ndarray:
         if srgb not in self._cache:
             self._cache[srgb] = _decode(self, material, srgb)
         return self._cache[srgb]
 
-    def sampler(self, material: str, srgb: bool, wrap: tuple):
-        """The decoded image ready for bilinear lookups with ``wrap`` (one per wrap: every slot shares it)."""
+    def sampler(self, material: str, srgb: bool, wrap: tuple, channels=None):
+        """The decoded image ready for bilinear lookups with ``wrap`` of ``channels`` (None: RGBA); one per
+        (wrap, channels): the slots that read the same ones share it."""
         from meshbake.mesh.interp import TextureSampler
 
-        key = (srgb, tuple(wrap))
+        key = (srgb, tuple(wrap), None if channels is None else tuple(channels))
         if key not in self._cache:
-            self._cache[key] = TextureSampler(self.decoded(material, srgb), wrap)
+            self._cache[key] = TextureSampler(self.decoded(material, srgb), wrap, channels)
         return self._cache[key]
 
 
@@ -127,8 +128,11 @@ class TextureRef(TextureSlot):
     def decoded(self, material: str) -> np.ndarray:
         return self.source.decoded(material, self.srgb)
 
-    def sampler(self, material: str):
-        return self.source.sampler(material, self.srgb, self.wrap)
+    def sampler(self, material: str, channels=None):
+        """The sampler of ``channels`` (None: the slot's own channel, or RGBA)."""
+        if channels is None and self.channel is not None:
+            channels = (self.channel,)
+        return self.source.sampler(material, self.srgb, self.wrap, channels)
 
 
 @dataclass

@@ -5,10 +5,8 @@ Contract
   for one slot of :meth:`meshbake.io.surface.Material.ref` ("base_color",
   "metallic", "roughness", "emissive", "occlusion"): ``face_material`` (F,),
   ``sets`` {UV set: (V, 2)}, ``textures`` {material index: (the decoded
-  texture's :class:`meshbake.mesh.interp.TextureSampler` (shared by the
-  slots that read one texture with one wrap), texcoord, uv matrix, (F,)
-  bool missing or None, channel)}
-  and ``fallback`` (the warning, or None). Decoding happens here, before any
+  texture's :class:`meshbake.mesh.interp.TextureSampler`, texcoord, uv
+  matrix, (F,) bool missing or None)} and ``fallback`` (the warning, or None). Decoding happens here, before any
   ray: a texture that cannot be read is an ``InputError`` naming the
   material and the texture, only for the maps that read that slot. A
   required material extension meshbake does not implement is an error too
@@ -21,13 +19,15 @@ Contract
   >= 1 that (some of) the primitives with it lack is an ``InputError``
   naming the material, the slot and the set (``what`` names the slot).
 - ``texels(s, state)``: yields (material index, sample indices, (C, n)
-  texels: the RGBA, or the slot's channel as (1, n)) per textured material
+  texels: the sampler's channels, a scalar slot's as (1, n)) per textured material
   of the hits in ``s``, bilinear through :func:`meshbake.mesh.uv_transform.lookup`.
-  The lookups (all channels at once: one row gather per corner) and the
-  interpolated UVs are shared in ``s.shared`` by every slot of the band, so
-  metallic and roughness read their texture once; a scalar slot then takes
-  its channel's row. ``sample indices`` is ``slice(None)`` when every hit
-  is on that material (no copy of the UVs).
+  A sampler holds only the channels its slot reads (a lookup costs per
+  channel): RGBA for base colour, RGB for emissive, its own channel for a
+  scalar slot; slots reading the same channels of one texture with one wrap
+  share it. The lookups, their coordinates and the interpolated UVs are
+  shared in ``s.shared`` by every slot of the band (metallic and roughness
+  reading one texture share its coordinates). ``sample indices`` is
+  ``slice(None)`` when every hit is on that material (no copy of the UVs).
 """
 
 from __future__ import annotations
@@ -50,14 +50,19 @@ def prepare_slot(high, slot: str, what: str, warn: list, strict: bool = True) ->
     notes = [_no_set(surface, refs, sets, what), _missing_parts(high, surface, refs, missing, what)]
     fallback = "; ".join(n for n in notes if n) or None
     warn.extend(n for n in notes if n)
-    textures = {i: (r.sampler(surface.materials[i].name), r.texcoord, r.uv_matrix, missing.get(r.texcoord),
-                    r.channel) for i, r in refs.items() if r.texcoord in sets}
+    channels = _SLOT_CHANNELS.get(slot)
+    textures = {i: (r.sampler(surface.materials[i].name, channels), r.texcoord, r.uv_matrix,
+                    missing.get(r.texcoord)) for i, r in refs.items() if r.texcoord in sets}
     from meshbake.mesh.interp import CornerTable
 
     used = {t[1] for t in textures.values()}
     table = CornerTable(high.faces, **{f"uv{k}": v for k, v in sets.items() if k in used}) if used else None
     return {"face_material": surface.face_material, "sets": sets, "textures": textures, "fallback": fallback,
             "materials": surface.materials, "uv_table": table}
+
+
+# The channels a slot reads of an RGBA texture (a lookup costs per channel); a scalar slot reads its own.
+_SLOT_CHANNELS = {"base_color": (0, 1, 2, 3), "emissive": (0, 1, 2)}
 
 
 def uv_sets(high, surface) -> tuple:
@@ -122,7 +127,7 @@ def texels(s, state):
     mat = state["face_material"][s.face]
     at, seen = s.shared.setdefault("texcoords", {}), s.shared.setdefault("texels", {})
     where = s.shared.setdefault("texel_coordinates", {})
-    for i, (sampler, k, matrix, missing, channel) in state["textures"].items():  # few materials
+    for i, (sampler, k, matrix, missing) in state["textures"].items():  # few materials
         hit = mat == i
         if missing is not None:
             hit &= ~missing[s.face]
@@ -136,8 +141,7 @@ def texels(s, state):
                 at.update((int(name[2:]), uv) for name, uv in state["uv_table"].at(s.face, s.bary).items())
             seen[key] = lookup(sampler, k, matrix, lambda k: at[k] if whole else at[k][:, on],
                                shared=where.setdefault(i, {}))
-        values = seen[key]
-        yield i, on, values if channel is None else values[channel:channel + 1]
+        yield i, on, seen[key]
 
 
 def everywhere(found, factors) -> np.ndarray | None:

@@ -7,12 +7,16 @@ Contract
   returns {name: (C, N) array}: value = b0 * A[f0] + b1 * A[f1] + b2 * A[f2].
   Results are channel-major ("structure of arrays"): each channel is one
   contiguous row, which is what the per-sample vector maths wants.
-- ``TextureSampler(texture, wrap)``: an (H, W, C) image made ready for many
-  lookups (float32, or float64 if given so, with a one-texel border laid out
-  by each axis's wrap: "repeat", "clamp" or "mirror"); ``.sample(uv,
-  channels=None)`` gives (C, N) bilinear samples at (2, N) UVs (a view of an
-  (N, C) array: one row gather per corner serves every channel), texel
-  centres at ((c + 0.5) / W, 1 - (r + 0.5) / H) as in the bake. UVs are
+- ``TextureSampler(texture, wrap, channels=None)``: an (H, W, C) image (only
+  ``channels`` of it, if given) made ready for many lookups: float32, or
+  float64 if given so, one plane per channel with a one-texel border laid
+  out by each axis's wrap ("repeat", "clamp" or "mirror"); a channel that
+  holds one value (an RGB image's alpha) keeps only the value. ``.sample(uv,
+  channels=None)`` gives (C, N) C-ordered bilinear samples at (2, N) UVs,
+  channel by channel into the output rows (four gathers each, scratch rows
+  reused: a lookup costs per channel and per sample, so the maps ask only
+  for the channels they read), texel centres at ((c + 0.5) / W,
+  1 - (r + 0.5) / H) as in the bake. UVs are
   first brought into [0, 1] by the wrap (repeat: the fraction; mirror: the
   fraction of u / 2 folded; clamp: clipped), so the border is all a lookup
   ever reads outside the image. ``.coordinates(uv)`` is the part of a
@@ -107,53 +111,79 @@ def _folded(u, mode):
 class TextureSampler:
     """Bilinear lookups in one (H, W, C) image with its wrap modes; see the module contract."""
 
-    def __init__(self, texture, wrap=("repeat", "repeat")):
+    def __init__(self, texture, wrap=("repeat", "repeat"), channels=None):
         texture = np.asarray(texture)
         texture = texture[..., None] if texture.ndim == 2 else texture
+        if channels is not None:  # only what the maps read: a lookup's cost is per channel
+            texture = texture[..., list(channels)]
         self.height, self.width, self.channels = texture.shape
         self.wrap = tuple(wrap)
         dtype = np.float64 if texture.dtype == np.float64 else np.float32
         h, w = self.height, self.width
-        t = np.empty((h + 2, w + 2, self.channels), dtype=dtype)  # one copy: a 4096^2 RGBA is 256 MB
-        t[1:-1, 1:-1] = texture
-        t[0, 1:-1], t[-1, 1:-1] = texture[_BORDER[self.wrap[1]](h)]
-        t[:, 0], t[:, -1] = t[:, [i + 1 for i in _BORDER[self.wrap[0]](w)]].transpose(1, 0, 2)
-        self.flat = t.reshape(-1, self.channels)
+        # Channel planes ("structure of arrays"), one copy (a 4096^2 RGBA is 256 MB); a channel that holds one
+        # value (an RGB PNG's alpha) keeps only that value, and a lookup fills it.
+        self.constant = {c: texture[0, 0, c] for c in range(self.channels)
+                         if texture[..., c].min() == texture[..., c].max()} if texture.size else {}
+        self.varying = [c for c in range(self.channels) if c not in self.constant]
+        t = np.empty((len(self.varying), h + 2, w + 2), dtype=dtype)
+        t[:, 1:-1, 1:-1] = np.moveaxis(texture[..., self.varying], 2, 0)
+        t[:, [0, -1], 1:-1] = np.moveaxis(texture[_BORDER[self.wrap[1]](h)][..., self.varying], 2, 0)
+        t[:, :, [0, -1]] = t[:, :, [i + 1 for i in _BORDER[self.wrap[0]](w)]]
+        self.planes = t.reshape(len(self.varying), (h + 2) * (w + 2))
+        self.dtype = np.dtype(dtype)
 
     @property
     def layout(self) -> tuple:
         """What the lookup coordinates depend on: textures of one layout share :meth:`coordinates`."""
-        return self.height, self.width, self.wrap, self.flat.dtype
+        return self.height, self.width, self.wrap, self.dtype
 
     def coordinates(self, uv) -> tuple:
-        """(flat index of each sample's top-left corner in the bordered image, x and y fractions)."""
-        h, w, dtype = self.height, self.width, self.flat.dtype
-        x = (_folded(uv[0], self.wrap[0]) * w + 0.5).astype(dtype)  # +1 for the border, -0.5 to texel centres
-        y = ((1.0 - _folded(uv[1], self.wrap[1])) * h + 0.5).astype(dtype)
+        """(flat index of each sample's top-left corner in the bordered image, x and y fractions), in the
+        image's precision (float32 UVs stay float32: they come from a float32 corner table)."""
+        h, w, dtype = self.height, self.width, self.dtype
+        u, v = np.asarray(uv[0], dtype=dtype), np.asarray(uv[1], dtype=dtype)
+        x = _folded(u, self.wrap[0]) * dtype.type(w)  # +1 for the border, -0.5 to texel centres
+        x += dtype.type(0.5)
+        y = dtype.type(1.0) - _folded(v, self.wrap[1])
+        y *= dtype.type(h)
+        y += dtype.type(0.5)
         x0, y0 = np.floor(x), np.floor(y)
         # clip: u folded to exactly 1 sits on the border's far edge; NaN UVs read a border texel
-        a = np.clip(y0.astype(np.int64), 0, h) * (w + 2) + np.clip(x0.astype(np.int64), 0, w)
-        return a, x - x0, y - y0
+        a = np.clip(y0.astype(np.intp), 0, h)  # intp: take converts any other index type first
+        a *= w + 2
+        a += np.clip(x0.astype(np.intp), 0, w)
+        x -= x0
+        y -= y0
+        return a, x, y
 
     def sample(self, uv, channels=None, coordinates=None) -> np.ndarray:
+        """(C, N) C-ordered bilinear samples (``channels``: rows of the sampler's own channels)."""
         a, fx, fy = self.coordinates(uv) if coordinates is None else coordinates
-        row, c = self.width + 2, self.channels
-        # The lerps on the flat (N * C) rows with the fractions repeated per channel: broadcasting an (N, 1)
-        # column over (N, C) rows runs numpy's inner loop C texels at a time (~25% slower here).
-        fx, fy = np.repeat(fx, c), np.repeat(fy, c)
-        top, right = self.flat.take(a, axis=0).reshape(-1), self.flat.take(a + 1, axis=0).reshape(-1)
-        right -= top
-        right *= fx
-        top += right
-        bottom, right = self.flat.take(a + row, axis=0).reshape(-1), self.flat.take(a + row + 1, axis=0).reshape(-1)
-        right -= bottom
-        right *= fx
-        bottom += right
-        bottom -= top
-        bottom *= fy
-        top += bottom
-        top = top.reshape(-1, c)
-        return (top if channels is None else top[:, list(channels)]).T
+        channels = range(self.channels) if channels is None else channels
+        out = np.empty((len(channels), len(a)), dtype=self.dtype)
+        row = self.width + 2
+        corners = a, a + 1, a + row, a + row + 1
+        right, bottom = np.empty_like(out[0]), np.empty_like(out[0])  # scratch rows, reused by every channel
+        for k, c in enumerate(channels):
+            if c in self.constant:
+                out[k] = self.constant[c]
+                continue
+            plane, top = self.planes[self.varying.index(c)], out[k]
+            _lerp(plane, corners[0], corners[1], fx, top, right)
+            _lerp(plane, corners[2], corners[3], fx, bottom, right)
+            bottom -= top
+            bottom *= fy
+            top += bottom
+        return out
+
+
+def _lerp(plane, left, right_index, fx, out, scratch):
+    """out = plane[left] + (plane[right_index] - plane[left]) * fx, in place."""
+    plane.take(left, mode="clip", out=out)
+    plane.take(right_index, mode="clip", out=scratch)
+    scratch -= out
+    scratch *= fx
+    out += scratch
 
 
 def bilinear(texture, uv, wrap=("repeat", "repeat"), channels=None) -> np.ndarray:

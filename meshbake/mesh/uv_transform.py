@@ -45,7 +45,10 @@ def apply(m, uv: np.ndarray) -> np.ndarray:
     """(2, N) UVs through the affine ``m`` (None: ``uv`` itself)."""
     if m is None:
         return uv
-    return m[:2, :2] @ uv + m[:2, 2:3]
+    m = np.asarray(m, dtype=np.result_type(uv.dtype, np.float32))  # float32 UVs stay float32
+    out = m[:2, :2] @ uv
+    out += m[:2, 2:3]
+    return out
 
 
 def lookup(sampler, texcoord: int, matrix, uv_at, channels=None, shared=None) -> np.ndarray:
