@@ -3,7 +3,7 @@
 The scan: the koala (/work/shared/assets/koala/koala.obj, 99,994 triangles, CC BY 3.0, credit
 "YahooJAPAN (Thingiverse thing:182225), via odedstein-meshes"), decimated with meshbake's own
 ``meshbake.decimate`` (default 20,000 triangles) and unwrapped with ``meshbake.unwrap`` (xatlas, in
-its child process). AO of that low onto itself (high = the low; ``--high scan`` bakes the full scan
+its child process); ``--scan bunny``: the Stanford bunny instead. AO of that low onto itself (high = the low; ``--high scan`` bakes the full scan
 onto the low instead), 512^2, 1 sample per texel, padding 4, against a 4096-ray bake of the same.
 Rows: the new default (80 rays, denoised), 128 rays undenoised, 1024 rays undenoised, a Gaussian
 blur (sigma ``--sigma``) of the 128 rays, each chart blurred on its own like the denoiser
@@ -11,8 +11,8 @@ blur (sigma ``--sigma``) of the 128 rays, each chart blurred on its own like the
 the charts' texels, and the correlation of the AO's Laplacian with the reference's over the chart
 interiors (tests/figures.py). Targets: mean <= 0.008, p99 <= 0.03, Laplacian >= 0.9.
 
-    nice -n 10 python benchmarks/bench_denoise_scan.py [--faces 20000] [--size 512] [--high low|scan]
-        [--rays 64,96] [--sigma 1.0]
+    nice -n 10 python benchmarks/bench_denoise_scan.py [--scan koala|bunny] [--faces 20000] [--size 512]
+        [--high low|scan] [--rays 64,96] [--sigma 1.0]
 """
 
 from __future__ import annotations
@@ -30,13 +30,14 @@ from figures import chart_blur, chart_interiors, errors, laplacian_correlation  
 
 import meshbake  # noqa: E402
 
-SCAN = Path("/work/shared/assets/koala/koala.obj")
+SCANS = {"koala": Path("/work/shared/assets/koala/koala.obj"),  # CC BY 3.0, see the docstring
+         "bunny": Path("/work/shared/assets/bunny/stanford-bunny.obj")}  # Stanford 3D Scanning Repository
 TARGETS = {"mean": 0.008, "p99": 0.03, "laplacian": 0.9}
 
 
-def scan_low(faces, size, padding=4):
-    """The koala decimated to ``faces`` triangles and unwrapped for a ``size``^2 map; and the scan."""
-    scan = meshbake.load_mesh(SCAN)
+def scan_low(faces, size, padding=4, name="koala"):
+    """The scan decimated to ``faces`` triangles and unwrapped for a ``size``^2 map; and the scan."""
+    scan = meshbake.load_mesh(SCANS[name])
     t0 = time.perf_counter()
     low = meshbake.decimate(scan, faces=faces)
     t1 = time.perf_counter()
@@ -50,6 +51,7 @@ def scan_low(faces, size, padding=4):
 
 def main():
     ap = argparse.ArgumentParser()
+    ap.add_argument("--scan", choices=sorted(SCANS), default="koala")
     ap.add_argument("--faces", type=int, default=20000)
     ap.add_argument("--size", type=int, default=512)
     ap.add_argument("--high", choices=("low", "scan"), default="low")
@@ -58,7 +60,7 @@ def main():
     ap.add_argument("--ref-rays", type=int, default=4096)
     args = ap.parse_args()
     size = args.size
-    scan, low = scan_low(args.faces, size)
+    scan, low = scan_low(args.faces, size, name=args.scan)
     high = low if args.high == "low" else scan
     interior, chart = chart_interiors(low, size)
     inside = chart >= 0
