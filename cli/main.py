@@ -73,9 +73,6 @@ def main(argv=None) -> int:
         if args.command is None:
             build_parser().print_help(sys.stderr)
             return 2
-        from meshbake.core.memory import keep_freed_memory
-
-        keep_freed_memory()  # before the loaders' first big arrays
         _load(LIBRARIES.get(args.command, ()))
         signal.signal(signal.SIGINT, signal.default_int_handler)
         signals.install()  # SIGTERM from a scheduler cleans up like Ctrl-C

@@ -304,3 +304,30 @@ def test_to_luminance_uses_rec709_weights():
     assert np.allclose(to_luminance(rgba[..., :3]), [[0.2126, 0.7152, 0.0722, 1.0]])
     gray = np.random.default_rng(11).random((3, 4))
     assert np.array_equal(to_luminance(gray), gray) and to_luminance(gray).shape == (3, 4)
+
+
+@pytest.mark.parametrize("bits", [8, 16])
+@pytest.mark.parametrize("channels", [1, 3, 4])
+def test_texture_decoding_reads_the_stored_codes_through_the_curve(bits, channels):
+    """A texture is decoded from its stored codes (one table lookup each): it must equal the float read
+    put through sRGB's closed-form curve (colour) or taken as it is (data), alpha linear."""
+    from meshbake.io.png_read import read_png_bytes
+    from meshbake.io.surface import Texture
+
+    rng = np.random.default_rng(bits * 10 + channels)
+    top = (1 << bits) - 1
+    codes = rng.integers(0, top + 1, (5, 7, channels) if channels > 1 else (5, 7))
+    data = encode_png(codes.astype(np.uint16 if bits == 16 else np.uint8), bit_depth=bits)
+    raw, _ = read_png_bytes(data, levels=True)
+    floats, _ = read_png_bytes(data)
+    assert raw.dtype.kind in "ui" and np.array_equal(raw / top, floats)
+    rgb = codes[..., None] if channels == 1 else codes
+    rgb = np.repeat(rgb, 3, axis=2) if channels == 1 else rgb[..., :3]
+    c = rgb / top
+    curve = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    for srgb, want in ((True, curve), (False, c)):
+        got = Texture("t", lambda: data).decoded("m", srgb)
+        assert got.dtype == np.float32 and got.shape == (5, 7, 4)
+        assert np.abs(got[..., :3] - want).max() < 1e-7
+        alpha = codes[..., -1] / top if channels == 4 else np.ones((5, 7))
+        assert np.abs(got[..., 3] - alpha).max() < 1e-7

@@ -173,9 +173,6 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, qa_figures=False
     The options (:data:`meshbake.baking.options.OPTIONS`, each checked by its declaration):
     {options}
     """
-    from meshbake.core.memory import keep_freed_memory
-
-    keep_freed_memory()
     for h in high if isinstance(high, (list, tuple)) and high else [high]:
         validate.mesh_source("high", h, extra=(HighScene,))
     if low is not None:
@@ -265,6 +262,9 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, qa_figures=False
         result.report["low"]["decimated"] = decimated
     result.inputs = tuple(p for p in (*highs, low, None if auto_cage else cage) if isinstance(p, (str, os.PathLike)))
     result.report["high"]["files"] = [os.path.abspath(p) for p in highs if isinstance(p, (str, os.PathLike))]
+    from meshbake.core.memory import keep_freed_memory
+
+    keep_freed_memory()  # from the process's next bake on: a one-shot bake keeps glibc's defaults
     return result
 
 

@@ -8,14 +8,19 @@ Contract
   ``memory.limit_in_bytes``: the container limit of a build farm).
 - Unknown or unlimited sources are skipped; 8 GiB when nothing is known.
 - ``keep_freed_memory()``: with glibc, freed memory stays in the process
-  for the next allocation (``mallopt(M_TOP_PAD, 256 MiB)``) instead of
-  going back to the system. The per-sample stages allocate and free
+  for the next allocation instead of going back to the system: arrays up
+  to 32 MiB come from the heap (``M_MMAP_THRESHOLD``), which keeps 256 MiB
+  of free memory before trimming (``M_TRIM_THRESHOLD``) and grows by 64
+  MiB at a time (``M_TOP_PAD``). The per-sample stages allocate and free
   megabytes of numpy temporaries per band; fresh pages from the system are
-  page faults, and on a virtual machine they made a bake about a quarter
-  slower. It changes nothing but speed and how much the process keeps
-  after a bake (at most the pad above its peak). Once per process, from
-  :func:`meshbake.bake` and the command line; ``MESHBAKE_KEEP_MEMORY=0``
-  leaves the allocator alone; a no-op without glibc.
+  page faults, which made repeated bakes in one process (a pipeline, a
+  benchmark) about a quarter slower on a virtual machine. It changes
+  nothing but speed and how much memory the process holds (up to the trim
+  threshold above what it uses). Called once per process, at the end of
+  :func:`meshbake.bake`: a one-shot bake (the command line) keeps glibc's
+  defaults and its peak memory (measured: the first bake gains no time
+  and its peak grew 15-20 %); ``MESHBAKE_KEEP_MEMORY=0`` leaves the
+  allocator alone; a no-op without glibc.
 """
 
 from __future__ import annotations
@@ -24,7 +29,7 @@ import os
 from pathlib import Path
 
 _UNLIMITED = 1 << 60
-_TOP_PAD = 256 << 20
+_MMAP, _TRIM, _TOP_PAD = 32 << 20, 256 << 20, 64 << 20
 _kept = []  # [True] once keep_freed_memory has run
 
 
@@ -41,7 +46,10 @@ def keep_freed_memory() -> bool:
         mallopt = ctypes.CDLL(None).mallopt  # the process's own C library
     except (OSError, AttributeError):  # not glibc (musl has no mallopt)
         return False
-    _kept[0] = bool(mallopt(-2, _TOP_PAD))  # -2: M_TOP_PAD
+    # M_MMAP_THRESHOLD (-3): arrays up to 32 MiB (glibc's largest) come from the heap, not from fresh
+    # mappings; M_TRIM_THRESHOLD (-1) and M_TOP_PAD (-2): freed heap stays for the next ones. The first
+    # matters on the main thread, the pad on the band threads' own heaps (measured: 50x fewer page faults).
+    _kept[0] = all(mallopt(option, value) for option, value in ((-3, _MMAP), (-1, _TRIM), (-2, _TOP_PAD)))
     return _kept[0]
 
 

@@ -176,17 +176,26 @@ def _decode(tex: Texture, material: str, srgb: bool = True) -> np.ndarray:
 
     try:
         data = tex.read()
-        img, info = read_png_bytes(data, tex.label)
+        img, info = read_png_bytes(data, tex.label, levels=True)  # the stored codes: one table lookup each
     except InputError as exc:
         raise InputError(f"material {material!r}: texture {exc}") from None
     except (OSError, ValueError) as exc:  # ValueError: a malformed data: URI
         raise InputError(f"material {material!r}: texture {tex.label}: cannot read ({exc})") from None
-    img = np.asarray(img, dtype=np.float64)
+    img = np.asarray(img)
     if img.ndim == 2:
         img = img[..., None]
     if img.shape[2] in (1, 2):  # gray (+ alpha)
         img = np.concatenate([np.repeat(img[..., :1], 3, axis=2), img[..., 1:]], axis=2)
     rgba = np.ones(img.shape[:2] + (4,), dtype=np.float32)
+    if img.dtype.kind in "ui":  # codes 0 .. 2^bits - 1: the value (or its sRGB decoding) of each code
+        codes = np.arange((1 << info["bit_depth"]))
+        value = codes / codes[-1]
+        colour = (srgb_to_linear(value) if srgb else value).astype(np.float32)
+        rgba[..., :3] = colour.take(img[..., :3], mode="clip")
+        if img.shape[2] == 4:
+            rgba[..., 3] = value.astype(np.float32).take(img[..., 3], mode="clip")
+        return rgba
+    img = np.asarray(img, dtype=np.float64)  # a float image (Pillow's mode F)
     rgba[..., :3] = _srgb_decoded(img[..., :3], info["bit_depth"]) if srgb else img[..., :3]
     if img.shape[2] == 4:
         rgba[..., 3] = img[..., 3]
