@@ -331,3 +331,20 @@ def test_texture_decoding_reads_the_stored_codes_through_the_curve(bits, channel
         assert np.abs(got[..., :3] - want).max() < 1e-7
         alpha = codes[..., -1] / top if channels == 4 else np.ones((5, 7))
         assert np.abs(got[..., 3] - alpha).max() < 1e-7
+
+
+def test_8bit_srgb_codes_match_the_curve_rounded():
+    """srgb_8bit (a table of code thresholds) against the closed-form curve, rounded to 8 bits: the same
+    code for every value away from a threshold, and the right side of each threshold."""
+    from meshbake.io.surface import srgb_8bit, srgb_to_linear
+
+    rng = np.random.default_rng(5)
+    c = np.concatenate([rng.uniform(-0.2, 1.2, 200_000), np.linspace(0.0, 1.0, 100_001)])
+    for values in (c, c.astype(np.float32)):  # float32: the maps' own type
+        x = np.clip(values.astype(np.float64), 0, 1)
+        curve = np.where(x <= 0.0031308, x * 12.92, 1.055 * x ** (1 / 2.4) - 0.055)
+        assert np.array_equal(np.rint(srgb_8bit(values).astype(np.float64) * 255), np.rint(curve * 255))
+    half = srgb_to_linear((np.arange(255) + 0.5) / 255)  # where code k turns into k + 1
+    below, above = half * (1 - 1e-9), half * (1 + 1e-9)
+    assert np.array_equal(np.rint(srgb_8bit(below) * 255.0), np.arange(255))
+    assert np.array_equal(np.rint(srgb_8bit(above) * 255.0), np.arange(1, 256))

@@ -71,10 +71,10 @@ def report(values, valid, state):
 def image(result, m, convention=None):
     import numpy as np
 
-    from meshbake.io.surface import linear_to_srgb
+    from meshbake.io.surface import srgb_8bit
 
-    out = np.empty(m.shape[:2] + (4,), dtype=np.float64)
-    out[..., :3] = linear_to_srgb(m[..., :3])
+    out = np.empty(m.shape[:2] + (4,), dtype=np.float32)
+    out[..., :3] = srgb_8bit(m[..., :3])
     out[..., 3] = np.clip(m[..., 3], 0.0, 1.0)
     return out, 8, None
 

@@ -47,9 +47,9 @@ def report(values, valid, state):
 
 
 def image(result, m, convention=None):
-    from meshbake.io.surface import linear_to_srgb
+    from meshbake.io.surface import srgb_8bit
 
-    return linear_to_srgb(m), 8, None
+    return srgb_8bit(m), 8, None
 
 
 MAP = MapSpec(name="emissive", suffix="_emissive.png", channels=3, combine="mean", background=(0.0, 0.0, 0.0),
