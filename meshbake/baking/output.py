@@ -129,30 +129,51 @@ def _encoded_packs(result) -> dict:
 
 
 def _encoded_maps(result, occlusion=None, packs=None) -> dict:
-    """({name: PNG bytes}, {glTF slot: PNG bytes}); a slot shares the map's bytes when they are the same."""
-    out, slots = {}, {}
-    exr = getattr(result.settings, "format", "png") == "exr"
-    for name in result.maps:
-        spec = MAPS[name]
-        if exr and spec.exr is not None:  # raw float values; the GLB still gets a PNG
-            from meshbake.io.exr import encode_exr
+    """({name: PNG bytes}, {glTF slot: PNG bytes}); a slot shares the map's bytes when they are the same.
+    The maps are encoded on a thread each, up to the cores (zlib and numpy release the GIL: compressing the
+    PNGs was most of writing a bake)."""
+    from concurrent.futures import ThreadPoolExecutor
 
-            out[name] = encode_exr(spec.exr(result, result.maps[name], None))
-            if spec.gltf_slot is None:
-                continue
-        img, bits, text = map_image(result, name)
-        png = encode_png(img, bit_depth=bits, text=text, srgb=spec.srgb)
-        out.setdefault(name, png)
-        slot = spec.gltf_slot
+    from meshbake.core.threads import close, default_threads, in_order, submit_all
+
+    names = list(result.maps)
+    workers = min(len(names), default_threads())
+    if workers <= 1:
+        encoded = [_encoded_map(result, name) for name in names]
+    else:
+        pool = ThreadPoolExecutor(workers)
+        try:
+            encoded = list(in_order(submit_all(pool, lambda name: _encoded_map(result, name), names)))
+        finally:
+            close(pool)
+    out, slots = {}, {}
+    for name, (data, slot) in zip(names, encoded):
+        out[name] = data
         if slot is not None:
-            # glTF's normal maps are OpenGL's (green = +B); other maps ignore the convention.
-            if result.settings.normal_convention == "opengl":
-                slots[slot] = png
-            else:
-                gl_img, gl_bits, _ = map_image(result, name, "opengl")
-                same = gl_bits == bits and np.array_equal(gl_img, img)
-                slots[slot] = png if same else encode_png(gl_img, bit_depth=gl_bits)
+            slots[MAPS[name].gltf_slot] = slot
     return out, _material_slots(result, slots, occlusion, packs or {})
+
+
+def _encoded_map(result, name) -> tuple:
+    """(the file's bytes, the glTF slot's PNG bytes or None) of one map."""
+    spec, data = MAPS[name], None
+    if getattr(result.settings, "format", "png") == "exr" and spec.exr is not None:
+        from meshbake.io.exr import encode_exr  # raw float values; the GLB still gets a PNG
+
+        data = encode_exr(spec.exr(result, result.maps[name], None))
+        if spec.gltf_slot is None:
+            return data, None
+    img, bits, text = map_image(result, name)
+    png = encode_png(img, bit_depth=bits, text=text, srgb=spec.srgb)
+    data = png if data is None else data
+    if spec.gltf_slot is None:
+        return data, None
+    # glTF's normal maps are OpenGL's (green = +B); other maps ignore the convention.
+    if result.settings.normal_convention == "opengl":
+        return data, png
+    gl_img, gl_bits, _ = map_image(result, name, "opengl")
+    same = gl_bits == bits and np.array_equal(gl_img, img)
+    return data, png if same else encode_png(gl_img, bit_depth=gl_bits)
 
 
 def _material_slots(result, slots: dict, occlusion, packs: dict) -> dict:
