@@ -46,7 +46,6 @@ def _combined(spec, sums, hits, share=None):
     hits has zero sums, so its combined value is 0 and the background is added where the divisor says
     "none". ``share``: a dict the maps of one bake share, for the means' 1 / hits per band.
     """
-    out = sums
     share = {} if share is None else share
     background = np.broadcast_to(np.asarray(spec.background, dtype=sums.dtype), sums.shape[1:])
     for s in range(0, len(sums), _BAND):
@@ -55,7 +54,7 @@ def _combined(spec, sums, hits, share=None):
         if spec.combine == "normalised":
             length = np.sqrt(np.einsum("ij,ij->i", x, x))
             empty = ~(length > 1e-30)  # no hit (or vectors that cancel): the background
-            np.divide(x, np.where(empty, 1.0, length)[:, None], out=out[sl])
+            x /= np.where(empty, 1.0, length)[:, None]
         elif spec.combine == "majority":  # the winning label, chosen per band (background where none)
             empty = False
         else:  # mean
@@ -65,8 +64,8 @@ def _combined(spec, sums, hits, share=None):
             inverse, empty = share[key]
             x *= inverse[:, None]
         for c in np.flatnonzero(background):
-            out[sl, c] += background[c] * empty
-    return out
+            x[:, c] += background[c] * empty
+    return sums
 
 
 def _maps(acc, width, height, plan, names, denoised=(), charts=None):

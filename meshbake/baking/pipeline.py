@@ -262,9 +262,7 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, qa_figures=False
         result.report["low"]["decimated"] = decimated
     result.inputs = tuple(p for p in (*highs, low, None if auto_cage else cage) if isinstance(p, (str, os.PathLike)))
     result.report["high"]["files"] = [os.path.abspath(p) for p in highs if isinstance(p, (str, os.PathLike))]
-    from meshbake.core.memory import keep_freed_memory
-
-    keep_freed_memory()  # from the process's next bake on: a one-shot bake keeps glibc's defaults
+    memory.keep_freed_memory()  # from the process's next bake on: a one-shot bake keeps glibc's defaults
     return result
 
 

@@ -75,12 +75,17 @@ def srgb_to_linear(c):
     return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
 
 
+def _code_values(bit_depth: int, srgb: bool) -> np.ndarray:
+    """float32 value of each of the 2^bits codes an image stores: code / max, sRGB-decoded for colour (a table:
+    the curve's powers cost ~1 s on a 2048^2 texture, and it is exact for the codes the file can hold)."""
+    value = np.arange(1 << bit_depth) / ((1 << bit_depth) - 1)
+    return (srgb_to_linear(value) if srgb else value).astype(np.float32)
+
+
 def _srgb_decoded(values: np.ndarray, bit_depth: int) -> np.ndarray:
-    """sRGB -> linear of an image's [0, 1] values, through a table of its 2^bits codes (the curve's powers
-    cost ~1 s on a 2048^2 texture; the table is exact for the codes the file can hold)."""
+    """sRGB -> linear of an image's [0, 1] values, through :func:`_code_values`."""
     levels = (1 << bit_depth) - 1
-    table = srgb_to_linear(np.arange(levels + 1) / levels).astype(np.float32)
-    return table[np.rint(values * levels).astype(np.uint16 if bit_depth > 8 else np.uint8)]
+    return _code_values(bit_depth, True)[np.rint(values * levels).astype(np.uint16 if bit_depth > 8 else np.uint8)]
 
 
 def linear_to_srgb(c):
@@ -104,14 +109,14 @@ def srgb_8bit(c) -> np.ndarray:
         base = np.searchsorted(thresholds, start[:-1], side="right")
         inside = thresholds[np.minimum(base, 254)]
         inside = np.where((base < 255) & (inside < start[1:]), inside, np.inf)
-        _SRGB8.append((base.astype(np.float32) / np.float32(255), (1.0 / 255), inside))
-    base, step, inside = _SRGB8[0]
+        _SRGB8.append((base.astype(np.float32) / np.float32(255), inside))
+    base, inside = _SRGB8[0]
     c = np.asarray(c)
     c = np.clip(c, 0.0, 1.0, dtype=c.dtype if c.dtype == np.float32 else np.float64)
     bucket = (c * _BUCKETS).astype(np.intp)
     np.minimum(bucket, _BUCKETS - 1, out=bucket)
     out = base.take(bucket, mode="clip")  # float32 k / 255: quantised back to k exactly
-    out[c >= inside.take(bucket, mode="clip")] += np.float32(step)  # float64 thresholds: an exact compare
+    out[c >= inside.take(bucket, mode="clip")] += np.float32(1 / 255)  # float64 thresholds: an exact compare
     return out
 
 
@@ -215,12 +220,9 @@ def _decode(tex: Texture, material: str, srgb: bool = True) -> np.ndarray:
         img = np.concatenate([np.repeat(img[..., :1], 3, axis=2), img[..., 1:]], axis=2)
     rgba = np.ones(img.shape[:2] + (4,), dtype=np.float32)
     if img.dtype.kind in "ui":  # codes 0 .. 2^bits - 1: the value (or its sRGB decoding) of each code
-        codes = np.arange((1 << info["bit_depth"]))
-        value = codes / codes[-1]
-        colour = (srgb_to_linear(value) if srgb else value).astype(np.float32)
-        rgba[..., :3] = colour.take(img[..., :3], mode="clip")
+        rgba[..., :3] = _code_values(info["bit_depth"], srgb).take(img[..., :3], mode="clip")
         if img.shape[2] == 4:
-            rgba[..., 3] = value.astype(np.float32).take(img[..., 3], mode="clip")
+            rgba[..., 3] = _code_values(info["bit_depth"], False).take(img[..., 3], mode="clip")
         return rgba
     img = np.asarray(img, dtype=np.float64)  # a float image (Pillow's mode F)
     rgba[..., :3] = _srgb_decoded(img[..., :3], info["bit_depth"]) if srgb else img[..., :3]
