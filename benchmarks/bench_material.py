@@ -8,9 +8,12 @@ of its own; what it adds is sampling at the hits, so its cost is
 (target: <= 0.10 per map): the median over interleaved pairs of runs, wall and CPU. The flat case
 is the worst for the ratio: its rays are the cheapest a bake casts (a plane high, a 2-triangle low).
 ``--case spot``: a textured asset, the bundled Spot subdivided with base colour, metallic-roughness
-and emissive textures on TEXCOORD_0, baked back onto its low. Figures: docs/benchmarks.md.
+and emissive textures on TEXCOORD_0 (``--texture-size``, 1024^2), baked back onto its low. ``--cli``:
+the whole ``meshbake bake`` process instead (each texture read and each PNG written included), wall and
+CPU of the processes. Figures: docs/benchmarks.md.
 
-    python benchmarks/bench_material.py [--case plane|spot] [--size 1024] [--samples 4] [--repeat 3] [--pairs 6]
+    python benchmarks/bench_material.py [--case plane|spot] [--texture-size 1024] [--cli] [--size 1024]
+                                        [--samples 4] [--repeat 3] [--pairs 6]
 """
 
 from __future__ import annotations
@@ -36,9 +39,13 @@ def main():
     ap.add_argument("--samples", type=int, default=4)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--pairs", type=int, default=6, help="interleaved (normal, normal + maps) pairs")
+    ap.add_argument("--texture-size", type=int, default=1024, help="the spot case's textures")
+    ap.add_argument("--cli", action="store_true", help="time whole meshbake bake processes")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        high, low, maps = (_plane if args.case == "plane" else _spot)(Path(tmp))
+        high, low, maps = (_plane(Path(tmp)) if args.case == "plane" else _spot(Path(tmp), args.texture_size))
+        if args.cli:
+            return _cli(high, low, maps, args, Path(tmp))
         high = meshbake.prepare_high(high)
         kw = dict(size=args.size, samples=args.samples, padding=4)
         t_alone = best(lambda: meshbake.bake(high, low, maps=maps, **kw), args.repeat)
@@ -69,9 +76,34 @@ def _plane(tmp):
     return f.write(tmp / "high.glb"), flat_grid(2), ("metallic_roughness", "emissive")
 
 
-def _spot(tmp):
-    """A textured asset: the bundled Spot low, subdivided twice (93,696 triangles, its UVs kept) with 1024^2
-    base colour, metallic-roughness and emissive textures on TEXCOORD_0, baked back onto the low."""
+def _cli(high, low, maps, args, tmp):
+    """The whole ``meshbake bake`` process: normal against normal + the texture maps, interleaved pairs."""
+    import subprocess
+
+    if not isinstance(low, (str, Path)):
+        low.export(tmp / "low.obj")
+        low = tmp / "low.obj"
+
+    def process(names):
+        def run():
+            subprocess.run([sys.executable, "-c", "from meshbake_cli.main import cli; cli()", "bake", str(high),
+                            str(low), "-o", str(tmp / "out"), "--maps", ",".join(names), "--size", str(args.size),
+                            "--samples", str(args.samples), "--quiet"], check=True)
+        return run
+
+    cost = added_cost(process(["normal"]), process(["normal"] + [m.replace("_", "-") for m in maps]), args.pairs)
+    per_map, whole = cost["added_wall"] / len(maps), cost["base_wall"]
+    print(f"{args.case}: {args.size}^2, {args.samples} samples, {args.texture_size}^2 textures, whole processes, "
+          f"{args.pairs} interleaved pairs (medians)")
+    print(f"normal                          {whole:7.3f} s wall")
+    print(f"per texture map, wall           {per_map:7.3f} s = {per_map / whole:.3f} of a normal bake "
+          f"(target <= 0.10): {'ok' if per_map <= 0.1 * whole else 'OVER'}")
+
+
+def _spot(tmp, texture_size=1024):
+    """A textured asset: the bundled Spot low, subdivided twice (93,696 triangles, its UVs kept) with
+    ``texture_size``^2 base colour, metallic-roughness and emissive textures on TEXCOORD_0, baked back onto
+    the low."""
     import trimesh
     from PIL import Image
     from test_material_maps import bc, em, mr
@@ -81,7 +113,7 @@ def _spot(tmp):
     for _ in range(2):
         v, f, attr = trimesh.remesh.subdivide(v, f, vertex_attributes={"uv": uv})
         uv = attr["uv"]
-    s = (np.arange(1024) + 0.5) / 1024
+    s = (np.arange(texture_size) + 0.5) / texture_size
     S, T = np.meshgrid(s * 7, s * 5)  # a few periods over the atlas
     img = {k: Image.fromarray(np.uint8(np.rint(np.clip(fn(S, T), 0, 1) * 255))) for k, fn in
            (("baseColorTexture", bc), ("metallicRoughnessTexture", mr), ("emissiveTexture", em))}

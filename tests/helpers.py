@@ -122,3 +122,24 @@ def shot(tmp_path, url: str, size=(512, 256)):
     assert png.is_file(), proc.stderr[-2000:]
     assert not errors, errors
     return np.asarray(Image.open(png).convert("RGB"))
+
+
+def plain_png(codes, bits: int) -> bytes:
+    """A PNG of integer ``codes`` ((H, W) gray or (H, W, C): gray + alpha, RGB, RGBA) at ``bits`` 8 or 16,
+    written here (filter 0, one zlib stream) and not by meshbake's writer, which has no gray + alpha."""
+    import struct
+    import zlib
+
+    import numpy as np
+
+    codes = np.asarray(codes)
+    codes = codes[..., None] if codes.ndim == 2 else codes
+    h, w, c = codes.shape
+    samples = codes.astype(">u2" if bits == 16 else np.uint8).reshape(h, w * c).view(np.uint8)
+    raw = np.concatenate([np.zeros((h, 1), np.uint8), samples], axis=1).tobytes()
+
+    def chunk(kind, body):
+        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(body, zlib.crc32(kind)))
+
+    ihdr = struct.pack(">IIBBBBB", w, h, bits, {1: 0, 2: 4, 3: 2, 4: 6}[c], 0, 0, 0)
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b"")

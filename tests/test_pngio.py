@@ -307,36 +307,77 @@ def test_to_luminance_uses_rec709_weights():
 
 
 @pytest.mark.parametrize("bits", [8, 16])
-@pytest.mark.parametrize("channels", [1, 3, 4])
+@pytest.mark.parametrize("channels", [1, 2, 3, 4])
 def test_texture_decoding_reads_the_stored_codes_through_the_curve(bits, channels):
-    """A texture is decoded from its stored codes (one table lookup each): it must equal the float read
-    put through sRGB's closed-form curve (colour) or taken as it is (data), alpha linear."""
+    """A texture is decoded from its stored codes (one table lookup each): it must equal the codes put
+    through sRGB's closed-form curve (colour) or taken as they are (data), alpha linear and kept for gray +
+    alpha too (the reader drops it only for height maps); and its samplers read the same values."""
+    from helpers import plain_png
+    from test_texture_sampler import reference
+
     from meshbake.io.png_read import read_png_bytes
     from meshbake.io.surface import Texture
 
     rng = np.random.default_rng(bits * 10 + channels)
     top = (1 << bits) - 1
     codes = rng.integers(0, top + 1, (5, 7, channels) if channels > 1 else (5, 7))
-    data = encode_png(codes.astype(np.uint16 if bits == 16 else np.uint8), bit_depth=bits)
+    data = plain_png(codes, bits)
     raw, _ = read_png_bytes(data, levels=True)
     floats, _ = read_png_bytes(data)
-    assert raw.dtype.kind in "ui" and np.array_equal(raw / top, floats)
-    rgb = codes[..., None] if channels == 1 else codes
-    rgb = np.repeat(rgb, 3, axis=2) if channels == 1 else rgb[..., :3]
+    gray = codes if channels == 1 else codes[..., 0] if channels == 2 else codes
+    assert raw.dtype.kind in "ui" and np.array_equal(raw / top, floats) and np.array_equal(raw, gray)
+    rgb = np.repeat(codes.reshape(5, 7, -1)[..., :1], 3, axis=2) if channels <= 2 else codes[..., :3]
     c = rgb / top
     curve = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    alpha = codes[..., -1] / top if channels in (2, 4) else np.ones((5, 7))
+    uv = rng.uniform(-1.2, 2.3, (2, 60))
     for srgb, want in ((True, curve), (False, c)):
-        got = Texture("t", lambda: data).decoded("m", srgb)
+        tex = Texture("t", lambda: data)
+        got = tex.decoded("m", srgb)
         assert got.dtype == np.float32 and got.shape == (5, 7, 4)
         assert np.abs(got[..., :3] - want).max() < 1e-7
-        alpha = codes[..., -1] / top if channels == 4 else np.ones((5, 7))
         assert np.abs(got[..., 3] - alpha).max() < 1e-7
+        truth = np.concatenate([want, alpha[..., None]], axis=2)
+        for wrap, which in ((("repeat", "mirror"), None), (("clamp", "repeat"), (2, 3)), (("mirror", "clamp"), (1,))):
+            sampled = tex.sampler("m", srgb, wrap, which).sample(uv)
+            expect = np.array([reference(truth, u, v, wrap) for u, v in uv.T]).T[list(which or range(4))]
+            assert sampled.shape == expect.shape and np.abs(sampled - expect).max() < 1e-6
+
+
+def test_a_texture_is_read_once_however_many_ask_at_once():
+    """Read ahead on threads while the maps ask for it: one read, and an unreadable texture's error is
+    raised to the one that asks, naming the material and the texture."""
+    import threading
+
+    from helpers import plain_png
+
+    from meshbake.io.texture import Texture, read_ahead
+
+    reads = []
+    gate = threading.Event()
+
+    def read():
+        reads.append(1)
+        gate.wait(5)
+        return plain_png(np.arange(12).reshape(3, 4), 8)
+
+    tex = Texture("slow.png", read)
+    read_ahead([(tex, "m"), (tex, "m2")], threads=2)
+    askers = [threading.Thread(target=tex.codes, args=("m",)) for _ in range(3)]
+    [a.start() for a in askers]
+    gate.set()
+    [a.join(5) for a in askers]
+    assert len(reads) == 1 and np.array_equal(tex.codes("m")[0][..., 0], np.arange(12).reshape(3, 4))
+    bad = Texture("broken.png", lambda: b"not an image")
+    read_ahead([(bad, "painted")], threads=1)
+    with pytest.raises(InputError, match=r"^material 'painted': texture broken.png: not a decodable image"):
+        bad.codes("painted")
 
 
 def test_8bit_srgb_codes_match_the_curve_rounded():
     """srgb_8bit (a table of code thresholds) against the closed-form curve, rounded to 8 bits: the same
     code for every value away from a threshold, and the right side of each threshold."""
-    from meshbake.io.surface import srgb_8bit, srgb_to_linear
+    from meshbake.io.texture import srgb_8bit, srgb_to_linear
 
     rng = np.random.default_rng(5)
     c = np.concatenate([rng.uniform(-0.2, 1.2, 200_000), np.linspace(0.0, 1.0, 100_001)])

@@ -146,7 +146,7 @@ def srgb_rgba(linear: np.ndarray) -> np.ndarray:
     that within 0.05 of an 8-bit step): 5x faster than the power law per texel at 4096^2.
     """
     if not _SRGB_LUT:
-        from meshbake.io.surface import linear_to_srgb
+        from meshbake.io.texture import linear_to_srgb
 
         _SRGB_LUT.append(np.rint(linear_to_srgb(np.linspace(0.0, 1.0, _SRGB_STEPS)) * 255).astype(np.uint8))
     x = np.asarray(linear, dtype=np.float32)

@@ -187,6 +187,7 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, qa_figures=False
     start = time.perf_counter()
     timer, warn = Timer(), settings.unused_options() + pack_warnings(settings)
     high_mesh, low_mesh, cage_mesh = _load_inputs(high, low, None if auto_cage else cage, timer, warn, progress)
+    _read_textures_ahead(high_mesh, settings)
     if low_mesh is None:
         from meshbake.remesh.decimate import decimate as decimate_mesh
 
@@ -345,6 +346,19 @@ def _plan_tiles(settings, low_mesh, warn):
         finished = w * h * sum(4 * MAPS[m].channels + 2 for m in settings.maps)  # float maps + encoding
         udim.check_memory(finished, tiles, settings.size, memory.available_bytes() - estimate_bytes(settings))
     return plan
+
+
+def _read_textures_ahead(high_mesh, settings) -> None:
+    """The textures the maps read (their ``slots``; "normal": the high's normal texture, for the maps that
+    shade with it), read on threads while the low, the frames and the scene are made."""
+    from meshbake.maps.textures import read_ahead
+
+    slots = {slot for m in settings.maps for slot in MAPS[m].slots}
+    if any("shading" in MAPS[m].needs for m in settings.maps) and \
+            settings.option("high_normal_texture") != "ignore":
+        slots.add("normal")
+    if slots:
+        read_ahead(high_mesh, slots, settings.threads or default_threads())
 
 
 def _band_samples(settings) -> int:

@@ -29,14 +29,15 @@ def read_png(path) -> tuple[np.ndarray, dict]:
     return read_png_bytes(_read_file(Path(path)), path)
 
 
-def read_png_bytes(data: bytes, name="image", levels=False) -> tuple[np.ndarray, dict]:
+def read_png_bytes(data: bytes, name="image", levels=False, gray_alpha=False) -> tuple[np.ndarray, dict]:
     """``read_png`` of bytes already in memory (an image embedded in a GLB); ``name`` is for errors.
     ``levels``: the stored integer samples (0 .. 2^bit_depth - 1) instead of floats, except for a float
-    image (Pillow's mode F), which stays float in [0, 1]."""
+    image (Pillow's mode F), which stays float in [0, 1]. ``gray_alpha``: a gray + alpha image keeps its
+    alpha, as (H, W, 2) (a texture's alpha is coverage)."""
     try:
         if data.startswith(PNG_SIGNATURE):
-            return _read_png_bytes(data, levels)
-        return _read_with_pillow(data, None, levels)
+            return _read_png_bytes(data, levels, gray_alpha)
+        return _read_with_pillow(data, None, levels, gray_alpha)
     except _Undecodable as exc:
         raise InputError(f"{name}: not a decodable image ({exc})") from None
 
@@ -56,7 +57,7 @@ def _read_file(path: Path) -> bytes:
         raise InputError(f"{path}: cannot read ({exc.strerror or exc})") from None
 
 
-def _read_png_bytes(data: bytes, levels=False) -> tuple[np.ndarray, dict]:
+def _read_png_bytes(data: bytes, levels=False, gray_alpha=False) -> tuple[np.ndarray, dict]:
     chunks = _parse_chunks(data)
     width, height, depth, color_type, interlaced = _parse_ihdr(chunks)
     info = {
@@ -71,7 +72,7 @@ def _read_png_bytes(data: bytes, levels=False) -> tuple[np.ndarray, dict]:
     _check_declared_size(chunks, width, height, depth, color_type)
     if depth != 16 or (interlaced and color_type == 0):
         # Pillow reads these at full precision (16-bit gray as mode I;16).
-        array, _ = _read_with_pillow(data, info, levels)
+        array, _ = _read_with_pillow(data, info, levels, gray_alpha)
         return array, info
     if interlaced:
         raise _Undecodable("interlaced 16-bit colour PNGs are not supported; re-save it non-interlaced")
@@ -79,7 +80,7 @@ def _read_png_bytes(data: bytes, levels=False) -> tuple[np.ndarray, dict]:
     idat = b"".join(body for kind, body in chunks if kind == b"IDAT")
     rows = _unfilter(_inflate(idat, height, width * channels * 2 + 1), 2 * channels)
     samples = rows.view(">u2").reshape(height, width, channels)
-    if channels <= 2:
+    if channels == 1 or (channels == 2 and not gray_alpha):
         samples = samples[..., 0]  # gray, or gray + alpha with the alpha dropped
     return samples if levels else _to_float(samples, 65535), info
 
@@ -233,7 +234,7 @@ def _unfilter_wavefront(kinds: np.ndarray, data: np.ndarray, bpp: int) -> np.nda
     return out.reshape(height, width * bpp)
 
 
-def _read_with_pillow(data: bytes, png_info: dict | None, levels=False) -> tuple[np.ndarray, dict]:
+def _read_with_pillow(data: bytes, png_info: dict | None, levels=False, gray_alpha=False) -> tuple[np.ndarray, dict]:
     """Decode with Pillow; png_info (from IHDR) overrides the guessed info."""
     import warnings
 
@@ -245,7 +246,7 @@ def _read_with_pillow(data: bytes, png_info: dict | None, levels=False) -> tuple
             if png_info is None:
                 check_room(im.size[0], im.size[1], 4)
             im.load()
-            array, depth = _pillow_to_float(im, levels)
+            array, depth = _pillow_to_float(im, levels, gray_alpha)
             # A palette image is reported with the channels it expands to.
             bands = len(im.getbands()) if im.mode not in ("P", "PA") else array.shape[2]
     except (MemoryError, _Undecodable):
@@ -265,8 +266,9 @@ def _read_with_pillow(data: bytes, png_info: dict | None, levels=False) -> tuple
     return array, info
 
 
-def _pillow_to_float(im, levels=False) -> tuple[np.ndarray, int]:
-    """A loaded Pillow image as float64 in [0, 1] (``levels``: its integer samples) and its bits per sample."""
+def _pillow_to_float(im, levels=False, gray_alpha=False) -> tuple[np.ndarray, int]:
+    """A loaded Pillow image as float64 in [0, 1] (``levels``: its integer samples) and its bits per sample
+    (``gray_alpha``: LA stays (H, W, 2))."""
     scaled = (lambda a, top: a) if levels else _to_float
     mode = im.mode
     if mode.startswith("I;16") or mode == "I":
@@ -275,6 +277,8 @@ def _pillow_to_float(im, levels=False) -> tuple[np.ndarray, int]:
         return np.clip(scaled(np.asarray(im), 65535), 0, 65535 if levels else 1.0), 16
     if mode == "F":
         return np.clip(np.asarray(im, np.float64), 0.0, 1.0), 16
+    if mode in ("LA", "La") and gray_alpha:
+        return scaled(np.asarray(im.convert("LA")), 255), 8
     if mode in ("1", "L", "LA", "La"):
         return scaled(np.asarray(im.convert("L")), 255), 8
     # tRNS counts as alpha only for palettes, as channels are reported so.

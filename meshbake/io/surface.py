@@ -30,12 +30,10 @@ Contract
   transform (the fields of ``TextureSlot``, which ``NormalTexture`` shares), the channel a scalar slot reads (None: RGBA), whether texels
   are sRGB colour (decoded to linear) or linear data. ``decoded(material)``:
   (H, W, 4) float32, cached on the Texture per encoding.
-- ``Texture(label, read)``: ``read()`` -> encoded image bytes (PNG, JPEG...);
-  ``label`` names it in errors (the path, or "GLB image 0"). Decoded on first
-  use by ``Material.texture()``: (H, W, 4) float32 linear RGBA, row 0 = the
-  top of the image (v = 1), through :func:`meshbake.io.png_read.read_png_bytes`
-  (which checks the decoded size); a texture that cannot be read is an
-  ``InputError`` naming the material and the path.
+- ``Texture(label, read)`` (:mod:`meshbake.io.texture`, re-exported here): the
+  image a slot reads, read once; ``Material.texture()`` -> its (H, W, 4)
+  float32 linear RGBA, row 0 = the top of the image (v = 1); a texture that
+  cannot be read is an ``InputError`` naming the material and the texture.
 - ``Surface(materials, face_material, colors, problems, texcoords, required)``: ``face_material`` (F,) int32
   index into ``materials``; ``colors`` (V, 4) float32 linear RGBA, or None;
   ``problems``: what could not be read (a missing MTL, a material extension
@@ -66,80 +64,10 @@ import numpy as np
 
 from meshbake.core.errors import InputError
 
+from .texture import Texture, srgb_to_linear
+
 WRAPS = ("repeat", "clamp", "mirror")
 DEFAULT_NAME = "default"
-
-
-def srgb_to_linear(c):
-    c = np.asarray(c, dtype=np.float64)
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
-
-
-def _code_values(bit_depth: int, srgb: bool) -> np.ndarray:
-    """float32 value of each of the 2^bits codes an image stores: code / max, sRGB-decoded for colour (a table:
-    the curve's powers cost ~1 s on a 2048^2 texture, and it is exact for the codes the file can hold)."""
-    value = np.arange(1 << bit_depth) / ((1 << bit_depth) - 1)
-    return (srgb_to_linear(value) if srgb else value).astype(np.float32)
-
-
-def _srgb_decoded(values: np.ndarray, bit_depth: int) -> np.ndarray:
-    """sRGB -> linear of an image's [0, 1] values, through :func:`_code_values`."""
-    levels = (1 << bit_depth) - 1
-    return _code_values(bit_depth, True)[np.rint(values * levels).astype(np.uint16 if bit_depth > 8 else np.uint8)]
-
-
-def linear_to_srgb(c):
-    c = np.clip(np.asarray(c, dtype=np.float64), 0.0, 1.0)
-    return np.where(c <= 0.0031308, c * 12.92, 1.055 * c ** (1 / 2.4) - 0.055)
-
-
-_BUCKETS = 1 << 16  # linear [0, 1] in buckets: at most 0.05 of an 8-bit sRGB step each (slope <= 12.92)
-_SRGB8 = []  # [(code at each bucket's start, the one code threshold inside the bucket or inf)]
-
-
-def srgb_8bit(c) -> np.ndarray:
-    """``rint(linear_to_srgb(c) * 255) / 255`` (the 8-bit sRGB code of each linear value, as a float in
-    [0, 1]) without a power per value: a code is the number of code thresholds (the linear values of the
-    half-codes) at or below the value; a bucket of the value gives the count at its start and the one
-    threshold it may hold. About 2-3x faster than the curve; the same codes, except for values within
-    float64 rounding of a threshold (tested)."""
-    if not _SRGB8:
-        thresholds = srgb_to_linear((np.arange(255) + 0.5) / 255)
-        start = np.arange(_BUCKETS + 1) / _BUCKETS
-        base = np.searchsorted(thresholds, start[:-1], side="right")
-        inside = thresholds[np.minimum(base, 254)]
-        inside = np.where((base < 255) & (inside < start[1:]), inside, np.inf)
-        _SRGB8.append((base.astype(np.float32) / np.float32(255), inside))
-    base, inside = _SRGB8[0]
-    c = np.asarray(c)
-    c = np.clip(c, 0.0, 1.0, dtype=c.dtype if c.dtype == np.float32 else np.float64)
-    bucket = (c * _BUCKETS).astype(np.intp)
-    np.minimum(bucket, _BUCKETS - 1, out=bucket)
-    out = base.take(bucket, mode="clip")  # float32 k / 255: quantised back to k exactly
-    out[c >= inside.take(bucket, mode="clip")] += np.float32(1 / 255)  # float64 thresholds: an exact compare
-    return out
-
-
-@dataclass
-class Texture:
-    label: str
-    read: object  # () -> bytes
-    _cache: dict = field(default_factory=dict, repr=False)  # {srgb: decoded (H, W, 4), (srgb, wrap, channels): sampler}
-
-    def decoded(self, material: str, srgb: bool = True) -> np.ndarray:
-        if srgb not in self._cache:
-            self._cache[srgb] = _decode(self, material, srgb)
-        return self._cache[srgb]
-
-    def sampler(self, material: str, srgb: bool, wrap: tuple, channels=None):
-        """The decoded image ready for bilinear lookups with ``wrap`` of ``channels`` (None: RGBA); one per
-        (wrap, channels): the slots that read the same ones share it."""
-        from meshbake.mesh.interp import TextureSampler
-
-        key = (srgb, tuple(wrap), None if channels is None else tuple(channels))
-        if key not in self._cache:
-            self._cache[key] = TextureSampler(self.decoded(material, srgb), wrap, channels)
-        return self._cache[key]
 
 
 @dataclass
@@ -203,34 +131,6 @@ class Material:
         return getattr(self, f"{slot}_texture")
 
 
-def _decode(tex: Texture, material: str, srgb: bool = True) -> np.ndarray:
-    from .png_read import read_png_bytes
-
-    try:
-        data = tex.read()
-        img, info = read_png_bytes(data, tex.label, levels=True)  # the stored codes: one table lookup each
-    except InputError as exc:
-        raise InputError(f"material {material!r}: texture {exc}") from None
-    except (OSError, ValueError) as exc:  # ValueError: a malformed data: URI
-        raise InputError(f"material {material!r}: texture {tex.label}: cannot read ({exc})") from None
-    img = np.asarray(img)
-    if img.ndim == 2:
-        img = img[..., None]
-    if img.shape[2] in (1, 2):  # gray (+ alpha)
-        img = np.concatenate([np.repeat(img[..., :1], 3, axis=2), img[..., 1:]], axis=2)
-    rgba = np.ones(img.shape[:2] + (4,), dtype=np.float32)
-    if img.dtype.kind in "ui":  # codes 0 .. 2^bits - 1: the value (or its sRGB decoding) of each code
-        rgba[..., :3] = _code_values(info["bit_depth"], srgb).take(img[..., :3], mode="clip")
-        if img.shape[2] == 4:
-            rgba[..., 3] = _code_values(info["bit_depth"], False).take(img[..., 3], mode="clip")
-        return rgba
-    img = np.asarray(img, dtype=np.float64)  # a float image (Pillow's mode F)
-    rgba[..., :3] = _srgb_decoded(img[..., :3], info["bit_depth"]) if srgb else img[..., :3]
-    if img.shape[2] == 4:
-        rgba[..., 3] = img[..., 3]
-    return rgba
-
-
 # --- the normal texture (issue 19: the high's normal texture in the normal maps) ---------------
 @dataclass
 class NormalTexture(TextureSlot):
@@ -256,15 +156,7 @@ def looks_like_normal_map(img: np.ndarray) -> bool:
 
 
 def _decode_data(tex: Texture, material: str, slot: str, rgb: bool = True) -> np.ndarray:
-    from .png_read import read_png_bytes
-
-    try:
-        img, _ = read_png_bytes(tex.read(), tex.label)
-    except InputError as exc:
-        raise InputError(f"material {material!r}: {slot} {exc}") from None
-    except (OSError, ValueError) as exc:
-        raise InputError(f"material {material!r}: {slot} {tex.label}: cannot read ({exc})") from None
-    img = np.asarray(img, dtype=np.float64)
+    img = tex.values(material, slot)
     if not rgb and (img.ndim != 3 or img.shape[2] < 3):
         return img
     if img.ndim != 3 or img.shape[2] < 3:

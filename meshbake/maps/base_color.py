@@ -71,7 +71,7 @@ def report(values, valid, state):
 def image(result, m, convention=None):
     import numpy as np
 
-    from meshbake.io.surface import srgb_8bit
+    from meshbake.io.texture import srgb_8bit
 
     out = np.empty(m.shape[:2] + (4,), dtype=np.float32)
     out[..., :3] = srgb_8bit(m[..., :3])
@@ -82,4 +82,4 @@ def image(result, m, convention=None):
 MAP = MapSpec(name="base_color",
               suffix="_base_color.png", channels=4, combine="mean", background=(0.0, 0.0, 0.0, 1.0), sample=sample,
               image=image, report=report, gltf_slot="baseColorTexture", accumulate="float64", prepare=prepare,
-              srgb=True)
+              srgb=True, slots=("base_color",))

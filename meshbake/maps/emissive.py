@@ -47,11 +47,11 @@ def report(values, valid, state):
 
 
 def image(result, m, convention=None):
-    from meshbake.io.surface import srgb_8bit
+    from meshbake.io.texture import srgb_8bit
 
     return srgb_8bit(m), 8, None
 
 
 MAP = MapSpec(name="emissive", suffix="_emissive.png", channels=3, combine="mean", background=(0.0, 0.0, 0.0),
               sample=sample, image=image, report=report, gltf_slot="emissiveTexture", prepare=prepare, srgb=True,
-              exr=raw)
+              exr=raw, slots=("emissive",))

@@ -47,4 +47,4 @@ def image(result, m, convention=None):
 
 MAP = MapSpec(name="occlusion_texture", suffix="_occlusion_texture.png", channels=1, combine="mean",
               background=1.0, sample=sample, image=image, report=report, gltf_slot="occlusionTexture",
-              prepare=prepare)
+              prepare=prepare, slots=("occlusion",))

@@ -20,8 +20,10 @@ Contract
   of its sums), ``prepare`` ((high mesh, settings, warnings list) -> state,
   once per bake before the rays; the state is ``Samples.prepared[name]`` and
   the third argument of ``report``), ``srgb`` (the PNG is sRGB colour, not
-  linear data) and ``exr`` ((result, array, convention) -> float32 raw values
-  for ``--format exr``, or None: the map stays PNG).
+  linear data), ``exr`` ((result, array, convention) -> float32 raw values
+  for ``--format exr``, or None: the map stays PNG) and ``slots`` (the
+  material texture slots it reads, :meth:`meshbake.io.surface.Material.ref`:
+  their textures are read ahead, on threads, while the bake loads the rest).
 """
 
 from __future__ import annotations
@@ -56,6 +58,7 @@ class MapSpec:
     srgb: bool = False
     exr: Callable | None = None
     help: str = ""  # the catalogue's line when empty (a map made outside this package gives its own)
+    slots: tuple = ()
 
     def __post_init__(self):
         if not self.help:

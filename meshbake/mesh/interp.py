@@ -19,7 +19,10 @@ Contract
   1 - (r + 0.5) / H) as in the bake. UVs are
   first brought into [0, 1] by the wrap (repeat: the fraction; mirror: the
   fraction of u / 2 folded; clamp: clipped), so the border is all a lookup
-  ever reads outside the image. ``.coordinates(uv)`` is the part of a
+  ever reads outside the image. ``TextureSampler.of_codes(layers, wrap)``:
+  the same from an image's integer codes and the table of each code's value
+  (its channels' planes filled straight from the codes; channels that read
+  one plane share it). ``.coordinates(uv)`` is the part of a
   lookup that depends only on ``.layout`` (size, wrap, dtype), so textures
   of one layout read at the same UVs share it (``sample(..., coordinates=)``).
   ``bilinear(texture, uv, wrap, channels)``: the same, for one-off lookups.
@@ -108,29 +111,74 @@ def _folded(u, mode):
     return u - np.floor(u)
 
 
+def _bordered(values, wrap):
+    """An (H, W) image with a one-texel border on each side, laid out by each axis's wrap."""
+    h, w = values.shape
+    t = np.empty((h + 2, w + 2), dtype=values.dtype)
+    t[1:-1, 1:-1] = values
+    t[[0, -1], 1:-1] = values[_BORDER[wrap[1]](h)]
+    t[:, [0, -1]] = t[:, [i + 1 for i in _BORDER[wrap[0]](w)]]
+    return t
+
+
+def _looked_up(table, codes, out, step=1 << 16):
+    """out = table[codes], a block at a time: take turns its indices into intp first, and blocks keep that copy
+    in the cache (2x faster on a 2048^2 image)."""
+    index = np.empty(min(step, len(codes)), dtype=np.intp)
+    for a in range(0, len(codes), step):
+        n = min(step, len(codes) - a)
+        index[:n] = codes[a:a + n]
+        table.take(index[:n], mode="clip", out=out[a:a + n])
+
+
 class TextureSampler:
     """Bilinear lookups in one (H, W, C) image with its wrap modes; see the module contract."""
 
     def __init__(self, texture, wrap=("repeat", "repeat"), channels=None):
         texture = np.asarray(texture)
         texture = texture[..., None] if texture.ndim == 2 else texture
-        if channels is not None:  # only what the maps read: a lookup's cost is per channel
-            texture = texture[..., list(channels)]
-        self.height, self.width, self.channels = texture.shape
-        self.wrap = tuple(wrap)
-        dtype = np.float64 if texture.dtype == np.float64 else np.float32
+        channels = range(texture.shape[2]) if channels is None else channels  # a lookup's cost is per channel
+        self._build([(texture[..., c], None) for c in channels], wrap,
+                    np.float64 if texture.dtype == np.float64 else np.float32, texture.shape[:2])
+
+    @classmethod
+    def of_codes(cls, layers, wrap=("repeat", "repeat")):
+        """A float32 sampler of integer codes without a float copy of the image: channel k is ``layers[k]``, an
+        (H, W) array of codes with the (levels,) table of each code's value (the same object for channels
+        that read one plane: it is built once), or a number (a constant channel: an RGB image's alpha)."""
+        sampler = cls.__new__(cls)
+        shape = next((layer[0].shape for layer in layers if isinstance(layer, tuple)), (1, 1))
+        sampler._build(layers, wrap, np.float32, shape)
+        return sampler
+
+    def _build(self, layers, wrap, dtype, shape):
+        """Channel planes ("structure of arrays") with a one-texel border laid out by the wraps; a channel that
+        holds one value keeps only that value, and a lookup fills it."""
+        self.height, self.width = shape
+        self.channels, self.wrap, self.dtype = len(layers), tuple(wrap), np.dtype(dtype)
+        self.constant, self._plane, planes, index = {}, {}, [], {}
+        for c, layer in enumerate(layers):
+            if not isinstance(layer, tuple):
+                self.constant[c] = self.dtype.type(layer)
+                continue
+            values, table = layer
+            if values.size and values.min() == values.max():
+                first = values.flat[0]
+                self.constant[c] = self.dtype.type(first if table is None else table[first])
+                continue
+            if id(layer) not in index:
+                index[id(layer)] = len(planes)
+                planes.append(layer)
+            self._plane[c] = index[id(layer)]
+        self.varying = sorted(self._plane)
         h, w = self.height, self.width
-        # Channel planes ("structure of arrays"), one copy (a 4096^2 RGBA is 256 MB); a channel that holds one
-        # value (an RGB PNG's alpha) keeps only that value, and a lookup fills it.
-        self.constant = {c: texture[0, 0, c] for c in range(self.channels)
-                         if texture[..., c].min() == texture[..., c].max()} if texture.size else {}
-        self.varying = [c for c in range(self.channels) if c not in self.constant]
-        t = np.empty((len(self.varying), h + 2, w + 2), dtype=dtype)
-        t[:, 1:-1, 1:-1] = np.moveaxis(texture[..., self.varying], 2, 0)
-        t[:, [0, -1], 1:-1] = np.moveaxis(texture[_BORDER[self.wrap[1]](h)][..., self.varying], 2, 0)
-        t[:, :, [0, -1]] = t[:, :, [i + 1 for i in _BORDER[self.wrap[0]](w)]]
-        self.planes = t.reshape(len(self.varying), (h + 2) * (w + 2))
-        self.dtype = np.dtype(dtype)
+        self.planes = np.empty((len(planes), (h + 2) * (w + 2)), dtype=self.dtype)  # one copy (4096^2 RGBA: 256 MB)
+        for row, (values, table) in zip(self.planes, planes):
+            bordered = _bordered(values, self.wrap).reshape(-1)
+            if table is None:
+                row[:] = bordered
+            else:
+                _looked_up(np.asarray(table, dtype=self.dtype), bordered, row)
 
     @property
     def layout(self) -> tuple:
@@ -164,11 +212,16 @@ class TextureSampler:
         row = self.width + 2
         corners = a, a + 1, a + row, a + row + 1
         right, bottom = np.empty_like(out[0]), np.empty_like(out[0])  # scratch rows, reused by every channel
+        done = {}  # plane -> the row that holds its samples (a gray image's R, G and B read one plane)
         for k, c in enumerate(channels):
             if c in self.constant:
                 out[k] = self.constant[c]
                 continue
-            plane, top = self.planes[self.varying.index(c)], out[k]
+            if self._plane[c] in done:
+                out[k] = out[done[self._plane[c]]]
+                continue
+            done[self._plane[c]] = k
+            plane, top = self.planes[self._plane[c]], out[k]
             _lerp(plane, corners[0], corners[1], fx, top, right)
             _lerp(plane, corners[2], corners[3], fx, bottom, right)
             bottom -= top
