@@ -484,9 +484,10 @@ def test_srgb_levels_match_the_iec_transfer_function():
     from meshbake.baking.compressed import srgb_rgba
 
     x = np.random.default_rng(0).random((64, 64, 4)).astype(np.float32)
-    srgb = np.where(x[..., :3] <= 0.0031308, 12.92 * x[..., :3], 1.055 * x[..., :3] ** (1 / 2.4) - 0.055)
+    c = x[..., :3].astype(np.float64)
+    srgb = np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1 / 2.4) - 0.055)
     out = srgb_rgba(x).astype(int)
-    assert np.abs(out[..., :3] - np.rint(srgb * 255)).max() <= 1
+    assert np.array_equal(out[..., :3], np.rint(srgb * 255))  # the PNG's codes, exactly
     assert np.array_equal(out[..., 3], np.rint(x[..., 3] * 255).astype(int))
 
 

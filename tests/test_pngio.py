@@ -377,7 +377,7 @@ def test_a_texture_is_read_once_however_many_ask_at_once():
 def test_8bit_srgb_codes_match_the_curve_rounded():
     """srgb_8bit (a table of code thresholds) against the closed-form curve, rounded to 8 bits: the same
     code for every value away from a threshold, and the right side of each threshold."""
-    from meshbake.io.texture import srgb_8bit, srgb_to_linear
+    from meshbake.io.texture import srgb_8bit, srgb_codes, srgb_to_linear
 
     rng = np.random.default_rng(5)
     c = np.concatenate([rng.uniform(-0.2, 1.2, 200_000), np.linspace(0.0, 1.0, 100_001)])
@@ -389,3 +389,9 @@ def test_8bit_srgb_codes_match_the_curve_rounded():
     below, above = half * (1 - 1e-9), half * (1 + 1e-9)
     assert np.array_equal(np.rint(srgb_8bit(below) * 255.0), np.arange(255))
     assert np.array_equal(np.rint(srgb_8bit(above) * 255.0), np.arange(1, 256))
+    # float32 values right at a threshold: the last one below it and the first at or above it
+    first = half.astype(np.float32)
+    first = np.where(first.astype(np.float64) < half, np.nextafter(first, np.float32(2)), first)
+    last = np.nextafter(first, np.float32(-1))
+    assert (last.astype(np.float64) < half).all() and (first.astype(np.float64) >= half).all()
+    assert np.array_equal(srgb_codes(last), np.arange(255)) and np.array_equal(srgb_codes(first), np.arange(1, 256))

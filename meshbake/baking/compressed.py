@@ -135,25 +135,14 @@ def _map_levels(result, name: str) -> list:
     return [image(result, level, None)[0] for level in levels]
 
 
-_SRGB_STEPS = 1 << 16
-_SRGB_LUT = []
-
-
 def srgb_rgba(linear: np.ndarray) -> np.ndarray:
-    """Linear RGB(A) in [0, 1] -> RGBA uint8, RGB sRGB-encoded (as the PNG: ``linear_to_srgb``), A linear.
+    """Linear RGB(A) in [0, 1] -> RGBA uint8, RGB sRGB-encoded to the PNG's codes
+    (:func:`meshbake.io.texture.srgb_codes`), A linear."""
+    from meshbake.io.texture import srgb_codes
 
-    Through a table of ``linear_to_srgb`` at 65536 linear steps (its slope, 12.92 at most, keeps
-    that within 0.05 of an 8-bit step): 5x faster than the power law per texel at 4096^2.
-    """
-    if not _SRGB_LUT:
-        from meshbake.io.texture import linear_to_srgb
-
-        _SRGB_LUT.append(np.rint(linear_to_srgb(np.linspace(0.0, 1.0, _SRGB_STEPS)) * 255).astype(np.uint8))
     x = np.asarray(linear, dtype=np.float32)
     out = np.full(x.shape[:2] + (4,), 255, dtype=np.uint8)
-    for band in _bands(x):
-        idx = _unit(x[band, :, :3] * np.float32(_SRGB_STEPS - 1), _SRGB_STEPS - 1)
-        out[band, :, :3] = _SRGB_LUT[0][np.rint(idx, out=idx).astype(np.uint16)]
+    out[..., :3] = srgb_codes(x[..., :3])
     if x.shape[2] == 4 and not x[..., 3].min() >= 1.0:  # opaque (and NaN-free): the 255s stand
         out[..., 3] = rgba8(x[..., 3])[..., 0]
     return out
