@@ -283,7 +283,8 @@ def _pillow_to_float(im, levels=False, gray_alpha=False) -> tuple[np.ndarray, in
         return scaled(np.asarray(im.convert("L")), 255), 8
     # tRNS counts as alpha only for palettes, as channels are reported so.
     has_alpha = mode in ("RGBA", "RGBa", "PA") or (mode == "P" and "transparency" in im.info)
-    rgb = im.convert("RGBA" if has_alpha else "RGB")
+    target = "RGBA" if has_alpha else "RGB"
+    rgb = im if im.mode == target else im.convert(target)  # convert would copy an image already so
     return scaled(np.asarray(rgb), 255), 8
 
 
