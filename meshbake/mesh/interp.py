@@ -13,9 +13,9 @@ Contract
   out by each axis's wrap ("repeat", "clamp" or "mirror"); a channel that
   holds one value (an RGB image's alpha) keeps only the value. ``.sample(uv,
   channels=None)`` gives (C, N) C-ordered bilinear samples at (2, N) UVs,
-  channel by channel into the output rows (four gathers, four products and
-  three sums each: a lookup costs per channel and per sample, so the maps
-  ask only for the channels they read), texel centres at ((c + 0.5) / W,
+  channel by channel into the output rows (four gathers each, scratch rows
+  reused: a lookup costs per channel and per sample, so the maps ask only
+  for the channels they read), texel centres at ((c + 0.5) / W,
   1 - (r + 0.5) / H) as in the bake. UVs are
   first brought into [0, 1] by the wrap (repeat: the fraction; mirror: the
   fraction of u / 2 folded; clamp: clipped), so the border is all a lookup
@@ -186,10 +186,8 @@ class TextureSampler:
         return self.height, self.width, self.wrap, self.dtype
 
     def coordinates(self, uv) -> tuple:
-        """(the flat indices of each sample's four corners in the bordered image, (4, N); their bilinear
-        weights, (4, N)), in the image's precision (float32 UVs stay float32: they come from a float32 corner
-        table). Shared by every channel and texture of the layout, so a channel costs four gathers, four
-        products and three sums."""
+        """(flat index of each sample's top-left corner in the bordered image, x and y fractions), in the
+        image's precision (float32 UVs stay float32: they come from a float32 corner table)."""
         h, w, dtype = self.height, self.width, self.dtype
         u, v = np.asarray(uv[0], dtype=dtype), np.asarray(uv[1], dtype=dtype)
         x = _folded(u, self.wrap[0]) * dtype.type(w)  # +1 for the border, -0.5 to texel centres
@@ -198,29 +196,24 @@ class TextureSampler:
         y *= dtype.type(h)
         y += dtype.type(0.5)
         x0, y0 = np.floor(x), np.floor(y)
-        # clip: u folded to exactly 1 sits on the border's far edge; NaN UVs read a border texel
-        corners = np.empty((4, len(x)), dtype=np.intp)  # intp: take converts any other index type first
-        a = np.clip(y0.astype(np.intp), 0, h, out=corners[0])
+        a, column = y0.astype(np.intp), x0.astype(np.intp)  # intp: take converts any other index type first
+        if not np.isfinite(x.sum() + y.sum()):  # folded UVs index 0 .. w, h (1 lands on the far border); NaN
+            np.clip(a, 0, h, out=a)  # UVs would index anywhere: they read a border texel
+            np.clip(column, 0, w, out=column)
         a *= w + 2
-        a += np.clip(x0.astype(np.intp), 0, w)
-        np.add(a, 1, out=corners[1])
-        np.add(a, w + 2, out=corners[2])
-        np.add(a, w + 3, out=corners[3])
+        a += column
         x -= x0
         y -= y0
-        weights = np.empty((4, len(x)), dtype=dtype)
-        np.multiply(x, y, out=weights[3])  # (1 - x)(1 - y), x(1 - y), (1 - x)y, xy
-        np.subtract(y, weights[3], out=weights[2])
-        np.subtract(x, weights[3], out=weights[1])
-        np.subtract(1.0 - x, weights[2], out=weights[0])
-        return corners, weights
+        return a, x, y
 
     def sample(self, uv, channels=None, coordinates=None) -> np.ndarray:
         """(C, N) C-ordered bilinear samples (``channels``: rows of the sampler's own channels)."""
-        corners, weights = self.coordinates(uv) if coordinates is None else coordinates
+        a, fx, fy = self.coordinates(uv) if coordinates is None else coordinates
         channels = range(self.channels) if channels is None else channels
-        out = np.empty((len(channels), corners.shape[1]), dtype=self.dtype)
-        scratch = np.empty_like(out[0])  # reused by every channel
+        out = np.empty((len(channels), len(a)), dtype=self.dtype)
+        row = self.width + 2
+        corners = a, a + 1, a + row, a + row + 1
+        right, bottom = np.empty_like(out[0]), np.empty_like(out[0])  # scratch rows, reused by every channel
         done = {}  # plane -> the row that holds its samples (a gray image's R, G and B read one plane)
         for k, c in enumerate(channels):
             if c in self.constant:
@@ -230,14 +223,22 @@ class TextureSampler:
                 out[k] = out[done[self._plane[c]]]
                 continue
             done[self._plane[c]] = k
-            plane, value = self.planes[self._plane[c]], out[k]
-            plane.take(corners[0], mode="clip", out=value)
-            value *= weights[0]
-            for j in (1, 2, 3):
-                plane.take(corners[j], mode="clip", out=scratch)
-                scratch *= weights[j]
-                value += scratch
+            plane, top = self.planes[self._plane[c]], out[k]
+            _lerp(plane, corners[0], corners[1], fx, top, right)
+            _lerp(plane, corners[2], corners[3], fx, bottom, right)
+            bottom -= top
+            bottom *= fy
+            top += bottom
         return out
+
+
+def _lerp(plane, left, right_index, fx, out, scratch):
+    """out = plane[left] + (plane[right_index] - plane[left]) * fx, in place."""
+    plane.take(left, mode="clip", out=out)
+    plane.take(right_index, mode="clip", out=scratch)
+    scratch -= out
+    scratch *= fx
+    out += scratch
 
 
 def bilinear(texture, uv, wrap=("repeat", "repeat"), channels=None) -> np.ndarray:
