@@ -24,7 +24,7 @@ Contract
   than 1 degree or in handedness; then also a warning).
 - The high's normal texture (``high_normal_texture=``, "use"): for the maps
   that need "shading" (normal, object_normal, bent_normal), prepared once
-  (:mod:`meshbake.maps.shading`) before any ray; ``report["high_normal_texture"]``
+  (:mod:`meshbake.maps.shading`) before the bands are cast; ``report["high_normal_texture"]``
   is "used", "ignored" or "none" (present when such a map is baked).
   The tangent-space map is encoded in the frame viewers rebuild per pixel:
   N and T interpolated (not normalised), B = w * cross(N, T).
@@ -204,9 +204,6 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, qa_figures=False
     warn.extend(warnings_for(settings, settings.maps))
     if cage_mesh is not None:
         cage_mesh = _remap_cage(cage_mesh, low_mesh, vertex_map)
-    prepared = {m: MAPS[m].prepare(high_mesh, settings, warn) for m in settings.maps if MAPS[m].prepare}
-    if any("shading" in MAPS[m].needs for m in settings.maps):  # the high's normal texture, once
-        prepared[shading.KEY] = shading.prepare(high_mesh, settings, warn)
     threads = settings.threads or default_threads()
     with timer.stage("scene"):
         scene = high if isinstance(high, HighScene) else HighScene.from_mesh(high_mesh)
@@ -240,6 +237,10 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, qa_figures=False
         # When the ray normals are the vertex normals (smooth meshes), interpolate them once.
         same = np.array_equal(normals, np.asarray(low_mesh.vertex_normals))
         extra = {"T": frames[:, :3]} if same else {"N": low_mesh.vertex_normals, "T": frames[:, :3]}
+    # The maps' own preparations (their textures, read ahead since the load): here, before any band is cast
+    prepared = {m: MAPS[m].prepare(high_mesh, settings, warn) for m in settings.maps if MAPS[m].prepare}
+    if any("shading" in MAPS[m].needs for m in settings.maps):  # the high's normal texture, once
+        prepared[shading.KEY] = shading.prepare(high_mesh, settings, warn)
     rays = RaySetup(low_mesh, normals, distance if face_distance is None else face_distance, cage_mesh, extra,
                     coincident=coincident, vertex_distance=vertex_distance,
                     skew=skew)

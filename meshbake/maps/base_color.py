@@ -20,7 +20,7 @@ Contract
   first few such parts (given only when a textured material is on them).
   A texture that cannot be read, or a required material extension meshbake
   does not implement (:func:`meshbake.io.surface.check_required`), is an
-  ``InputError``, before any ray is cast.
+  ``InputError``, before any band is cast.
 - ``BakeResult.maps["base_color"]``: (H, W, 4) linear RGBA, the mean of a
   texel's samples; background (0, 0, 0, 1). Written as 8-bit RGBA, colour
   sRGB-encoded with an sRGB chunk (it is colour, not data), alpha linear

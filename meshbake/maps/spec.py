@@ -18,7 +18,7 @@ Contract
   ``gltf_slot`` (the glTF material texture it fills, or None), ``rays``
   (settings -> rays of its own per texel, for sizing the work; None when it casts none), ``accumulate`` (the dtype
   of its sums), ``prepare`` ((high mesh, settings, warnings list) -> state,
-  once per bake before the rays; the state is ``Samples.prepared[name]`` and
+  once per bake before the bands are cast; the state is ``Samples.prepared[name]`` and
   the third argument of ``report``), ``srgb`` (the PNG is sRGB colour, not
   linear data), ``exr`` ((result, array, convention) -> float32 raw values
   for ``--format exr``, or None: the map stays PNG) and ``slots`` (the

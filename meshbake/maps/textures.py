@@ -6,8 +6,9 @@ Contract
   "metallic", "roughness", "emissive", "occlusion"): ``face_material`` (F,),
   ``sets`` {UV set: (V, 2)}, ``textures`` {material index: (the decoded
   texture's :class:`meshbake.mesh.interp.TextureSampler`, texcoord, uv
-  matrix, (F,) bool missing or None)} and ``fallback`` (the warning, or None). Decoding happens here, before any
-  ray: a texture that cannot be read is an ``InputError`` naming the
+  matrix, (F,) bool missing or None)} and ``fallback`` (the warning, or None). Decoding finishes here (it starts
+  on threads after the load, ``read_ahead``), before any band is cast (after
+  the scene and the ray distance, which it overlaps): a texture that cannot be read is an ``InputError`` naming the
   material and the texture, only for the maps that read that slot. A
   required material extension meshbake does not implement is an error too
   (:func:`meshbake.io.surface.check_required`); the surface's problems
