@@ -345,13 +345,14 @@ def test_texture_decoding_reads_the_stored_codes_through_the_curve(bits, channel
 
 
 def test_a_texture_is_read_once_however_many_ask_at_once():
-    """Read ahead on threads while the maps ask for it: one read, and an unreadable texture's error is
-    raised to the one that asks, naming the material and the texture."""
+    """Read (and a sampler made) ahead on threads while the maps ask for it: one read, and an unreadable
+    texture's error is raised to the one that asks, naming the material and the texture."""
     import threading
 
     from helpers import plain_png
 
-    from meshbake.io.texture import Texture, read_ahead
+    from meshbake.core.threads import in_background
+    from meshbake.io.texture import Texture
 
     reads = []
     gate = threading.Event()
@@ -362,14 +363,14 @@ def test_a_texture_is_read_once_however_many_ask_at_once():
         return plain_png(np.arange(12).reshape(3, 4), 8)
 
     tex = Texture("slow.png", read)
-    read_ahead([(tex, "m"), (tex, "m2")], threads=2)
+    in_background([lambda: tex.sampler("m", True, ("repeat", "repeat")), lambda: tex.codes("m2")], threads=2)
     askers = [threading.Thread(target=tex.codes, args=("m",)) for _ in range(3)]
     [a.start() for a in askers]
     gate.set()
     [a.join(5) for a in askers]
     assert len(reads) == 1 and np.array_equal(tex.codes("m")[0][..., 0], np.arange(12).reshape(3, 4))
     bad = Texture("broken.png", lambda: b"not an image")
-    read_ahead([(bad, "painted")], threads=1)
+    in_background([lambda: bad.codes("painted")], threads=1)
     with pytest.raises(InputError, match=r"^material 'painted': texture broken.png: not a decodable image"):
         bad.codes("painted")
 

@@ -7,7 +7,7 @@ acquired but before its ``with`` block is entered, the lock stays held, and the 
 ever (a bake SIGTERMed while submitting its bands hung, its workers stuck in ``Semaphore.release``). So every
 main-thread call into a pool here runs with the signals held back (``meshbake.core.signals.deferred``),
 and they are raised between calls: ``submit_all``, ``in_order`` / ``wait_all`` (a wait of at most
-``POLL_S`` at a time), ``close``."""
+``POLL_S`` at a time), ``close``, ``in_background`` (work started ahead, not waited for)."""
 
 from __future__ import annotations
 
@@ -30,6 +30,23 @@ def submit_all(pool, fn, items) -> list:
 
     with deferred():
         return [pool.submit(fn, item) for item in items]
+
+
+def in_background(tasks, threads: int) -> None:
+    """Run ``tasks`` (callables) on up to ``threads`` threads without waiting for them; their results and
+    errors are dropped (a task is work done ahead, which its user redoes, or waits for, under its own lock)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from .signals import deferred
+
+    tasks = list(tasks)
+    if not tasks:
+        return
+    with deferred():
+        pool = ThreadPoolExecutor(max_workers=max(1, min(threads, len(tasks))), thread_name_prefix="meshbake-ahead")
+        for task in tasks:
+            pool.submit(task)
+        pool.shutdown(wait=False)
 
 
 def close(pool) -> None:

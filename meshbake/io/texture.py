@@ -5,8 +5,9 @@ Contract
   ``label`` names it in errors (the path, or "GLB image 0"). Read once, on
   first use, through :func:`meshbake.io.png_read.read_png_bytes` (which
   checks the decoded size); a texture that cannot be read is an
-  ``InputError`` naming the material and the texture. Thread-safe: the maps
-  may prepare their textures at once.
+  ``InputError`` naming the material and the texture. Thread-safe: it may be
+  read (and its samplers made) ahead on threads, and one that asks while
+  that runs waits for it.
 - ``Texture.codes(material)`` -> ((H, W, C) stored samples, the reader's
   info): integer codes 0 .. 2^bits - 1 (C = 1 gray, 2 gray + alpha, 3 RGB,
   4 RGBA), or floats in [0, 1] for a float image; row 0 = the top (v = 1).
@@ -22,8 +23,6 @@ Contract
   value (no float copy of the image; a gray image's R, G and B share one
   plane), the same values as ``decoded``; one per (encoding, wrap,
   channels): the slots that read the same ones share it.
-- ``read_ahead(textures, threads)``: reads textures on threads, not waiting
-  (each one's ``codes`` then waits for its read, or raises its error).
 - ``srgb_to_linear`` / ``linear_to_srgb``: the sRGB curves on floats;
   ``srgb_codes(c)``: the uint8 8-bit sRGB codes of linear values, as the
   curve rounded but without its powers; ``srgb_8bit(c)``: the same as k / 255.
@@ -158,24 +157,6 @@ class Texture:
                     decoded = _decode(img, info["bit_depth"], srgb) if decoded is None else decoded
                     self._cache[key] = TextureSampler(decoded, wrap, channels)
             return self._cache[key]
-
-
-def read_ahead(textures, threads: int) -> None:
-    """Read ``textures`` ((Texture, material name) pairs, each Texture once) on up to ``threads`` threads
-    without waiting: zlib and Pillow release the GIL, so they decode while the bake loads the rest. An error
-    stays unraised here: the map that reads the texture reads it again and raises it, in its turn."""
-    from concurrent.futures import ThreadPoolExecutor
-
-    from meshbake.core.signals import deferred
-
-    todo = list({id(t): (t, name) for t, name in textures}.values())
-    if not todo:
-        return
-    with deferred():  # a pool's locks are never left held by a signal (meshbake.core.threads)
-        pool = ThreadPoolExecutor(max_workers=max(1, min(threads, len(todo))), thread_name_prefix="meshbake-read")
-        for tex, name in todo:
-            pool.submit(tex.codes, name)
-        pool.shutdown(wait=False)
 
 
 def _read_codes(tex: Texture, material: str, what: str) -> tuple:

@@ -19,8 +19,9 @@ Contract
   slot takes its material factor. With ``strict``, a texture reading a set
   >= 1 that (some of) the primitives with it lack is an ``InputError``
   naming the material, the slot and the set (``what`` names the slot).
-- ``read_ahead(high, slots, threads)``: the textures of those slots read on
-  threads while the bake goes on (the maps declare their ``slots``).
+- ``read_ahead(high, slots, threads)``: the textures of those slots read, and
+  their samplers made, on threads while the bake goes on (the maps declare
+  their ``slots``).
 - ``texels(s, state)``: yields (material index, sample indices, (C, n)
   texels: the sampler's channels, a scalar slot's as (1, n)) per textured material
   of the hits in ``s``, bilinear through :func:`meshbake.mesh.uv_transform.lookup`.
@@ -69,18 +70,24 @@ _SLOT_CHANNELS = {"base_color": (0, 1, 2, 3), "emissive": (0, 1, 2)}
 
 
 def read_ahead(high, slots, threads: int) -> None:
-    """Start reading the textures the high's materials have in ``slots`` (and "normal": their normal
-    textures) on threads (:func:`meshbake.io.texture.read_ahead`): the maps' prepares then find them read."""
+    """Start reading the textures the high's materials have in ``slots`` and making the samplers
+    ``prepare_slot`` will ask for (``"normal"``: reading the normal textures) on threads, not waiting: the
+    maps' prepares then find them made, or wait for them (an error is raised there, in its turn)."""
+    from meshbake.core.threads import in_background
     from meshbake.io.surface import surface_of
-    from meshbake.io.texture import read_ahead as read
 
-    found = []
+    tasks = []
     for m in surface_of(high).materials:
         for slot in sorted(slots):
-            ref = getattr(m, "normal_texture", None) if slot == "normal" else m.ref(slot)
+            if slot == "normal":
+                nt = getattr(m, "normal_texture", None)
+                if nt is not None:
+                    tasks.append(lambda nt=nt, name=m.name: nt.source.codes(name))
+                continue
+            ref = m.ref(slot)
             if ref is not None:
-                found.append((ref.source, m.name))
-    read(found, threads)
+                tasks.append(lambda ref=ref, name=m.name, c=_SLOT_CHANNELS.get(slot): ref.sampler(name, c))
+    in_background(tasks, threads)
 
 
 def uv_sets(high, surface) -> tuple:
