@@ -41,7 +41,8 @@ Contract
   ``BakeResult.save`` then also writes it, with its UVs, as
   ``{stem}_low.obj`` (stem: HIGH's name without a trailing ``_high``).
 - Stages in their own modules: settings in :mod:`meshbake.baking.settings`, the
-  memory budget in :mod:`meshbake.baking.budget`, the per-band work in
+  memory budget in :mod:`meshbake.baking.budget`, the inputs (loading, the
+  low's UVs and frames, the textures read ahead) in :mod:`meshbake.baking.inputs`, the per-band work in
   :mod:`meshbake.baking.bands`; this module orchestrates them.
 - Errors: ``UsageError`` for invalid options, ``InputError`` for bad files,
   ``MeshbakeError`` when the bake cannot succeed (for example no ray hits).
@@ -52,25 +53,21 @@ from __future__ import annotations
 import inspect
 import os
 import time
-import warnings
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
 from meshbake.core import memory, validate
-from meshbake.core.errors import InputError, MeshbakeError, UsageError
 from meshbake.core.threads import close, default_threads, submit_all, wait_all
-from meshbake.io.load import load_mesh
 from meshbake.maps import MAPS, shading
 from meshbake.mesh.normals import bounding_diagonal
 from meshbake.mesh.normals import ray_normals as low_ray_normals
 from meshbake.mesh.raster import UVRasteriser
-from meshbake.mesh.tangent_space import split_tangent_space
-from meshbake.mesh.uv_unwrap import has_uvs, needs_unwrap, unwrap
 
 from .bands import Accumulator, BandBaker, Timer
 from .budget import check_memory, estimate_bytes
-from .options import OPTIONS, options_doc, padding_texels
+from .inputs import check_low_source, load_inputs, prepare_low, read_textures_ahead, remap_cage, tangents_report
+from .options import OPTIONS, options_doc
 from .packing import pack_warnings, packing_report
 from .raycast import HighScene
 from .rays import RaySetup, auto_ray_distance
@@ -78,91 +75,6 @@ from .result import BakeResult
 from .settings import make_settings
 
 _BAND_SAMPLES = 1 << 17
-
-
-DECIMATED_UNWRAP_HINT = ("for a decimated low, a larger --size or a smaller --padding gives xatlas room to "
-                         "pack its charts")
-
-
-def _prepare_low(low, settings, timer):
-    if needs_unwrap(low, settings.unwrap):
-        with timer.stage("unwrap"):
-            try:
-                gap = padding_texels(settings.padding)  # fill: charts packed as far apart as the default
-                low = unwrap(low, size=settings.size, padding=OPTIONS["padding"].default if gap is None else gap,
-                             timeout=settings.unwrap_timeout,
-                             hint=DECIMATED_UNWRAP_HINT if "decimate" in low.metadata else None)
-            except MeshbakeError as exc:  # name the file: xatlas's own message cannot
-                raise type(exc)(f"{low.metadata.get('name', 'low mesh')}: {exc}") from None
-    elif not has_uvs(low):
-        name = low.metadata.get("name", "low mesh")
-        raise InputError(f"{name}: has no UVs and unwrap is 'never' (add UVs, or use --unwrap auto)")
-    else:
-        _check_partial_uvs(low)
-    timer.t.setdefault("unwrap", 0.0)
-    with timer.stage("tangents"):
-        return split_tangent_space(low, settings.tangents)
-
-
-def _low_tangents(low, vertex_map, frames, settings, warn) -> dict:
-    """report["low"]["tangents"]: where the frames came from and whether a glTF low's TANGENT was replaced."""
-    from meshbake.io.load import file_tangents
-
-    own = file_tangents(low)
-    out = {"method": settings.tangents, "file_has_tangents": own is not None, "tangents_replaced": False}
-    if own is None or settings.tangents == "file":
-        return out
-    theirs = own[vertex_map]
-    ok = np.isfinite(theirs).all(axis=1)
-    cos = np.sum(frames[:, :3] * theirs[:, :3], axis=1)
-    differ = ok & ((cos < np.cos(np.radians(1.0))) | (np.sign(frames[:, 3]) != np.sign(theirs[:, 3])))
-    count = len(np.unique(vertex_map[differ]))
-    out.update(tangents_replaced=True, tangents_differ=int(count))
-    if count:
-        warn.append(f"{low.metadata.get('name', 'low mesh')}: its TANGENT was replaced by "
-                    f"{'MikkTSpace' if settings.tangents == 'mikktspace' else 'Lengyel'} tangents ({count} of "
-                    f"{len(own)} vertices differ by more than 1 degree or in handedness; --tangents file keeps it)")
-    return out
-
-
-def _check_partial_uvs(low) -> None:
-    """A low baked in its own UVs needs them on every face: name the parts (or faces) without."""
-    missing = low.metadata.get("uv_missing")
-    if missing is None or not np.any(missing):
-        return
-    from meshbake.io.parts import face_parts
-
-    labels, names = face_parts(low)
-    named = [names[i] or "(unnamed)" for i in np.unique(labels[missing]) if i >= 0]
-    faces = np.flatnonzero(missing)
-    where = (f"part{'s' * (len(named) > 1)} {', '.join(repr(n) for n in named[:5])}" if named
-             else f"faces {faces[0]}-{faces[-1]}")
-    raise InputError(f"{low.metadata.get('name', 'low mesh')}: {len(faces):,} faces have no UVs ({where}); "
-                     "add UVs there, or use --unwrap always")
-
-
-def _load_high(high, bar):
-    if isinstance(high, (list, tuple)):  # several files: their parts are the high's parts
-        from .groups import load_many
-
-        return load_many(high, "high", bar)
-    return load_mesh(high, "high", bar)
-
-
-def _load_inputs(high, low, cage, timer, warn, progress=None):
-    with timer.stage("load"), warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        bar = None if progress is None else progress is True  # a loading bar only with the cast's bar
-        high_mesh = high.mesh if isinstance(high, HighScene) else _load_high(high, bar)
-        low_mesh = load_mesh(low, "low") if low is not None else None  # None: decimated from high
-        cage_mesh = load_mesh(cage, "cage") if cage is not None else None
-    warn.extend(dict.fromkeys(str(w.message) for w in caught))  # a file loaded twice warns once
-    if cage_mesh is not None and (cage_mesh.faces.shape != low_mesh.faces.shape
-                                  or not np.array_equal(cage_mesh.faces, low_mesh.faces)):
-        raise UsageError(f"{cage_mesh.metadata.get('name', 'cage')}: the cage must have the same topology as the low "
-                         f"mesh (same vertices and faces; it has {len(cage_mesh.faces):,} faces, the low "
-                         f"{len(low_mesh.faces):,})")
-    return high_mesh, low_mesh, cage_mesh
 
 
 def bake(high, low, *, cage=None, decimate=None, progress=None, qa_figures=False, **options) -> BakeResult:
@@ -180,14 +92,14 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, qa_figures=False
     auto_cage = isinstance(cage, str) and cage == "auto"  # built here (meshbake.baking.reach)
     if cage is not None and not auto_cage:
         validate.mesh_source("cage", cage)
-    _check_low_source(low, decimate, None if auto_cage else cage, options.get("unwrap", OPTIONS["unwrap"].default))
+    check_low_source(low, decimate, None if auto_cage else cage, options.get("unwrap", OPTIONS["unwrap"].default))
     settings = make_settings(**options)
     settings.records_qa = bool(settings.qa or qa_figures)  # the QA's per-texel records: --qa, or a batch
     check_memory(settings, high)
     start = time.perf_counter()
     timer, warn = Timer(), settings.unused_options() + pack_warnings(settings)
-    high_mesh, low_mesh, cage_mesh = _load_inputs(high, low, None if auto_cage else cage, timer, warn, progress)
-    _read_textures_ahead(high_mesh, settings)
+    high_mesh, low_mesh, cage_mesh = load_inputs(high, low, None if auto_cage else cage, timer, warn, progress)
+    read_textures_ahead(high_mesh, settings)
     if low_mesh is None:
         from meshbake.remesh.decimate import decimate as decimate_mesh
 
@@ -196,14 +108,14 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, qa_figures=False
         decimated = low_mesh.metadata["decimate"]
         warn.extend(decimated.get("warnings", []))
     loaded_low = low_mesh
-    low_mesh, vertex_map, frames = _prepare_low(low_mesh, settings, timer)
-    low_tangents = _low_tangents(low_mesh, vertex_map, frames, settings, warn)
+    low_mesh, vertex_map, frames = prepare_low(low_mesh, settings, timer)
+    low_tangents = tangents_report(low_mesh, vertex_map, frames, settings, warn)
     tiles = _plan_tiles(settings, low_mesh, warn)  # before the scene: a refusal costs no casting
     from .compressed import warnings_for
 
     warn.extend(warnings_for(settings, settings.maps))
     if cage_mesh is not None:
-        cage_mesh = _remap_cage(cage_mesh, low_mesh, vertex_map)
+        cage_mesh = remap_cage(cage_mesh, low_mesh, vertex_map)
     threads = settings.threads or default_threads()
     with timer.stage("scene"):
         scene = high if isinstance(high, HighScene) else HighScene.from_mesh(high_mesh)
@@ -349,19 +261,6 @@ def _plan_tiles(settings, low_mesh, warn):
     return plan
 
 
-def _read_textures_ahead(high_mesh, settings) -> None:
-    """The textures the maps read (their ``slots``; "normal": the high's normal texture, for the maps that
-    shade with it), read on threads while the low, the frames and the scene are made."""
-    from meshbake.maps.textures import read_ahead
-
-    slots = {slot for m in settings.maps for slot in MAPS[m].slots}
-    if any("shading" in MAPS[m].needs for m in settings.maps) and \
-            settings.option("high_normal_texture") != "ignore":
-        slots.add("normal")
-    if slots:
-        read_ahead(high_mesh, slots, settings.threads or default_threads())
-
-
 def _band_samples(settings) -> int:
     """Samples per band: fewer when maps cast rays of their own, so bands stay short and balance the threads."""
     own = sum(MAPS[m].rays(settings) for m in settings.maps if MAPS[m].rays is not None) / settings.samples
@@ -374,20 +273,6 @@ def _stem(source, suffix="_low"):
     return stem_of(source, suffix) if isinstance(source, (str, bytes)) or hasattr(source, "__fspath__") else None
 
 
-def _check_low_source(low, decimate, cage, unwrap):
-    """Exactly one of a low mesh and ``decimate=N``; a decimated low has no cage and is always unwrapped."""
-    if (low is None) == (decimate is None):
-        raise UsageError("give a low mesh or decimate=N (a triangle count for a low made from the high), "
-                         "not both or neither")
-    if decimate is None:
-        return
-    validate.integer("decimate (the low's triangle count)", decimate, lo=4)
-    if cage is not None:
-        raise UsageError("a cage needs a given low mesh (same topology); it cannot go with decimate")
-    if unwrap == "never":
-        raise UsageError("a decimated low has no UVs: unwrap cannot be 'never' with decimate")
-
-
 def _progress_bar(progress, rasteriser):
     """A tqdm bar on stderr when ``progress`` is True (callables are used as they are)."""
     if progress is not True:
@@ -397,15 +282,6 @@ def _progress_bar(progress, rasteriser):
     total = rasteriser.estimated_samples()
     return tqdm(total=total, unit="ray", unit_scale=True, desc="casting rays", leave=False,
                 dynamic_ncols=True)
-
-
-def _remap_cage(cage_mesh, low_mesh, vertex_map):
-    import trimesh
-
-    vertices = np.asarray(cage_mesh.vertices)
-    if "unwrap_vmapping" in low_mesh.metadata:
-        vertices = vertices[low_mesh.metadata["unwrap_vmapping"]]
-    return trimesh.Trimesh(vertices=vertices[vertex_map], faces=low_mesh.faces, process=False)
 
 
 def _plan_groups(settings, scene, low_mesh, high_mesh, warn):
