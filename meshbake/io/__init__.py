@@ -1,6 +1,6 @@
 """io: every reader and writer: OBJ (with MTL), PLY, STL, OFF, glTF/GLB, PNG, EXR.
 
 ``load.load_mesh`` turns any mesh file into one trimesh with what it carries (UVs, normals, parts,
-materials and textures in ``metadata``); ``export``, ``gltf``, ``png`` and ``exr`` write. May import:
+materials and textures in ``metadata``; ``texture`` reads a texture's codes and makes its samplers); ``export``, ``gltf``, ``png`` and ``exr`` write. May import:
 meshbake.core, meshbake.mesh.
 """
