@@ -103,13 +103,19 @@ OFFLINE = ["--host-resolver-rules=MAP * ~NOTFOUND", "--proxy-server=127.0.0.1:9"
            "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-default-apps"]
 
 
-def chromium(url: str, *args, budget=2500):
-    with tempfile.TemporaryDirectory() as profile:   # a profile of its own: test workers run side by side
-        cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
-               "--enable-unsafe-swiftshader", "--hide-scrollbars", "--enable-logging=stderr", "--v=0",
-               f"--user-data-dir={profile}", f"--virtual-time-budget={budget}", *OFFLINE, *args, url]
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    errors = [l for l in proc.stderr.splitlines() if "CONSOLE" in l and ("JSERROR" in l or "Uncaught" in l)]
+def chromium(url: str, *args, budget=2500, until=None):
+    """Chromium's run of ``url`` and the page's JavaScript errors. ``until``: a text the dumped DOM holds
+    once the page is done; missing it without an error, the page is run again with four times the
+    virtual time (a loaded machine can decode the page's images and compile its shaders past the budget)."""
+    for attempt in (budget, 4 * budget) if until else (budget,):
+        with tempfile.TemporaryDirectory() as profile:   # a profile of its own: test workers run side by side
+            cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
+                   "--enable-unsafe-swiftshader", "--hide-scrollbars", "--enable-logging=stderr", "--v=0",
+                   f"--user-data-dir={profile}", f"--virtual-time-budget={attempt}", *OFFLINE, *args, url]
+            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+        errors = [l for l in proc.stderr.splitlines() if "CONSOLE" in l and ("JSERROR" in l or "Uncaught" in l)]
+        if errors or not until or until in proc.stdout:
+            break
     return proc, errors
 
 

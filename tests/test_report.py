@@ -195,12 +195,12 @@ def test_browser_viewer_shows_the_asset_and_the_normal_map_helps(baked, tmp_path
 @needs_chromium
 def test_browser_full_page_no_errors_and_batch_order(baked, tmp_path):
     _, out, index = baked
-    proc, errors = chromium(index.as_uri(), "--dump-dom")
+    proc, errors = chromium(index.as_uri(), "--dump-dom", until='data-viewer="rendered"')
     assert not errors and 'data-viewer="rendered"' in proc.stdout, proc.stderr[-2000:]
     assert "JSERROR" not in proc.stdout and 'data-map="height"' in proc.stdout
     batch = _batch(tmp_path, baked)
     meshbake.report(batch)
-    proc, errors = chromium((batch / "index.html").as_uri(), "--dump-dom")
+    proc, errors = chromium((batch / "index.html").as_uri(), "--dump-dom", until='data-table="rendered"')
     assert not errors and 'data-table="rendered"' in proc.stdout, proc.stderr[-2000:]
     order = re.findall(r'<tr data-id="([^"]+)"', proc.stdout)
     assert order == ["a/broken", "c/flag", "b/sph"]  # failed, then flagged, then the rest
