@@ -124,10 +124,14 @@ def shot(tmp_path, url: str, size=(512, 256)):
     from PIL import Image
 
     png = tmp_path / f"shot{len(list(tmp_path.glob('shot*')))}.png"
-    proc, errors = chromium(url, f"--screenshot={png}", f"--window-size={size[0]},{size[1]}")
-    assert png.is_file(), proc.stderr[-2000:]
-    assert not errors, errors
-    return np.asarray(Image.open(png).convert("RGB"))
+    for budget in (2500, 10000):  # a shot of one colour: the page had not drawn yet (a loaded machine)
+        proc, errors = chromium(url, f"--screenshot={png}", f"--window-size={size[0]},{size[1]}", budget=budget)
+        assert png.is_file(), proc.stderr[-2000:]
+        assert not errors, errors
+        image = np.asarray(Image.open(png).convert("RGB"))
+        if np.ptp(image) > 0:
+            break
+    return image
 
 
 def plain_png(codes, bits: int) -> bytes:
