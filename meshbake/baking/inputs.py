@@ -123,8 +123,9 @@ def read_textures_ahead(high_mesh, settings) -> None:
     if any("shading" in MAPS[m].needs for m in settings.maps) and \
             settings.option("high_normal_texture") != "ignore":
         slots.add("normal")
-    if slots:
-        read_ahead(high_mesh, slots, settings.threads or default_threads())
+    ahead = (settings.threads or default_threads()) - 1  # beside the main thread, within the thread count
+    if slots and ahead > 0:
+        read_ahead(high_mesh, slots, ahead)
 
 
 def check_low_source(low, decimate, cage, unwrap):
