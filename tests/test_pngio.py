@@ -351,7 +351,7 @@ def test_a_texture_is_read_once_however_many_ask_at_once():
 
     from helpers import plain_png
 
-    from meshbake.core.threads import in_background
+    from meshbake.core.threads import Ahead
     from meshbake.io.texture import Texture
 
     reads = []
@@ -363,14 +363,15 @@ def test_a_texture_is_read_once_however_many_ask_at_once():
         return plain_png(np.arange(12).reshape(3, 4), 8)
 
     tex = Texture("slow.png", read)
-    in_background([lambda: tex.sampler("m", True, ("repeat", "repeat")), lambda: tex.codes("m2")], threads=2)
+    ahead = Ahead([lambda: tex.sampler("m", True, ("repeat", "repeat")), lambda: tex.codes("m2")], threads=1)
     askers = [threading.Thread(target=tex.codes, args=("m",)) for _ in range(3)]
     [a.start() for a in askers]
     gate.set()
+    ahead.help()  # the task no thread has started: run here
     [a.join(5) for a in askers]
     assert len(reads) == 1 and np.array_equal(tex.codes("m")[0][..., 0], np.arange(12).reshape(3, 4))
     bad = Texture("broken.png", lambda: b"not an image")
-    in_background([lambda: bad.codes("painted")], threads=1)
+    Ahead([lambda: bad.codes("painted")], threads=1)
     with pytest.raises(InputError, match=r"^material 'painted': texture broken.png: not a decodable image"):
         bad.codes("painted")
 

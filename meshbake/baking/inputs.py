@@ -9,7 +9,7 @@ Contract
   (:mod:`meshbake.mesh.uv_unwrap`), split by its tangent space (:mod:`meshbake.mesh.tangent_space`);
   ``tangents_report(...)`` the report's account of its tangents; ``remap_cage`` the cage on the split low.
 - ``read_textures_ahead(high, settings)``: the textures the maps read, read on threads while the rest
-  of the bake is made (:func:`meshbake.maps.textures.read_ahead`).
+  of the bake is made (:func:`meshbake.maps.textures.read_ahead`); its ``help()`` runs what is still queued.
 """
 
 from __future__ import annotations
@@ -114,18 +114,18 @@ def load_inputs(high, low, cage, timer, warn, progress=None):
     return high_mesh, low_mesh, cage_mesh
 
 
-def read_textures_ahead(high_mesh, settings) -> None:
+def read_textures_ahead(high_mesh, settings):
     """The textures the maps read (their ``slots``; "normal": the high's normal texture, for the maps that
-    shade with it), read on threads while the low, the frames and the scene are made."""
+    shade with it), read on ``threads - 1`` threads beside the main one (within the thread count) while the
+    low, the frames, the scene and the ray distance are made; the main thread's ``help()`` before the maps
+    prepare reads whatever is still queued. None when the maps read no textures."""
     from meshbake.maps.textures import read_ahead
 
     slots = {slot for m in settings.maps for slot in MAPS[m].slots}
     if any("shading" in MAPS[m].needs for m in settings.maps) and \
             settings.option("high_normal_texture") != "ignore":
         slots.add("normal")
-    ahead = (settings.threads or default_threads()) - 1  # beside the main thread, within the thread count
-    if slots and ahead > 0:
-        read_ahead(high_mesh, slots, ahead)
+    return read_ahead(high_mesh, slots, (settings.threads or default_threads()) - 1) if slots else None
 
 
 def check_low_source(low, decimate, cage, unwrap):

@@ -99,7 +99,7 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, qa_figures=False
     start = time.perf_counter()
     timer, warn = Timer(), settings.unused_options() + pack_warnings(settings)
     high_mesh, low_mesh, cage_mesh = load_inputs(high, low, None if auto_cage else cage, timer, warn, progress)
-    read_textures_ahead(high_mesh, settings)
+    ahead = read_textures_ahead(high_mesh, settings)
     if low_mesh is None:
         from meshbake.remesh.decimate import decimate as decimate_mesh
 
@@ -150,6 +150,8 @@ def bake(high, low, *, cage=None, decimate=None, progress=None, qa_figures=False
         same = np.array_equal(normals, np.asarray(low_mesh.vertex_normals))
         extra = {"T": frames[:, :3]} if same else {"N": low_mesh.vertex_normals, "T": frames[:, :3]}
     # The maps' own preparations (their textures, read ahead since the load): here, before any band is cast
+    if ahead is not None:
+        ahead.help()  # what no read-ahead thread has started yet: read here, not waited for
     prepared = {m: MAPS[m].prepare(high_mesh, settings, warn) for m in settings.maps if MAPS[m].prepare}
     if any("shading" in MAPS[m].needs for m in settings.maps):  # the high's normal texture, once
         prepared[shading.KEY] = shading.prepare(high_mesh, settings, warn)

@@ -7,7 +7,7 @@ acquired but before its ``with`` block is entered, the lock stays held, and the 
 ever (a bake SIGTERMed while submitting its bands hung, its workers stuck in ``Semaphore.release``). So every
 main-thread call into a pool here runs with the signals held back (``meshbake.core.signals.deferred``),
 and they are raised between calls: ``submit_all``, ``in_order`` / ``wait_all`` (a wait of at most
-``POLL_S`` at a time), ``close``, ``in_background`` (work started ahead, not waited for)."""
+``POLL_S`` at a time), ``close``, ``Ahead`` (work started ahead, not waited for)."""
 
 from __future__ import annotations
 
@@ -32,21 +32,33 @@ def submit_all(pool, fn, items) -> list:
         return [pool.submit(fn, item) for item in items]
 
 
-def in_background(tasks, threads: int) -> None:
-    """Run ``tasks`` (callables) on up to ``threads`` threads without waiting for them; their results and
-    errors are dropped (a task is work done ahead, which its user redoes, or waits for, under its own lock)."""
-    from concurrent.futures import ThreadPoolExecutor
+class Ahead:
+    """Work started ahead: ``tasks`` (callables) run on up to ``threads`` threads of their own, not waited for;
+    ``help()`` runs in the calling thread whatever none of them has started yet, so a caller that needs the
+    results does not sit idle while they are still queued. Results and errors are dropped: a task is work
+    done ahead, which its user redoes, or waits for, under its own lock."""
 
-    from .signals import deferred
+    def __init__(self, tasks, threads: int):
+        import collections
+        import threading
 
-    tasks = list(tasks)
-    if not tasks:
-        return
-    with deferred():
-        pool = ThreadPoolExecutor(max_workers=max(1, min(threads, len(tasks))), thread_name_prefix="meshbake-ahead")
-        for task in tasks:
-            pool.submit(task)
-        pool.shutdown(wait=False)
+        from .signals import deferred
+
+        self._tasks = collections.deque(tasks)
+        with deferred():  # a thread's start waits on a lock: never left held by a signal
+            for _ in range(max(0, min(threads, len(self._tasks)))):
+                threading.Thread(target=self.help, name="meshbake-ahead").start()
+
+    def help(self) -> None:
+        while True:
+            try:
+                task = self._tasks.popleft()  # atomic: each task runs once
+            except IndexError:
+                return
+            try:
+                task()
+            except Exception:  # noqa: BLE001 - its user meets the error again, in its turn
+                pass
 
 
 def close(pool) -> None:

@@ -69,11 +69,12 @@ def prepare_slot(high, slot: str, what: str, warn: list, strict: bool = True) ->
 _SLOT_CHANNELS = {"base_color": (0, 1, 2, 3), "emissive": (0, 1, 2)}
 
 
-def read_ahead(high, slots, threads: int) -> None:
+def read_ahead(high, slots, threads: int):
     """Start reading the textures the high's materials have in ``slots`` and making the samplers
-    ``prepare_slot`` will ask for (``"normal"``: reading the normal textures) on threads, not waiting: the
-    maps' prepares then find them made, or wait for them (an error is raised there, in its turn)."""
-    from meshbake.core.threads import in_background
+    ``prepare_slot`` will ask for (``"normal"``: reading the normal textures) on ``threads`` threads, not
+    waiting: a :class:`meshbake.core.threads.Ahead`, whose ``help()`` the bake calls before the maps
+    prepare; they then find them made, or wait for them (an error is raised there, in its turn)."""
+    from meshbake.core.threads import Ahead
     from meshbake.io.surface import surface_of
 
     tasks = []
@@ -87,7 +88,7 @@ def read_ahead(high, slots, threads: int) -> None:
             ref = m.ref(slot)
             if ref is not None:
                 tasks.append(lambda ref=ref, name=m.name, c=_SLOT_CHANNELS.get(slot): ref.sampler(name, c))
-    in_background(tasks, threads)
+    return Ahead(tasks, threads)
 
 
 def uv_sets(high, surface) -> tuple:
