@@ -54,8 +54,7 @@ def prepare_slot(high, slot: str, what: str, warn: list, strict: bool = True) ->
     notes = [_no_set(surface, refs, sets, what), _missing_parts(high, surface, refs, missing, what)]
     fallback = "; ".join(n for n in notes if n) or None
     warn.extend(n for n in notes if n)
-    channels = _SLOT_CHANNELS.get(slot)
-    textures = {i: (r.sampler(surface.materials[i].name, channels), r.texcoord, r.uv_matrix,
+    textures = {i: (_slot_sampler(r, surface.materials[i].name, slot), r.texcoord, r.uv_matrix,
                     missing.get(r.texcoord)) for i, r in refs.items() if r.texcoord in sets}
     from meshbake.mesh.interp import CornerTable
 
@@ -67,6 +66,11 @@ def prepare_slot(high, slot: str, what: str, warn: list, strict: bool = True) ->
 
 # The channels a slot reads of an RGBA texture (a lookup costs per channel); a scalar slot reads its own.
 _SLOT_CHANNELS = {"base_color": (0, 1, 2, 3), "emissive": (0, 1, 2)}
+
+
+def _slot_sampler(ref, material: str, slot: str):
+    """The sampler a slot reads (what ``prepare_slot`` asks and ``read_ahead`` makes: one cache entry)."""
+    return ref.sampler(material, _SLOT_CHANNELS.get(slot))
 
 
 def read_ahead(high, slots, threads: int):
@@ -87,7 +91,7 @@ def read_ahead(high, slots, threads: int):
                 continue
             ref = m.ref(slot)
             if ref is not None:
-                tasks.append(lambda ref=ref, name=m.name, c=_SLOT_CHANNELS.get(slot): ref.sampler(name, c))
+                tasks.append(lambda ref=ref, name=m.name, slot=slot: _slot_sampler(ref, name, slot))
     return Ahead(tasks, threads)
 
 

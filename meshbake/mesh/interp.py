@@ -170,7 +170,6 @@ class TextureSampler:
                 index[id(layer)] = len(planes)
                 planes.append(layer)
             self._plane[c] = index[id(layer)]
-        self.varying = sorted(self._plane)
         h, w = self.height, self.width
         self.planes = np.empty((len(planes), (h + 2) * (w + 2)), dtype=self.dtype)  # one copy (4096^2 RGBA: 256 MB)
         for row, (values, table) in zip(self.planes, planes):
