@@ -186,6 +186,21 @@ def test_ao_bake_stages_add_up_to_total(plate, threads):
     _check_timings(t)
 
 
+@pytest.mark.parametrize("threads", [1, 2])
+def test_writing_a_bake_stays_within_its_threads(plate, tmp_path, monkeypatch, threads):
+    """--threads bounds the PNG encoding too: one thread encodes in the calling thread, no pool."""
+    import concurrent.futures
+
+    r = meshbake.bake(plate, flat_grid(3), size=16, samples=1, maps=("normal", "height"), padding=1,
+                      threads=threads)
+    made = []
+    real = concurrent.futures.ThreadPoolExecutor
+    monkeypatch.setattr(concurrent.futures, "ThreadPoolExecutor", lambda n, *a, **k: made.append(n) or real(n))
+    r.save(tmp_path)
+    assert made == ([] if threads == 1 else [2])
+    assert any(tmp_path.glob("*_normal.png"))
+
+
 def test_concurrent_bands_are_not_double_counted():
     """Two threads each 0.2 s in one stage at the same time: 0.2 s of wall time, not 0.4."""
     import threading
