@@ -173,11 +173,11 @@ def test_digits_exact_up_to_16_digits():
 
 
 def test_blocks_join_across_boundaries(tmp_path, monkeypatch):
-    import meshbake.io.obj as obj_fast
+    import meshbake.io.obj_lines as obj_lines
 
     path = write(tmp_path, seam_cube_obj(np.random.default_rng(5)))
     whole, _ = fast_rows(path)
-    monkeypatch.setattr(obj_fast, "BLOCK", 37)  # lines cut mid-number by the block size
+    monkeypatch.setattr(obj_lines, "BLOCK", 37)  # lines cut mid-number by the block size
     rows, _ = fast_rows(path)
     np.testing.assert_array_equal(rows, whole)
 
@@ -210,10 +210,11 @@ def test_more_normals_than_positions_with_matching_indices(tmp_path):
 
 def test_progress_counts_every_byte_and_bar_only_for_big_files(tmp_path, monkeypatch, capsys):
     import meshbake.io.obj as obj_fast
+    import meshbake.io.obj_lines as obj_lines
 
     path = write(tmp_path, seam_cube_obj(np.random.default_rng(6)))
     seen = []
-    monkeypatch.setattr(obj_fast, "BLOCK", 100)
+    monkeypatch.setattr(obj_lines, "BLOCK", 100)
     read_obj(path, progress=seen.append)
     assert sum(seen) == path.stat().st_size and len(seen) > 1
     assert obj_fast._progress_bar(path, True) is None  # small file: no bar
@@ -247,11 +248,11 @@ def with_continuations(text, crlf=False):
 
 @pytest.mark.parametrize("block", [1 << 20, 37])
 def test_comments_after_elements_read_as_the_file_without_them(tmp_path, monkeypatch, block):
-    import meshbake.io.obj as obj_fast
+    import meshbake.io.obj_lines as obj_lines
 
     clean = write(tmp_path, seam_cube_obj(np.random.default_rng(7)), "clean.obj")
     commented = write(tmp_path, with_comments(clean.read_text()), "commented.obj")
-    monkeypatch.setattr(obj_fast, "BLOCK", block)  # a comment cut by a block boundary too
+    monkeypatch.setattr(obj_lines, "BLOCK", block)  # a comment cut by a block boundary too
     rows, d = fast_rows(commented)
     assert d.uv is not None and d.normals is not None
     np.testing.assert_array_equal(rows, trimesh_rows(clean))
@@ -259,12 +260,12 @@ def test_comments_after_elements_read_as_the_file_without_them(tmp_path, monkeyp
 
 @pytest.mark.parametrize("block, crlf", [(1 << 20, False), (1 << 20, True), (41, False)])
 def test_backslash_continued_lines_read_as_one(tmp_path, monkeypatch, block, crlf):
-    import meshbake.io.obj as obj_fast
+    import meshbake.io.obj_lines as obj_lines
 
     clean = write(tmp_path, seam_cube_obj(np.random.default_rng(8)), "clean.obj")
     continued = write(tmp_path, with_continuations(clean.read_text(), crlf), "continued.obj")
     assert continued.read_bytes().count(b"\\") == 6
-    monkeypatch.setattr(obj_fast, "BLOCK", block)  # a continuation across a block boundary too
+    monkeypatch.setattr(obj_lines, "BLOCK", block)  # a continuation across a block boundary too
     rows, _ = fast_rows(continued)
     np.testing.assert_array_equal(rows, trimesh_rows(clean))
 
@@ -297,10 +298,10 @@ f 5 6 7
 
 @pytest.mark.parametrize("block", [1 << 20, 64])
 def test_parts_with_and_without_vt_vn_keep_what_each_has(tmp_path, monkeypatch, block):
-    import meshbake.io.obj as obj_fast
+    import meshbake.io.obj_lines as obj_lines
 
     path = write(tmp_path, PLATE_AND_LABEL, "merged.obj")
-    monkeypatch.setattr(obj_fast, "BLOCK", block)  # with 64, the label's block has no vt or vn at all
+    monkeypatch.setattr(obj_lines, "BLOCK", block)  # with 64, the label's block has no vt or vn at all
     d = read_obj(path)
     # trimesh reads the positions (it drops UVs and normals of such a file): the triangles agree.
     np.testing.assert_array_equal(triangle_rows(d.vertices, d.faces), trimesh_rows(path)[:, :9])

@@ -252,7 +252,8 @@ def _attribute(acc, index) -> np.ndarray:
 
 
 def _parse(path: Path) -> dict:
-    from .gltf_read import Accessors, check_extensions, local_matrix, read_buffers, read_document
+    from .gltf_container import Accessors, check_extensions, read_buffers, read_document
+    from .gltf_read import local_matrix
 
     doc, binary = read_document(path)
     check_extensions(doc)  # Draco / meshopt: a clear error, not zeros
@@ -317,7 +318,7 @@ def read_glb(path: str | os.PathLike) -> dict:
     """Read the first mesh primitive of a GLB; see the module docstring."""
     from meshbake.core.paths import regular_file
 
-    from .gltf_read import GltfError
+    from .gltf_container import GltfError
 
     path = regular_file(path, "glTF file")
     try:
