@@ -28,6 +28,7 @@ import time
 import numpy as np
 
 from meshbake.core.errors import MeshbakeError
+from meshbake.core.threads import default_threads
 from meshbake.maps import MAPS
 
 from .denoise import chosen, face_charts
@@ -68,28 +69,64 @@ def _combined(spec, sums, hits, share=None):
     return sums
 
 
-def _maps(acc, width, height, plan, names, denoised=(), charts=None):
+def _maps(acc, width, height, plan, names, denoised=(), charts=None, threads=1):
     """{name: finished map}: combined, the ``denoised`` ones filtered chart by chart, padded; and
-    {name: seconds denoising}."""
-    out, pad, share = {}, [], {}
+    {name: seconds denoising}. Each map's combining and padding touch only its own arrays (numpy releases
+    the GIL in them): with several maps they run on up to ``threads`` threads."""
+    out, pad = {}, []
     for name in names:
-        spec = MAPS[name]
-        if spec.combine == "mask":  # the misses map: chart texels with no hit, not padded
+        if MAPS[name].combine == "mask":  # the misses map: chart texels with no hit, not padded
             out[name] = ((acc.covered > 0) & (acc.hits == 0)).reshape(height, width).astype(np.float32)
-            continue
-        values = _combined(spec, acc.sums[name], acc.hits, share)
+        else:
+            pad.append(name)
+    share = _mean_share(acc, pad)
+
+    def combined(name):
+        spec = MAPS[name]
         shape = (height, width) if spec.channels == 1 else (height, width, spec.channels)
-        out[name] = values.reshape(shape)
-        pad.append(name)
+        out[name] = _combined(spec, acc.sums[name], acc.hits, share).reshape(shape)
+        if name not in denoised:
+            apply_padding(out[name], plan, in_place=True)
+
+    _each(combined, pad, threads)
     seconds = {}
     if denoised:
         from .denoise import denoise_maps
 
         chart = np.where(acc.face >= 0, charts[np.maximum(acc.face, 0)], -1).reshape(height, width)
         seconds = denoise_maps(out, chart, (acc.hits > 0).reshape(height, width), denoised)
-    for name in pad:
-        apply_padding(out[name], plan, in_place=True)
-    return out, seconds
+        for name in denoised:
+            apply_padding(out[name], plan, in_place=True)
+    return {name: out[name] for name in names}, seconds
+
+
+def _mean_share(acc, names) -> dict:
+    """The means' 1 / hits (and "no hit") per band of texels, for each accumulator dtype the maps use: made
+    before the maps are combined on threads, which then only read it."""
+    share = {}
+    for dtype in {acc.sums[n].dtype for n in names if MAPS[n].combine == "mean"}:
+        for s in range(0, len(acc.hits), _BAND):
+            sl = slice(s, s + _BAND)
+            share[(s, dtype)] = ((1.0 / np.maximum(acc.hits[sl], 1)).astype(dtype), acc.hits[sl] == 0)
+    return share
+
+
+def _each(fn, items, threads):
+    """``fn(item)`` for every item, on up to ``threads`` threads (in this one for one)."""
+    workers = min(len(items), max(1, threads))
+    if workers <= 1:
+        for item in items:
+            fn(item)
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    from meshbake.core.threads import close, submit_all, wait_all
+
+    pool = ThreadPoolExecutor(workers)
+    try:
+        wait_all(submit_all(pool, fn, items))
+    finally:
+        close(pool)
 
 
 LOW_COVERAGE = 0.10  # below this fraction of the map's texels inside charts, the bake warns
@@ -133,7 +170,8 @@ def finish(acc, baker, rasteriser, settings, low, frames, timer, warn, start, *,
     plan = padding_plan(hit, max(width, height) if reach is None else reach, fill_inside=covered)
     denoised = chosen(settings)
     charts = face_charts(low.visual.uv, low.faces, low.vertices) if denoised else None
-    maps, denoise_s = _maps(acc, width, height, plan, settings.maps, denoised, charts)
+    maps, denoise_s = _maps(acc, width, height, plan, settings.maps, denoised, charts,
+                            settings.threads or default_threads())
     if denoised:
         timer.add("denoise", sum(denoise_s.values()))
     timer.add("pad", time.perf_counter() - t0 - sum(denoise_s.values()))
