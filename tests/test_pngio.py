@@ -344,6 +344,32 @@ def test_texture_decoding_reads_the_stored_codes_through_the_curve(bits, channel
             assert sampled.shape == expect.shape and np.abs(sampled - expect).max() < 1e-6
 
 
+def test_a_float_texture_is_decoded_once_for_all_its_samplers(monkeypatch):
+    """A float image (a 32-bit TIFF: Pillow's mode F) is decoded once: ``decoded`` and every sampler (two
+    wraps, a channel subset) read that one decode, and they read its values (gray: R = G = B, alpha 1)."""
+    import io
+
+    from PIL import Image
+    from test_texture_sampler import reference
+
+    import meshbake.io.texture as texture
+
+    values = np.random.default_rng(5).random((6, 5)).astype(np.float32)
+    buf = io.BytesIO()
+    Image.fromarray(values, mode="F").save(buf, format="TIFF")
+    calls = []
+    real = texture._decode
+    monkeypatch.setattr(texture, "_decode", lambda *a: calls.append(1) or real(*a))
+    tex = texture.Texture("height.tif", lambda: buf.getvalue())
+    uv = np.random.default_rng(6).uniform(-0.5, 1.5, (2, 40))
+    truth = np.concatenate([np.repeat(values[..., None], 3, axis=2), np.ones((6, 5, 1))], axis=2)
+    for wrap, which in ((("repeat", "repeat"), None), (("clamp", "mirror"), (0, 3))):
+        got = tex.sampler("m", False, wrap, which).sample(uv)
+        expect = np.array([reference(truth, u, v, wrap) for u, v in uv.T]).T[list(which or range(4))]
+        assert np.abs(got - expect).max() < 1e-6
+    assert np.array_equal(tex.decoded("m", False), truth.astype(np.float32)) and len(calls) == 1
+
+
 def test_a_texture_is_read_once_however_many_ask_at_once():
     """Read (and a sampler made) ahead on threads while the maps ask for it: one read, and an unreadable
     texture's error is raised to the one that asks, naming the material and the texture."""

@@ -152,10 +152,10 @@ class Texture:
                 channels = range(4) if channels is None else channels
                 if img.dtype.kind in "ui":  # from the codes, through their values' tables
                     self._cache[key] = TextureSampler.of_codes(_layers(img, info["bit_depth"], srgb, channels), wrap)
-                else:
-                    decoded = self._cache.get(srgb)
-                    decoded = _decode(img, info["bit_depth"], srgb) if decoded is None else decoded
-                    self._cache[key] = TextureSampler(decoded, wrap, channels)
+                else:  # a float image: decoded once (``decoded`` reads the same entry)
+                    if srgb not in self._cache:
+                        self._cache[srgb] = _decode(img, info["bit_depth"], srgb)
+                    self._cache[key] = TextureSampler(self._cache[srgb], wrap, channels)
             return self._cache[key]
 
 
