@@ -5,7 +5,7 @@ The scan: the koala (/work/shared/assets/koala/koala.obj, 99,994 triangles, CC B
 ``meshbake.decimate`` (default 20,000 triangles) and unwrapped with ``meshbake.unwrap`` (xatlas, in
 its child process); ``--scan bunny``: the Stanford bunny instead. AO of that low onto itself (high = the low; ``--high scan`` bakes the full scan
 onto the low instead), 512^2, 1 sample per texel, padding 4, against a 4096-ray bake of the same.
-Rows: the new default (80 rays, denoised), 128 rays undenoised, 1024 rays undenoised, a Gaussian
+Rows: the default (``DENOISED_AO_RAYS``, denoised), 128 rays undenoised, 1024 rays undenoised, a Gaussian
 blur (sigma ``--sigma``) of the 128 rays, each chart blurred on its own like the denoiser
 (``--rays`` adds denoised rows at other counts). Figures: mean and p99 of |AO - reference| over
 the charts' texels, and the correlation of the AO's Laplacian with the reference's over the chart

@@ -159,10 +159,11 @@ def test_denoising_keeps_the_detail_of_deep_concavities():
 
 
 SCAN_PIECE = Path(__file__).parent / "data" / "koala_piece.obj"
-# mean, p99, Laplacian correlation at 96^2 against 512 rays: denoised 0.0044 / 0.031 / 0.68; each of these
-# fails all three: the same 80 rays undenoised 0.0056 / 0.035 / 0.55, the filter replaced by a Gaussian blur
-# (sigma 1) 0.0062 / 0.051 / 0.48 (benchmarks/bench_denoise_scan.py has the 512^2 case)
-MEAN, P99, CORR = 0.005, 0.033, 0.63
+# mean, p99, Laplacian correlation at 96^2 against 512 rays: the default (112 rays) denoised 0.0037 / 0.028 /
+# 0.725; each of these fails at least two: the same rays undenoised 0.0042 / 0.027 / 0.68, 80 rays denoised (the
+# default until 2026-12-18) 0.0044 / 0.032 / 0.68, the filter replaced by a Gaussian blur (sigma 1) 0.0068 /
+# 0.059 / 0.50 (benchmarks/bench_denoise_scan.py has the 512^2 case)
+MEAN, P99, CORR = 0.004, 0.03, 0.70
 
 
 @needs_oidn

@@ -106,8 +106,9 @@ def test_adaptive_rays_stop_at_the_probe_where_nothing_is_in_sight_and_change_no
               denoise="off")
     low = flat_grid(2)
     r = meshbake.bake(mesh(low.vertices, low.faces), low, **kw)  # nothing to meet: every texel open
-    probe = len(range(0, -(-rays // samples), ao.PROBE_EVERY)) * samples
-    assert r.report["map_rays"]["ao"] == size * size * probe == size * size * 12
+    per_sample = -(-rays // samples)
+    probe = len(range(0, per_sample, ao.probe_step(per_sample, samples))) * samples
+    assert r.report["map_rays"]["ao"] == size * size * probe == size * size * ao.PROBE_RAYS
     assert np.all(r.maps["ao"] == 1.0)
     assert angle_deg(r.maps["bent_normal"].reshape(-1, 3), np.array([0.0, 0.0, 1.0])).max() <= 0.01
     # Beside a wall every texel has the wall in sight: the two passes give the one-pass bake.

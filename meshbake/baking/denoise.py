@@ -39,10 +39,12 @@ AUTO_BELOW = 256  # auto denoises a map cast with fewer rays per texel than this
 # drift up to 1.2 deg from its normal map, measured; undenoised they agree to 0.1 deg)
 AUTO_MAPS = ("ao", "thickness")
 PLAIN_AO_RAYS = 128  # the default ao_rays without the denoiser
-DENOISED_AO_RAYS = 80  # ... and with it: the fewest meeting the targets (benchmarks/bench_denoise.py;
-# 64 misses the concave surface's mean error, 0.0087 against <= 0.008). On a real scan (the koala,
-# benchmarks/bench_denoise_scan.py) 80 meets the error targets but no count below AUTO_BELOW meets the
-# Laplacian one (80: 0.43 at 512^2; 128: 0.62; 256 at 256^2: 0.84; 512 denoised about 0.9), so it stays
+DENOISED_AO_RAYS = 112  # ... and with it: the fewest meeting every target on the wall and the pits at both
+# 64^2 and 96^2 (benchmarks/bench_denoise.py: at 96^2, where 128 undenoised rays reach a Laplacian
+# correlation of 0.63, 80 reach 0.881 and 96 0.899 once denoised, 112 0.906). An open surface costs the
+# same whatever the count (the AO's probe: meshbake.maps.ao.PROBE_RAYS). On a real scan (the koala,
+# benchmarks/bench_denoise_scan.py) every count meets the error targets and none below AUTO_BELOW the
+# Laplacian one (80: 0.43 at 512^2; 128: 0.62; 256 at 256^2: 0.84; 512 denoised about 0.9)
 MARGIN = 8  # texels of the chart's own dilated values around it in each cut
 MIN_CUT = 16  # OIDN's filter is unreliable on tinier images: small cuts are grown to this
 FLAT = 0.005  # an input departing less from its local mean is taken as noise-free, filtered less

@@ -12,8 +12,9 @@ Contract
 - :func:`hemisphere_rays` is shared with the bent normal map: with both
   asked, the same rays make both.
 - Adaptive (from :data:`PROBE_FROM` rays per texel): the rays are cast in
-  two passes. The probe is every :data:`PROBE_EVERY`-th of each sample's
-  lattice points (a stratified eighth of the texel's rays). A texel where no
+  two passes. The probe is about :data:`PROBE_RAYS` of the texel's rays,
+  whatever their count: every ``probe_step``-th of each sample's lattice
+  points (a stratified subset: 12 of 80 or of 112 rays). A texel where no
   probe ray of it, nor of any texel within :data:`OPEN_RADIUS` texels (in
   its band of rows), met the high is open: AO 1, bent normal the normal,
   and the rest is not cast. Everywhere else the rest is cast, and the texel
@@ -30,8 +31,8 @@ LIFT = 1e-5  # ray origins leave the surface by this fraction of the high's diag
 UNLIMITED = 3.4028234663852886e38  # float32's largest value: Embree's tfar for "no limit"
 NEEDS = frozenset({"high_normal", "position", "rays"})
 # Adaptive rays (see the contract). The neighbourhood guards against a faint occluder that all of one texel's
-# probe rays miss: 25 texels' probes (300 rays at the default 80) must all miss it.
-PROBE_EVERY = 8
+# probe rays miss: 25 texels' probes (about 300 rays) must all miss it.
+PROBE_RAYS = 12  # per texel, spread over its samples: an open surface costs these, however many rays are asked
 PROBE_FROM = 40  # fewer rays per texel: one pass
 OPEN_RADIUS = 2
 
@@ -46,7 +47,7 @@ def hemisphere_rays(s) -> tuple:
     rays, k = st.option("ao_rays"), st.samples
     m = rays_per_sample(rays, k)
     sums = _Sums(len(s), "bent_normal" in st.maps)
-    probe = np.arange(0, m, PROBE_EVERY) if max(rays, k) >= PROBE_FROM else None
+    probe = np.arange(0, m, probe_step(m, k)) if max(rays, k) >= PROBE_FROM else None
     if probe is None:
         _cast(s, sums, slice(None), None)
     else:  # the probe's points first; the rest only where some probe ray of the texel or a neighbour met the high
@@ -64,6 +65,12 @@ def hemisphere_rays(s) -> tuple:
         bent = sums.free_d / rays_ - fraction[:, None] * (sums.d / rays_ - (2.0 / 3.0) * s.high_normal.T)
     s.shared["ao"] = fraction, bent
     return s.shared["ao"]
+
+
+def probe_step(per_sample: int, samples: int) -> int:
+    """The stride through each sample's ``per_sample`` lattice points that gives the texel's ``samples`` samples
+    about :data:`PROBE_RAYS` probe rays between them."""
+    return max(1, -(-per_sample // -(-PROBE_RAYS // samples)))
 
 
 class _Sums:
