@@ -60,8 +60,10 @@ def prepare_slot(high, slot: str, what: str, warn: list, strict: bool = True) ->
 
     used = {t[1] for t in textures.values()}
     table = CornerTable(high.faces, **{f"uv{k}": v for k, v in sets.items() if k in used}) if used else None
+    fm = np.asarray(surface.face_material)
+    single = int(fm[0]) if len(fm) and not (fm != fm[0]).any() else None  # one material on every face
     return {"face_material": surface.face_material, "sets": sets, "textures": textures, "fallback": fallback,
-            "materials": surface.materials, "uv_table": table}
+            "materials": surface.materials, "uv_table": table, "single_material": single}
 
 
 # The channels a slot reads of an RGBA texture (a lookup costs per channel); a scalar slot reads its own.
@@ -154,17 +156,23 @@ def texels(s, state):
     """(material index, sample indices, (C, n) texels) per textured material of the hits in ``s``."""
     from meshbake.mesh.uv_transform import lookup
 
-    mat = state["face_material"][s.face]
+    single, mat = state.get("single_material"), None
     at, seen = s.shared.setdefault("texcoords", {}), s.shared.setdefault("texels", {})
     where = s.shared.setdefault("texel_coordinates", {})
     for i, (sampler, k, matrix, missing) in state["textures"].items():  # few materials
-        hit = mat == i
-        if missing is not None:
-            hit &= ~missing[s.face]
-        whole = bool(hit.all())
-        on = slice(None) if whole else np.flatnonzero(hit)
-        if not whole and not len(on):
-            continue
+        if single is not None and missing is None:  # one material everywhere: no per-hit test
+            if i != single:
+                continue
+            whole, on = True, slice(None)
+        else:
+            mat = state["face_material"][s.face] if mat is None else mat
+            hit = mat == i
+            if missing is not None:
+                hit &= ~missing[s.face]
+            whole = bool(hit.all())
+            on = slice(None) if whole else np.flatnonzero(hit)
+            if not whole and not len(on):
+                continue
         key = (i, id(sampler), k, id(matrix))
         if key not in seen:
             if k not in at:  # float32 corner table: a third of the time of Samples.interpolate; every set at once
