@@ -190,6 +190,11 @@ def test_blocks_join_across_boundaries(tmp_path, monkeypatch):
     ("v 0 0 0\nv 1 0\nv 0 1 0\nf 1 2 3\n", "expected 3 numbers (line 2)"),
     ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3.5\n", "unexpected character on a face line (line 4)"),
     ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1///2 2 3\n", "malformed face corner"),
+    # a corner without its vertex index (found by benchmarks/fuzz_loaders.py: it raised an IndexError)
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf /2 1 2\n", "malformed face corner (no vertex index before '/') (line 4)"),
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1 2 3\nf //3 1 2\n", "no vertex index before '/') (line 6)"),
+    ("v 0 0 0\nf /2\n", "malformed face corner"),
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3/\n", "stray '/'"),
     ("v 0 0 0\nv 1 0 0\nv 0 1 0\n", "mesh has no faces"),
 ])
 def test_bad_files_one_line_error_naming_the_file(tmp_path, text, words):

@@ -217,7 +217,8 @@ class _Parser:
         try:
             return parse_face_lines(text, local)
         except ValueError as exc:
-            raise _BlockError(str(exc), None) from None
+            line = getattr(exc, "line", None)
+            raise _BlockError(str(exc), None if line is None else int(lines[line])) from None
 
     def _resolve(self, idx, corner_line, lines, kind_lines, k, partial=False):
         """1-based and negative OBJ indices -> 0-based, by the lines of that kind read before the face."""

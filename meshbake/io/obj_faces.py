@@ -10,7 +10,9 @@ Contract
   function giving the (3 T,) index of each corner's line, "triangles": (L,)
   triangles per line}. Corners
   are ``v``, ``v/vt``, ``v//vn`` or ``v/vt/vn``; an n-gon is a fan from its
-  first corner: (0, i+1, i+2).
+  first corner: (0, i+1, i+2). Anything else (a stray '/' or '-', too many
+  fields, a corner with no vertex index) is a ``FaceError``, with the index
+  of its line in ``line_starts`` when that is known.
 - ``split_corners(cv, ct, cn, n_vertices)``: one output vertex per unique
   (v, vt, vn) corner triple; returns (source v, source vt, source vn per
   output vertex, faces (3 T,) into the output vertices; a slice for
@@ -47,13 +49,19 @@ def first_bad_byte(text: np.ndarray) -> int:
     return int(np.argmax(odd)) if odd.any() else -1
 
 
-def _roles(text, starts):
+def _roles(text, starts, line_starts):
     """Per number: 0 vertex index, 1 vt index, 2 vn index; and its sign."""
     minus = np.count_nonzero(text == _MINUS)
     neg = text[starts - 1] == _MINUS if minus else None
     before = starts - 1 - neg if minus else starts - 1
     cont = text[before] == _SLASH
     double = cont & (text[before - 1] == _SLASH)
+    if cont.any():  # the byte before a number's '/' (or '//') ends an index: "f /2", "f //3" have none
+        lead = (before - 1 - double)[cont]
+        bad = text[lead] < 48
+        if bad.any():
+            raise FaceError("malformed face corner (no vertex index before '/')",
+                            int(np.searchsorted(line_starts, lead[np.argmax(bad)], side="right")) - 1)
     role = cont.view(np.int8) + double.view(np.int8)  # 0 none, 1 one slash, 2 two ("v//vn")
     second = np.flatnonzero((role[1:] == 1) & (role[:-1] == 1)) + 1
     role[second] = 2  # v/vt/vn: the number after a vt is the vn
@@ -84,7 +92,7 @@ def parse_face_lines(text: np.ndarray, line_starts: np.ndarray) -> dict:
     starts, ends = token_bounds(text >= 48)  # digits: the only bytes >= 48 here
     if (ends - starts).max(initial=0) > 16:
         raise FaceError("face index with more than 16 digits")
-    role, neg = _roles(text, starts)
+    role, neg = _roles(text, starts, line_starts)
     values = Digits(text).value(ends, ends - starts)
     if neg is not None:
         np.negative(values, out=values, where=neg)
