@@ -205,6 +205,17 @@ def test_bad_files_one_line_error_naming_the_file(tmp_path, text, words):
     assert "bad_high.obj" in message and words in message and "\n" not in message
 
 
+@pytest.mark.parametrize("short", ["f 1/1", "f 1//1", "f 2/1/1 3/1/1"])
+def test_indices_only_on_faces_too_short_to_make_a_triangle(tmp_path, short):
+    """A vt / vn index only on a face of fewer than 3 corners (skipped): no corner of a triangle has one, so the
+    mesh has no UVs / normals from the file (this raised a ValueError: found by benchmarks/fuzz_loaders.py)."""
+    path = write(tmp_path, f"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\n{short}\nf 1 2 3\n")
+    d = read_obj(path)
+    np.testing.assert_array_equal(d.faces, [[0, 1, 2]])
+    assert d.uv is None and d.normals is None
+    assert len(meshbake.load_mesh(path).faces) == 1
+
+
 def test_more_normals_than_positions_with_matching_indices(tmp_path):
     text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nvn 0 1 0\nvn 1 0 0\nvn 9 9 9\nf 1//1 2//2 3//3\n"
     path = write(tmp_path, text)

@@ -280,11 +280,13 @@ class _Parser:
                        colors=None if colors is None else colors[src_v], uv_missing=uv_missing)
 
     def _optional_corners(self, key):
-        """The vt (vn) index of every corner, -1 where it has none; None when no corner has one."""
+        """The vt (vn) index of every corner, -1 where it has none; None when no corner has one (also when
+        the only corners with one were on faces of fewer than 3 corners, which make no triangle)."""
         parts, self.corners[key] = self.corners[key], None
         if all(isinstance(p, int) for p in parts):
             return None
-        return np.concatenate([np.full(p, -1, np.int64) if isinstance(p, int) else p for p in parts])
+        out = np.concatenate([np.full(p, -1, np.int64) if isinstance(p, int) else p for p in parts])
+        return out if (out >= 0).any() else None
 
     def _stack(self, k):
         parts, self.parts[k] = self.parts[k], []
