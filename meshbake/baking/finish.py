@@ -28,7 +28,7 @@ import time
 import numpy as np
 
 from meshbake.core.errors import MeshbakeError
-from meshbake.core.threads import default_threads
+from meshbake.core.threads import default_threads, each
 from meshbake.maps import MAPS
 
 from .denoise import chosen, face_charts
@@ -39,15 +39,14 @@ from .qa import figures as qa_figures_of
 _BAND = 1 << 20  # texels combined per step: contiguous rows, small temporaries at 8192^2
 
 
-def _combined(spec, sums, hits, share=None):
+def _combined(spec, sums, share):
     """(texels, channels) values of one map: its samples combined on hit texels, background elsewhere.
 
     In place in ``sums`` (the map's accumulator, not read again): at 4096^2 a fresh copy is hundreds of
     megabytes of page faults. Band by band over contiguous texels, row-major, no masks: a texel without
     hits has zero sums, so its combined value is 0 and the background is added where the divisor says
-    "none". ``share``: a dict the maps of one bake share, for the means' 1 / hits per band.
+    "none". ``share``: the means' 1 / hits per band, made once for the maps of a bake (:func:`_mean_share`).
     """
-    share = {} if share is None else share
     background = np.broadcast_to(np.asarray(spec.background, dtype=sums.dtype), sums.shape[1:])
     for s in range(0, len(sums), _BAND):
         sl = slice(s, s + _BAND)
@@ -59,10 +58,7 @@ def _combined(spec, sums, hits, share=None):
         elif spec.combine == "majority":  # the winning label, chosen per band (background where none)
             empty = False
         else:  # mean
-            key = (s, sums.dtype)
-            if key not in share:
-                share[key] = ((1.0 / np.maximum(hits[sl], 1)).astype(sums.dtype), hits[sl] == 0)
-            inverse, empty = share[key]
+            inverse, empty = share[(s, sums.dtype)]
             x *= inverse[:, None]
         for c in np.flatnonzero(background):
             x[:, c] += background[c] * empty
@@ -84,11 +80,11 @@ def _maps(acc, width, height, plan, names, denoised=(), charts=None, threads=1):
     def combined(name):
         spec = MAPS[name]
         shape = (height, width) if spec.channels == 1 else (height, width, spec.channels)
-        out[name] = _combined(spec, acc.sums[name], acc.hits, share).reshape(shape)
+        out[name] = _combined(spec, acc.sums[name], share).reshape(shape)
         if name not in denoised:
             apply_padding(out[name], plan, in_place=True)
 
-    _each(combined, pad, threads)
+    each(combined, pad, threads)
     seconds = {}
     if denoised:
         from .denoise import denoise_maps
@@ -109,24 +105,6 @@ def _mean_share(acc, names) -> dict:
             sl = slice(s, s + _BAND)
             share[(s, dtype)] = ((1.0 / np.maximum(acc.hits[sl], 1)).astype(dtype), acc.hits[sl] == 0)
     return share
-
-
-def _each(fn, items, threads):
-    """``fn(item)`` for every item, on up to ``threads`` threads (in this one for one)."""
-    workers = min(len(items), max(1, threads))
-    if workers <= 1:
-        for item in items:
-            fn(item)
-        return
-    from concurrent.futures import ThreadPoolExecutor
-
-    from meshbake.core.threads import close, submit_all, wait_all
-
-    pool = ThreadPoolExecutor(workers)
-    try:
-        wait_all(submit_all(pool, fn, items))
-    finally:
-        close(pool)
 
 
 LOW_COVERAGE = 0.10  # below this fraction of the map's texels inside charts, the bake warns

@@ -132,20 +132,11 @@ def _encoded_maps(result, occlusion=None, packs=None) -> dict:
     """({name: PNG bytes}, {glTF slot: PNG bytes}); a slot shares the map's bytes when they are the same.
     The maps are encoded on a thread each, up to the bake's ``threads`` (all cores by default; zlib and numpy
     release the GIL: compressing the PNGs was most of writing a bake)."""
-    from concurrent.futures import ThreadPoolExecutor
-
-    from meshbake.core.threads import close, default_threads, in_order, submit_all
+    from meshbake.core.threads import default_threads, each
 
     names = list(result.maps)
-    workers = min(len(names), getattr(result.settings, "threads", None) or default_threads())
-    if workers <= 1:
-        encoded = [_encoded_map(result, name) for name in names]
-    else:
-        pool = ThreadPoolExecutor(workers)
-        try:
-            encoded = list(in_order(submit_all(pool, lambda name: _encoded_map(result, name), names)))
-        finally:
-            close(pool)
+    threads = getattr(result.settings, "threads", None) or default_threads()
+    encoded = each(lambda name: _encoded_map(result, name), names, threads)
     out, slots = {}, {}
     for name, (data, slot) in zip(names, encoded):
         out[name] = data

@@ -7,7 +7,7 @@ acquired but before its ``with`` block is entered, the lock stays held, and the 
 ever (a bake SIGTERMed while submitting its bands hung, its workers stuck in ``Semaphore.release``). So every
 main-thread call into a pool here runs with the signals held back (``meshbake.core.signals.deferred``),
 and they are raised between calls: ``submit_all``, ``in_order`` / ``wait_all`` (a wait of at most
-``POLL_S`` at a time), ``close``, ``Ahead`` (work started ahead, not waited for)."""
+``POLL_S`` at a time), ``each`` (a function over items on a pool), ``close``, ``Ahead`` (work started ahead, not waited for)."""
 
 from __future__ import annotations
 
@@ -59,6 +59,22 @@ class Ahead:
                 task()
             except Exception:  # noqa: BLE001 - its user meets the error again, in its turn
                 pass
+
+
+def each(fn, items, threads: int) -> list:
+    """``[fn(item) for item in items]``, on up to ``threads`` threads of a pool (in the calling thread for one),
+    the results in order; the first error is raised."""
+    items = list(items)
+    workers = min(len(items), max(1, threads))
+    if workers <= 1:
+        return [fn(item) for item in items]
+    from concurrent.futures import ThreadPoolExecutor
+
+    pool = ThreadPoolExecutor(workers)
+    try:
+        return list(in_order(submit_all(pool, fn, items)))
+    finally:
+        close(pool)
 
 
 def close(pool) -> None:

@@ -137,9 +137,13 @@ class Texture:
     def decoded(self, material: str, srgb: bool = True) -> np.ndarray:
         img, info = self.codes(material)
         with self._lock:
-            if srgb not in self._cache:
-                self._cache[srgb] = _decode(img, info["bit_depth"], srgb)
-            return self._cache[srgb]
+            return self._decoded(img, info, srgb)
+
+    def _decoded(self, img, info, srgb: bool) -> np.ndarray:
+        """The (H, W, 4) decode of the codes, made once; the caller holds the lock."""
+        if srgb not in self._cache:
+            self._cache[srgb] = _decode(img, info["bit_depth"], srgb)
+        return self._cache[srgb]
 
     def sampler(self, material: str, srgb: bool, wrap: tuple, channels=None):
         """The image ready for bilinear lookups with ``wrap`` of RGBA ``channels`` (None: all four)."""
@@ -152,10 +156,8 @@ class Texture:
                 channels = range(4) if channels is None else channels
                 if img.dtype.kind in "ui":  # from the codes, through their values' tables
                     self._cache[key] = TextureSampler.of_codes(_layers(img, info["bit_depth"], srgb, channels), wrap)
-                else:  # a float image: decoded once (``decoded`` reads the same entry)
-                    if srgb not in self._cache:
-                        self._cache[srgb] = _decode(img, info["bit_depth"], srgb)
-                    self._cache[key] = TextureSampler(self._cache[srgb], wrap, channels)
+                else:  # a float image: from its decode, made once for ``decoded`` too
+                    self._cache[key] = TextureSampler(self._decoded(img, info, srgb), wrap, channels)
             return self._cache[key]
 
 
