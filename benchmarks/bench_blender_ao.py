@@ -5,7 +5,7 @@ once by meshbake; both sides read the same OBJs, the low with those UVs), 1024^2
 AO bake selected to active, 128 samples, extrusion 0.05 and max ray distance 0.1 along the low's normals, AO
 distance unlimited (as meshbake's default), the low hidden from the high's AO rays; its whole process (start-up,
 OBJ import, bake, save) timed from outside (``blender_bake.py --job``). meshbake: the whole
-``meshbake bake HIGH LOW -o OUT --maps ao --denoise auto`` process at its defaults (4 samples, 112 rays with
+``meshbake bake HIGH LOW -o OUT --maps ao --denoise auto`` process at its defaults (4 samples, 160 rays with
 pyoidn installed, denoised chart by chart) from outside, and its report's stages. Target: meshbake <= 0.1x
 Blender's wall time.
 

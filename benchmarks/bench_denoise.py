@@ -8,7 +8,7 @@ meeting mean <= 0.005, p99 <= 0.015 (wall) and mean <= 0.008, p99 <= 0.03, Lapla
 at every map size (64^2, where 128 undenoised rays reach a Laplacian correlation of 0.87, and 96^2,
 where the pits are finer against the texels and they reach only 0.63): the denoiser's default.
 
-    nice -n 10 python benchmarks/bench_denoise.py [--size 64,96] [--rays 64,80,96,112,128]
+    nice -n 10 python benchmarks/bench_denoise.py [--size 64,96] [--rays 96,112,128,160,192]
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ def timed(high, low, **kw):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--size", default="64,96", help="map sizes: every one must meet the targets")
-    ap.add_argument("--rays", default="64,80,96,112,128")
+    ap.add_argument("--rays", default="96,112,128,160,192")
     args = ap.parse_args()
     counts = [int(x) for x in args.rays.split(",")]
     met = None

@@ -3,7 +3,7 @@
 The scan: the koala (/work/shared/assets/koala/koala.obj, 99,994 triangles, CC BY 3.0, credit
 "YahooJAPAN (Thingiverse thing:182225), via odedstein-meshes"), decimated with meshbake's own
 ``meshbake.decimate`` (default 20,000 triangles) and unwrapped with ``meshbake.unwrap`` (xatlas, in
-its child process); ``--scan bunny``: the Stanford bunny instead. AO of that low onto itself (high = the low; ``--high scan`` bakes the full scan
+its child process); ``--scan bunny``: the Stanford bunny instead, ``--scan PATH`` another scan. AO of that low onto itself (high = the low; ``--high scan`` bakes the full scan
 onto the low instead), 512^2, 1 sample per texel, padding 4, against a 4096-ray bake of the same.
 Rows: the default (``DENOISED_AO_RAYS``, denoised), 128 rays undenoised, 1024 rays undenoised, a Gaussian
 blur (sigma ``--sigma``) of the 128 rays, each chart blurred on its own like the denoiser
@@ -37,7 +37,7 @@ TARGETS = {"mean": 0.008, "p99": 0.03, "laplacian": 0.9}
 
 def scan_low(faces, size, padding=4, name="koala"):
     """The scan decimated to ``faces`` triangles and unwrapped for a ``size``^2 map; and the scan."""
-    scan = meshbake.load_mesh(SCANS[name])
+    scan = meshbake.load_mesh(SCANS.get(name, name))
     t0 = time.perf_counter()
     low = meshbake.decimate(scan, faces=faces)
     t1 = time.perf_counter()
@@ -51,7 +51,7 @@ def scan_low(faces, size, padding=4, name="koala"):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--scan", choices=sorted(SCANS), default="koala")
+    ap.add_argument("--scan", default="koala", help="koala, bunny or the path of another scan")
     ap.add_argument("--faces", type=int, default=20000)
     ap.add_argument("--size", type=int, default=512)
     ap.add_argument("--high", choices=("low", "scan"), default="low")

@@ -50,7 +50,7 @@ def test_denoised_ao_at_the_default_rays_matches_the_closed_form(wall, samples):
     size = 64
     r = meshbake.bake(high, low, size=size, samples=samples, maps=["ao"], ray_distance=0.1, padding=0)
     full = size * size * denoise.DENOISED_AO_RAYS  # the wall is in sight of (nearly) every texel
-    assert 0.99 * full <= r.report["map_rays"]["ao"] <= full < size * size * 128
+    assert 0.99 * full <= r.report["map_rays"]["ao"] <= full
     assert set(r.report["denoise"]) == {"ao"} and r.report["denoise"]["ao"] > 0
     assert r.report["timings_s"]["denoise"] > 0
     truth = 1.0 - form_factor(texel_points(size), WALL).reshape(size, size)
@@ -115,6 +115,28 @@ def test_no_chart_takes_values_from_another():
 
 
 @needs_oidn
+def test_texels_that_stand_out_beyond_the_noise_keep_their_value():
+    # a smooth chart with isolated texels 0.25 darker (at a chart's edge a sample's normal can face the
+    # next face: the reference has them too), plus noise of the AO's shape: the filter alone smooths the
+    # dark texels away into their neighbours; denoised, they keep their value and the rest loses noise
+    rng = np.random.default_rng(5)
+    size, lo, hi = 64, 8, 56
+    y, x = np.mgrid[0:size, 0:size] / size
+    truth = 0.55 + 0.25 * np.sin(3 * x + 2 * y)
+    hit = np.zeros((size, size), bool)
+    hit[lo:hi, lo:hi] = True
+    dark = np.zeros_like(hit)
+    dark[lo, lo + 3:hi:7] = dark[lo + 3:hi:7, hi - 1] = dark[lo + 10:hi - 5:9, lo + 12:hi - 5:11] = True
+    truth[dark] -= 0.25
+    noisy = (truth + 0.02 * np.sqrt(truth * (1 - truth)) / 0.5 * rng.standard_normal(truth.shape)).astype(np.float32)
+    maps = {"ao": np.where(hit, noisy, 1.0).astype(np.float32)}
+    denoise.denoise_maps(maps, np.where(hit, 0, -1), hit, ["ao"])
+    err, noise = np.abs(maps["ao"] - truth), np.abs(noisy - truth)
+    assert err[dark].max() <= 0.06, err[dark].max()
+    assert err[hit & ~dark].mean() <= 0.75 * noise[hit & ~dark].mean(), (err[hit & ~dark].mean(), noise[hit].mean())
+
+
+@needs_oidn
 def test_denoised_bent_normals_are_unit_and_close_to_quadrature(wall):
     high, low = wall
     size = 32
@@ -159,11 +181,12 @@ def test_denoising_keeps_the_detail_of_deep_concavities():
 
 
 SCAN_PIECE = Path(__file__).parent / "data" / "koala_piece.obj"
-# mean, p99, Laplacian correlation at 96^2 against 512 rays: the default (112 rays) denoised 0.0037 / 0.028 /
-# 0.725; each of these fails at least two: the same rays undenoised 0.0042 / 0.027 / 0.68, 80 rays denoised (the
-# default until 2026-12-18) 0.0044 / 0.032 / 0.68, the filter replaced by a Gaussian blur (sigma 1) 0.0068 /
-# 0.059 / 0.50 (benchmarks/bench_denoise_scan.py has the 512^2 case)
-MEAN, P99, CORR = 0.004, 0.03, 0.70
+# mean, p99, Laplacian correlation at 96^2 against 512 rays: the default (160 rays) denoised 0.0034 / 0.025 /
+# 0.83; each of these fails: the same rays undenoised 0.0034 / 0.021 / 0.79, the filter without keeping what
+# stands out beyond the noise (denoise._keep_signal) 0.0035 / 0.028 / 0.75, 112 rays denoised (the default
+# until 2026-12-18) 0.0036 / 0.026 / 0.74, a Gaussian blur (sigma 1) 0.0067 / 0.058 / 0.49
+# (benchmarks/bench_denoise_scan.py has the 512^2 case)
+MEAN, P99, CORR = 0.004, 0.027, 0.81
 
 
 @needs_oidn

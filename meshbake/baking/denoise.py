@@ -9,9 +9,9 @@ Contract
   with fewer than :data:`AUTO_BELOW` rays per texel, when the extra is installed (else none: a
   silent no-op); bent normals only with on (:data:`AUTO_MAPS`).
 - ``default_ao_rays()``: the ``ao_rays`` a bake uses when it is not given: :data:`DENOISED_AO_RAYS`
-  with the extra installed (the smallest count meeting the accuracy targets on the
-  floor-beside-a-wall case once denoised, ``benchmarks/bench_denoise.py``), else
-  :data:`PLAIN_AO_RAYS`.
+  with the extra installed (the smallest count meeting the accuracy targets once denoised: on
+  the floor beside a wall, the pits and a scan with deep concavities, ``benchmarks/bench_denoise.py``
+  and ``bench_denoise_scan.py``), else :data:`PLAIN_AO_RAYS`.
 - ``face_charts(uv, faces, vertices)``: the UV chart of each face: faces joined where they share a
   corner with the same UV and the same 3D position (a seam splits charts, a split normal does not).
 - ``denoise_maps(maps, chart, hit, names)``: denoises ``maps[name]`` ((H, W) or (H, W, 3), before
@@ -23,7 +23,10 @@ Contract
   docs/maps.md) and only the chart's hit texels are written back; where the input is smooth (departs from its 3 x 3 mean by less than
   :data:`FLAT` within 5 x 5 texels) it is kept, blended towards the filtered value as that grows
   (OIDN moves a constant or smooth image by up to a few percent, measured); only the box around the rough
-  texels, grown by :data:`MARGIN`, is filtered, and a constant chart not at all. ao is clipped to [0, 1], thickness stays >= 0 (filtered over its
+  texels, grown by :data:`MARGIN`, is filtered, and a constant chart not at all. Then, for ao, each
+  texel's change is clipped to :data:`KEEP_SIGNAL` noise deviations (the noise's scale measured on
+  the map itself, :func:`_keep_signal`): the filter may take the noise away, not a texel that stands
+  out from its chart beyond the noise. ao is clipped to [0, 1], thickness stays >= 0 (filtered over its
   chart's maximum), bent normals are filtered as directions ((v + 1) / 2 per component) and
   renormalised. Returns {name: seconds}.
 """
@@ -39,14 +42,16 @@ AUTO_BELOW = 256  # auto denoises a map cast with fewer rays per texel than this
 # drift up to 1.2 deg from its normal map, measured; undenoised they agree to 0.1 deg)
 AUTO_MAPS = ("ao", "thickness")
 PLAIN_AO_RAYS = 128  # the default ao_rays without the denoiser
-DENOISED_AO_RAYS = 112  # ... and with it: the fewest meeting every target on the wall and the pits at both
-# 64^2 and 96^2 (benchmarks/bench_denoise.py: at 96^2, where 128 undenoised rays reach a Laplacian
-# correlation of 0.63, 80 reach 0.881 and 96 0.899 once denoised, 112 0.906). An open surface costs the
-# same whatever the count (the AO's probe: meshbake.maps.ao.PROBE_RAYS). On a real scan (the koala,
-# benchmarks/bench_denoise_scan.py) every count meets the error targets and none below AUTO_BELOW the
-# Laplacian one (80: 0.43 at 512^2; 128: 0.62; 256 at 256^2: 0.84; 512 denoised about 0.9)
+DENOISED_AO_RAYS = 160  # ... and with it: the fewest (in steps of 32) meeting every target on the wall, the pits
+# at 64^2 and 96^2 (benchmarks/bench_denoise.py) and a scan with deep concavities, the Stanford dragon decimated
+# to 20,000 triangles and unwrapped into 529 charts, at 512^2 (bench_denoise_scan.py: 0.0063 / 0.029 / 0.90;
+# 112 rays 0.0072 / 0.034 / 0.87, 192 rays 0.0059 / 0.027 / 0.91). An open surface costs the same whatever the
+# count (the AO's probe: meshbake.maps.ao.PROBE_RAYS), so the extra rays go where the surface occludes itself.
+# On the koala, a scan with little AO detail against the noise, every count meets the error targets and none
+# below AUTO_BELOW the Laplacian one
 MARGIN = 8  # texels of the chart's own dilated values around it in each cut
 MIN_CUT = 16  # OIDN's filter is unreliable on tinier images: small cuts are grown to this
+KEEP_SIGNAL = 2.0  # noise deviations a filtered ao texel may move (see _keep_signal)
 FLAT = 0.005  # an input departing less from its local mean is taken as noise-free, filtered less
 EXTRA = "meshbake[denoise]"
 
@@ -172,6 +177,7 @@ def denoise_maps(maps: dict, chart: np.ndarray, hit: np.ndarray, names) -> dict:
     from scipy import ndimage
 
     seconds = dict.fromkeys(names, 0.0)
+    noisy = {name: maps[name].copy() for name in names if name == "ao"}
     label = np.where(hit, chart, -1)
     for k, box in enumerate(ndimage.find_objects(label + 1)):  # the bounding box of each chart's hit texels
         if box is None:
@@ -190,4 +196,26 @@ def denoise_maps(maps: dict, chart: np.ndarray, hit: np.ndarray, names) -> dict:
             filtered = back(_filtered(img))
             m[rs, cs][own] = filtered[own]
             seconds[name] += time.perf_counter() - t0
+    for name, before in noisy.items():
+        t0 = time.perf_counter()
+        _keep_signal(maps[name], before, hit)
+        seconds[name] += time.perf_counter() - t0
     return {name: round(s, 4) for name, s in seconds.items()}
+
+
+def _keep_signal(ao, noisy, hit) -> None:
+    """Undo what the filter took beyond the noise: each texel's change is clipped to KEEP_SIGNAL noise
+    deviations. The AO's noise has the spread c sqrt(p (1 - p)) of a mean of hits or misses (c below the
+    binomial 1 / sqrt(rays): the rays are a lattice, not random); c is measured on the map itself, as
+    the median change over that shape. A texel that stands out from its chart by more than noise (at a
+    chart's edge the sample's normal can face a neighbouring face: AO 0.3 beside 0.9, in the reference
+    too) keeps most of its value, where the filter would smooth it away into its neighbours."""
+    change = ao - noisy
+    p = np.clip(ao, 0.0, 1.0)
+    shape = np.sqrt(p * (1.0 - p) + 1e-4)
+    moved = hit & (change != 0)
+    if not moved.any():
+        return
+    c = 1.4826 * float(np.median(np.abs(change[moved]) / shape[moved]))
+    limit = KEEP_SIGNAL * c * shape
+    ao[hit] = (noisy + np.clip(change, -limit, limit))[hit]

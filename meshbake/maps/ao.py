@@ -14,7 +14,7 @@ Contract
 - Adaptive (from :data:`PROBE_FROM` rays per texel): the rays are cast in
   two passes. The probe is about :data:`PROBE_RAYS` of the texel's rays,
   whatever their count: every ``probe_step``-th of each sample's lattice
-  points (a stratified subset: 12 of 80 or of 112 rays). A texel where no
+  points (a stratified subset: 12 of 80, of 112 or of 160 rays). A texel where no
   probe ray of it, nor of any texel within :data:`OPEN_RADIUS` texels (in
   its band of rows), met the high is open: AO 1, bent normal the normal,
   and the rest is not cast. Everywhere else the rest is cast, and the texel

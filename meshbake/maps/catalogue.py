@@ -40,7 +40,7 @@ OPTIONS = collect(
     Option("ao_rays", int, None, "rays per texel for ao and bent-normal (from 40, 12 of them first: a texel "
            "with nothing in sight of those nor of its neighbours' stops there)", lo=1, hi=MAX_RAYS,
            maps=("ao", "bent_normal"), metavar="N",
-           default_help="112 with the denoiser (meshbake[denoise]) installed, else 128"),
+           default_help="160 with the denoiser (meshbake[denoise]) installed, else 128"),
     Option("ao_distance", float, None, "how far an occluder counts for ao and bent-normal", positive=True,
            maps=("ao", "bent_normal"), metavar="D", default_help="unlimited"),
     Option("thickness_rays", int, 64, "rays per texel for thickness", lo=1, hi=MAX_RAYS,
