@@ -181,10 +181,10 @@ def test_denoising_keeps_the_detail_of_deep_concavities():
 
 
 SCAN_PIECE = Path(__file__).parent / "data" / "koala_piece.obj"
-# mean, p99, Laplacian correlation at 96^2 against 512 rays: the default (160 rays) denoised 0.0034 / 0.025 /
+# mean, p99, Laplacian correlation at 96^2 against 512 rays: the default (160 rays) denoised 0.0031 / 0.021 /
 # 0.83; each of these fails: the same rays undenoised 0.0034 / 0.021 / 0.79, the filter without keeping what
-# stands out beyond the noise (denoise._keep_signal) 0.0035 / 0.028 / 0.75, 112 rays denoised (the default
-# until 2026-12-18) 0.0036 / 0.026 / 0.74, a Gaussian blur (sigma 1) 0.0067 / 0.058 / 0.49
+# stands out beyond the noise (denoise._keep_signal) 0.0035 / 0.028 / 0.75, 112 rays denoised 0.0034 / 0.024 /
+# 0.74 (the default until 2026-12-18 06:00), a Gaussian blur (sigma 1) 0.0067 / 0.058 / 0.49
 # (benchmarks/bench_denoise_scan.py has the 512^2 case)
 MEAN, P99, CORR = 0.004, 0.027, 0.81
 

@@ -52,6 +52,7 @@ DENOISED_AO_RAYS = 160  # ... and with it: the fewest (in steps of 32) meeting e
 MARGIN = 8  # texels of the chart's own dilated values around it in each cut
 MIN_CUT = 16  # OIDN's filter is unreliable on tinier images: small cuts are grown to this
 KEEP_SIGNAL = 2.0  # noise deviations a filtered ao texel may move (see _keep_signal)
+KEEP_EDGE = 0.5  # ... on a chart's edge
 FLAT = 0.005  # an input departing less from its local mean is taken as noise-free, filtered less
 EXTRA = "meshbake[denoise]"
 
@@ -198,18 +199,23 @@ def denoise_maps(maps: dict, chart: np.ndarray, hit: np.ndarray, names) -> dict:
             seconds[name] += time.perf_counter() - t0
     for name, before in noisy.items():
         t0 = time.perf_counter()
-        _keep_signal(maps[name], before, hit)
+        _keep_signal(maps[name], before, label)
         seconds[name] += time.perf_counter() - t0
     return {name: round(s, 4) for name, s in seconds.items()}
 
 
-def _keep_signal(ao, noisy, hit) -> None:
+def _keep_signal(ao, noisy, label) -> None:
     """Undo what the filter took beyond the noise: each texel's change is clipped to KEEP_SIGNAL noise
-    deviations. The AO's noise has the spread c sqrt(p (1 - p)) of a mean of hits or misses (c below the
-    binomial 1 / sqrt(rays): the rays are a lattice, not random); c is measured on the map itself, as
-    the median change over that shape. A texel that stands out from its chart by more than noise (at a
-    chart's edge the sample's normal can face a neighbouring face: AO 0.3 beside 0.9, in the reference
-    too) keeps most of its value, where the filter would smooth it away into its neighbours."""
+    deviations (KEEP_EDGE on a chart's edge). The AO's noise has the spread c sqrt(p (1 - p)) of a mean
+    of hits or misses (c below the binomial 1 / sqrt(rays): the rays are a lattice, not random); c is
+    measured on the map itself, as the median change over that shape. A texel that stands out from its
+    chart by more than noise keeps most of its value, where the filter would smooth it away into its
+    neighbours. On a chart's edge (a texel with a neighbour outside its chart) the sample's normal can
+    face a neighbouring face (AO 0.3 beside 0.9, in a many-ray reference too), and the filter sees the
+    chart's dilated copies beyond it: there its change is trusted least."""
+    from scipy import ndimage
+
+    hit = label >= 0
     change = ao - noisy
     p = np.clip(ao, 0.0, 1.0)
     shape = np.sqrt(p * (1.0 - p) + 1e-4)
@@ -217,5 +223,6 @@ def _keep_signal(ao, noisy, hit) -> None:
     if not moved.any():
         return
     c = 1.4826 * float(np.median(np.abs(change[moved]) / shape[moved]))
-    limit = KEEP_SIGNAL * c * shape
+    edge = (ndimage.maximum_filter(label, size=3) != label) | (ndimage.minimum_filter(label, size=3) != label)
+    limit = np.where(edge, KEEP_EDGE, KEEP_SIGNAL) * c * shape
     ao[hit] = (noisy + np.clip(change, -limit, limit))[hit]
