@@ -83,3 +83,18 @@ def test_channel_subsets_and_constant_channels_read_as_the_whole_image():
     assert np.abs(two.sample(uv) - want[[2, 0]]).max() < 1e-12
     flat = TextureSampler(np.full((4, 4, 1), 0.5), wrap)  # nothing varies (a zero height map)
     assert np.array_equal(flat.sample(uv), np.full((1, 300), 0.5))
+
+
+@pytest.mark.parametrize("channels", [1, 2, 3, 4])
+def test_float32_images_of_every_width_match_the_definition_over_many_samples(channels):
+    # float32 images of 1-4 channels go through OpenCV's remap (interleaved, in rows of 1024 samples and a
+    # short last row): exact bilinear weights at any fraction (OpenCV 4.x rounds them to 1/32 of a texel:
+    # errors up to 0.016 on this image, and 5.1 still does for 2-channel images, which are widened to 4)
+    rng = np.random.default_rng(channels)
+    img = rng.random((13, 11, channels)).astype(np.float32)
+    uv = rng.uniform(-1.3, 2.2, (2, 2 * 1024 + 333))
+    wrap = ("repeat", "mirror") if channels % 2 else ("clamp", "repeat")
+    want = np.array([reference(img.astype(np.float64), u, v, wrap) for u, v in uv.T]).T
+    got = TextureSampler(img, wrap).sample(uv)
+    assert got.dtype == np.float32 and got.shape == (channels, uv.shape[1]) and got.flags.c_contiguous
+    assert np.abs(got - want).max() < 1e-5

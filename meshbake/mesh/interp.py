@@ -9,14 +9,17 @@ Contract
   contiguous row, which is what the per-sample vector maths wants.
 - ``TextureSampler(texture, wrap, channels=None)``: an (H, W, C) image (only
   ``channels`` of it, if given) made ready for many lookups: float32, or
-  float64 if given so, one plane per channel with a one-texel border laid
-  out by each axis's wrap ("repeat", "clamp" or "mirror"); a channel that
-  holds one value (an RGB image's alpha) keeps only the value. ``.sample(uv,
-  channels=None)`` gives (C, N) C-ordered bilinear samples at (2, N) UVs,
-  channel by channel into the output rows (four gathers each, scratch rows
-  reused: a lookup costs per channel and per sample, so the maps ask only
-  for the channels they read), texel centres at ((c + 0.5) / W,
-  1 - (r + 0.5) / H) as in the bake. UVs are
+  float64 if given so, with a one-texel border laid out by each axis's wrap
+  ("repeat", "clamp" or "mirror"); a channel that holds one value (an RGB
+  image's alpha) keeps only the value. ``.sample(uv, channels=None)`` gives
+  (C, N) C-ordered bilinear samples at (2, N) UVs, texel centres at
+  ((c + 0.5) / W, 1 - (r + 0.5) / H) as in the bake. A float32 image's
+  varying channels are interleaved (1 or 4 planes) and looked up by OpenCV's
+  ``remap`` (all channels in one pass, exact float weights from OpenCV 5:
+  about 6 ns a sample for one plane, 15 for four, against 18 a channel for
+  numpy's gathers); a float64 one keeps a plane per channel, four gathers
+  each (a lookup then costs per channel, so the maps ask only for the
+  channels they read). UVs are
   first brought into [0, 1] by the wrap (repeat: the fraction; mirror: the
   fraction of u / 2 folded; clamp: clipped), so the border is all a lookup
   ever reads outside the image. ``TextureSampler.of_codes(layers, wrap)``:
@@ -128,7 +131,10 @@ def _looked_up(table, codes, out, step=1 << 16):
     for a in range(0, len(codes), step):
         n = min(step, len(codes) - a)
         index[:n] = codes[a:a + n]
-        table.take(index[:n], mode="clip", out=out[a:a + n])
+        if out.flags.c_contiguous:
+            table.take(index[:n], mode="clip", out=out[a:a + n])
+        else:  # a channel of an interleaved image
+            out[a:a + n] = table.take(index[:n], mode="clip")
 
 
 class TextureSampler:
@@ -171,13 +177,24 @@ class TextureSampler:
                 planes.append(layer)
             self._plane[c] = index[id(layer)]
         h, w = self.height, self.width
-        self.planes = np.empty((len(planes), (h + 2) * (w + 2)), dtype=self.dtype)  # one copy (4096^2 RGBA: 256 MB)
-        for row, (values, table) in zip(self.planes, planes):
+        # float32 with at most 4 planes: interleaved for OpenCV's remap (all channels in one pass), else planes
+        self.interleaved = self.dtype == np.float32 and 0 < len(planes) <= 4 and max(h, w) + 2 < _REMAP_MAX
+        if self.interleaved:  # one copy (4096^2 RGBA: 256 MB)
+            # 1 or 4 planes: OpenCV 5.1's remap rounds a 2-plane image's weights (errors of 0.03 measured), and
+            # 4 run faster than 3 (15 against 19 ns a sample)
+            self.image = np.zeros(((h + 2) * (w + 2), 1 if len(planes) == 1 else 4), dtype=self.dtype)
+            rows = [self.image[:, k] for k in range(len(planes))]
+        else:
+            self.planes = np.empty((len(planes), (h + 2) * (w + 2)), dtype=self.dtype)
+            rows = list(self.planes)
+        for row, (values, table) in zip(rows, planes):
             bordered = _bordered(values, self.wrap).reshape(-1)
             if table is None:
                 row[:] = bordered
             else:
                 _looked_up(np.asarray(table, dtype=self.dtype), bordered, row)
+        if self.interleaved:
+            self.image = self.image.reshape(h + 2, w + 2, self.image.shape[1])
 
     @property
     def layout(self) -> tuple:
@@ -185,10 +202,21 @@ class TextureSampler:
         return self.height, self.width, self.wrap, self.dtype
 
     def coordinates(self, uv) -> tuple:
-        """(flat index of each sample's top-left corner in the bordered image, x and y fractions), in the
-        image's precision (float32 UVs stay float32: they come from a float32 corner table)."""
+        """Interleaved: (x, y) in the bordered image's texels (centres at integers), float32. Planes: (flat index of each sample's top-left corner
+        in the bordered image, x and y fractions), in the image's precision (float32 UVs stay float32: they
+        come from a float32 corner table)."""
         h, w, dtype = self.height, self.width, self.dtype
         u, v = np.asarray(uv[0], dtype=dtype), np.asarray(uv[1], dtype=dtype)
+        if self.interleaved:
+            x = np.multiply(_folded(u, self.wrap[0]), w, dtype=np.float32)  # folded: 0.5 .. w + 0.5, in the border
+            x += 0.5
+            y = np.subtract(1.0, _folded(v, self.wrap[1]), dtype=np.float32)
+            y *= h
+            y += 0.5
+            if not np.isfinite(x.sum() + y.sum()):  # NaN UVs read a border texel
+                x[~np.isfinite(x)] = 0.0
+                y[~np.isfinite(y)] = 0.0
+            return x, y
         x = _folded(u, self.wrap[0]) * dtype.type(w)  # +1 for the border, -0.5 to texel centres
         x += dtype.type(0.5)
         y = dtype.type(1.0) - _folded(v, self.wrap[1])
@@ -207,8 +235,11 @@ class TextureSampler:
 
     def sample(self, uv, channels=None, coordinates=None) -> np.ndarray:
         """(C, N) C-ordered bilinear samples (``channels``: rows of the sampler's own channels)."""
-        a, fx, fy = self.coordinates(uv) if coordinates is None else coordinates
+        coordinates = self.coordinates(uv) if coordinates is None else coordinates
         channels = range(self.channels) if channels is None else channels
+        if self.interleaved:
+            return self._remapped(coordinates, channels)
+        a, fx, fy = coordinates
         out = np.empty((len(channels), len(a)), dtype=self.dtype)
         row = self.width + 2
         corners = a, a + 1, a + row, a + row + 1
@@ -229,6 +260,48 @@ class TextureSampler:
             bottom *= fy
             top += bottom
         return out
+
+
+    def _remapped(self, coordinates, channels) -> np.ndarray:
+        """OpenCV's bilinear remap of the interleaved image, every plane in one pass, split straight into the
+        output rows. A remap's map is at most 32,766 x 32,766: the samples go as rows of _REMAP_COLUMNS, and
+        the rest as one short row."""
+        import cv2
+
+        x, y = coordinates
+        n, planes = len(x), self.image.shape[2]
+        out = np.empty((len(channels), n), dtype=np.float32)
+        first = {}  # plane -> the output row that receives it
+        for k, c in enumerate(channels):
+            if c not in self.constant:
+                first.setdefault(self._plane[c], k)
+        if first:
+            step = (_REMAP_MAX - 1) * _REMAP_COLUMNS
+            for a in range(0, n, step):
+                full = a + (min(step, n - a) // _REMAP_COLUMNS) * _REMAP_COLUMNS
+                for lo, hi, shape in ((a, full, (-1, _REMAP_COLUMNS)), (full, min(a + step, n), (1, -1))):
+                    if hi > lo:
+                        self._remap_rows(cv2, x[lo:hi].reshape(shape), y[lo:hi].reshape(shape),
+                                         [out[first[p], lo:hi].reshape(shape) if p in first else None
+                                          for p in range(planes)])
+        for k, c in enumerate(channels):
+            if c in self.constant:
+                out[k] = self.constant[c]
+            elif first[self._plane[c]] != k:  # a second channel reading one plane (a gray image's G, B)
+                out[k] = out[first[self._plane[c]]]
+        return out
+
+    def _remap_rows(self, cv2, mx, my, rows) -> None:
+        """Remap into ``rows`` (one (r, c) view per plane, None for a plane nobody reads)."""
+        if len(rows) == 1:
+            cv2.remap(self.image, mx, my, cv2.INTER_LINEAR, dst=rows[0], borderMode=cv2.BORDER_REPLICATE)
+            return
+        looked = cv2.remap(self.image, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        cv2.split(looked, [np.empty(mx.shape, np.float32) if r is None else r for r in rows])
+
+
+_REMAP_MAX = 32767  # OpenCV's remap: image sides and map rows below this
+_REMAP_COLUMNS = 1024  # samples per row of a remap map
 
 
 def _lerp(plane, left, right_index, fx, out, scratch):
