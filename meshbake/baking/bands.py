@@ -86,7 +86,8 @@ class Accumulator:
                 acc[base + texels, 0] = labels
                 continue
             for k in range(acc.shape[1]):
-                acc[sl, k] += np.bincount(lh, weights=val[k], minlength=count)
+                if k not in MAPS[name].fixed:
+                    acc[sl, k] += np.bincount(lh, weights=val[k], minlength=count)
 
 
 class Timer:

@@ -62,6 +62,8 @@ def _combined(spec, sums, share):
             x *= inverse[:, None]
         for c in np.flatnonzero(background):
             x[:, c] += background[c] * empty
+        for c in spec.fixed:  # never summed: the background's value, hit or not
+            x[:, c] = background[c]
     return sums
 
 

@@ -62,4 +62,4 @@ def image(result, m, convention=None):
 
 MAP = MapSpec(name="metallic_roughness", suffix="_metallic_roughness.png", channels=3, combine="mean",
               background=(1.0, 1.0, 0.0), sample=sample, image=image, report=report,
-              gltf_slot="metallicRoughnessTexture", prepare=prepare, slots=("metallic", "roughness"))
+              gltf_slot="metallicRoughnessTexture", prepare=prepare, slots=("metallic", "roughness"), fixed=(0,))

@@ -23,7 +23,9 @@ Contract
   linear data), ``exr`` ((result, array, convention) -> float32 raw values
   for ``--format exr``, or None: the map stays PNG) and ``slots`` (the
   material texture slots it reads, :meth:`meshbake.io.surface.Material.ref`:
-  their textures are read ahead, on threads, while the bake loads the rest).
+  their textures are read ahead, on threads, while the bake loads the rest), ``fixed``
+  (channels whose every sample is the background's value: not summed, the map holds that value
+  there; the metallic-roughness map's R).
 """
 
 from __future__ import annotations
@@ -59,6 +61,7 @@ class MapSpec:
     exr: Callable | None = None
     help: str = ""  # the catalogue's line when empty (a map made outside this package gives its own)
     slots: tuple = ()
+    fixed: tuple = ()  # channels that hold their background value at every sample too: never summed
 
     def __post_init__(self):
         if not self.help:
