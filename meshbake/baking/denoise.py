@@ -152,14 +152,19 @@ def _blend_weight(img):
     return np.minimum(ndimage.maximum_filter(rough, size=5) / FLAT, 1.0)[..., None]
 
 
-def _filtered(img):
+def _varies(values) -> bool:
+    return bool(len(values)) and bool((values != values[0]).any())
+
+
+def _filtered(img, gray=False):
     """The cut filtered where it is rough (see :func:`_blend_weight`), the input where it is smooth. Only the
     rough texels' surroundings go through OIDN: each group of rough texels (grown by MARGIN, so the filter sees
     their neighbourhood) in a box of its own. A mostly open chart with a few occluded texels costs a few small
-    filters, not one over its whole cut; a noisy chart is one group, its whole cut."""
+    filters, not one over its whole cut; a noisy chart is one group, its whole cut. ``gray``: the three
+    channels are one value (ao, thickness), so the roughness is measured on one."""
     from scipy import ndimage
 
-    w = _blend_weight(img)
+    w = _blend_weight(img[..., :1] if gray else img)
     near = ndimage.maximum_filter(w[..., 0] > 0, size=2 * MARGIN + 1)
     if not near.any():
         return img
@@ -185,16 +190,16 @@ def denoise_maps(maps: dict, chart: np.ndarray, hit: np.ndarray, names) -> dict:
             continue
         rs, cs = _cut(box, label.shape)
         own = label[rs, cs] == k
+        varying = [name for name in names if _varies(maps[name][rs, cs][own])]
+        if not varying:  # a constant chart (an open one: AO 1): the filter would keep it
+            continue
         _, (ri, ci) = ndimage.distance_transform_edt(~own, return_indices=True)
-        for name in names:
+        for name in varying:
             t0 = time.perf_counter()
             m = maps[name]
-            values = m[rs, cs][own]
-            if not (values != values[0]).any():  # a constant chart (an open one: AO 1): the filter would keep it
-                continue
             cut = m[rs, cs][ri, ci]  # the chart's own values, dilated over the cut
             img, back = _to_rgb(name, cut, own)
-            filtered = back(_filtered(img))
+            filtered = back(_filtered(img, gray=name != "bent_normal"))
             m[rs, cs][own] = filtered[own]
             seconds[name] += time.perf_counter() - t0
     for name, before in noisy.items():
@@ -213,16 +218,31 @@ def _keep_signal(ao, noisy, label) -> None:
     neighbours. On a chart's edge (a texel with a neighbour outside its chart) the sample's normal can
     face a neighbouring face (AO 0.3 beside 0.9, in a many-ray reference too), and the filter sees the
     chart's dilated copies beyond it: there its change is trusted least."""
-    from scipy import ndimage
-
-    hit = label >= 0
-    change = ao - noisy
-    p = np.clip(ao, 0.0, 1.0)
-    shape = np.sqrt(p * (1.0 - p) + 1e-4)
-    moved = hit & (change != 0)
-    if not moved.any():
+    flat, before = ao.reshape(-1), noisy.reshape(-1)  # only the texels the filter moved are read
+    moved = np.flatnonzero((label.reshape(-1) >= 0) & (flat != before))
+    if not len(moved):
         return
-    c = 1.4826 * float(np.median(np.abs(change[moved]) / shape[moved]))
-    edge = (ndimage.maximum_filter(label, size=3) != label) | (ndimage.minimum_filter(label, size=3) != label)
-    limit = np.where(edge, KEEP_EDGE, KEEP_SIGNAL) * c * shape
-    ao[hit] = (noisy + np.clip(change, -limit, limit))[hit]
+    change = flat[moved] - before[moved]
+    p = np.clip(flat[moved], 0.0, 1.0)
+    shape = np.sqrt(p * (1.0 - p) + 1e-4)
+    c = 1.4826 * float(np.median(np.abs(change) / shape))
+    limit = np.where(_on_edge(label, moved), KEEP_EDGE, KEEP_SIGNAL) * c * shape
+    flat[moved] = before[moved] + np.clip(change, -limit, limit)
+    if not np.shares_memory(flat, ao):  # ao was not contiguous: reshape copied it
+        ao[...] = flat.reshape(ao.shape)
+
+
+def _on_edge(label, texels) -> np.ndarray:
+    """Whether each of ``texels`` (flat indices) has one of its 8 neighbours in another chart or none (a
+    neighbour off the map does not count: the map's edge is not a chart's)."""
+    h, w = label.shape
+    r, col = np.divmod(texels, w)
+    own = label.reshape(-1)[texels]
+    edge = np.zeros(len(texels), bool)
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            if dr or dc:
+                rr, cc = r + dr, col + dc
+                inside = (rr >= 0) & (rr < h) & (cc >= 0) & (cc < w)
+                edge |= inside & (label[np.clip(rr, 0, h - 1), np.clip(cc, 0, w - 1)] != own)
+    return edge
