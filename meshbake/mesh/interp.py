@@ -202,9 +202,9 @@ class TextureSampler:
         return self.height, self.width, self.wrap, self.dtype
 
     def coordinates(self, uv) -> tuple:
-        """Interleaved: (x, y) in the bordered image's texels (centres at integers), float32. Planes: (flat index of each sample's top-left corner
-        in the bordered image, x and y fractions), in the image's precision (float32 UVs stay float32: they
-        come from a float32 corner table)."""
+        """Interleaved: (x, y) in the bordered image's texels (centres at integers), float32. Planes: (flat
+        index of each sample's top-left corner in the bordered image, x and y fractions), in the image's
+        precision (float32 UVs stay float32: they come from a float32 corner table)."""
         h, w, dtype = self.height, self.width, self.dtype
         u, v = np.asarray(uv[0], dtype=dtype), np.asarray(uv[1], dtype=dtype)
         if self.interleaved:
@@ -260,7 +260,6 @@ class TextureSampler:
             bottom *= fy
             top += bottom
         return out
-
 
     def _remapped(self, coordinates, channels) -> np.ndarray:
         """OpenCV's bilinear remap of the interleaved image, every plane in one pass, split straight into the
