@@ -98,3 +98,20 @@ def test_float32_images_of_every_width_match_the_definition_over_many_samples(ch
     got = TextureSampler(img, wrap).sample(uv)
     assert got.dtype == np.float32 and got.shape == (channels, uv.shape[1]) and got.flags.c_contiguous
     assert np.abs(got - want).max() < 1e-5
+
+
+def test_lookups_run_in_the_calling_thread_inside_the_context_and_the_setting_comes_back():
+    import cv2
+
+    from meshbake.mesh.interp import lookups_in_calling_thread
+
+    before = cv2.getNumThreads()
+    cv2.setNumThreads(3)
+    try:
+        with lookups_in_calling_thread():
+            assert cv2.getNumThreads() == 1
+        assert cv2.getNumThreads() == 3
+        with lookups_in_calling_thread(textured=False):
+            assert cv2.getNumThreads() == 3
+    finally:
+        cv2.setNumThreads(before)

@@ -60,13 +60,22 @@ import numpy as np
 from meshbake.core import memory, validate
 from meshbake.core.threads import close, default_threads, submit_all, wait_all
 from meshbake.maps import MAPS, shading
+from meshbake.mesh.interp import lookups_in_calling_thread
 from meshbake.mesh.normals import bounding_diagonal
 from meshbake.mesh.normals import ray_normals as low_ray_normals
 from meshbake.mesh.raster import UVRasteriser
 
 from .bands import Accumulator, BandBaker, Timer
 from .budget import check_memory, estimate_bytes
-from .inputs import check_low_source, load_inputs, prepare_low, read_textures_ahead, remap_cage, tangents_report
+from .inputs import (
+    check_low_source,
+    load_inputs,
+    prepare_low,
+    read_textures_ahead,
+    remap_cage,
+    tangents_report,
+    texture_slots,
+)
 from .options import OPTIONS, options_doc
 from .packing import pack_warnings, packing_report
 from .raycast import HighScene
@@ -239,8 +248,8 @@ def _cast_map(uv, scene, low_mesh, frames, rays, settings, timer, progress, grou
     if bar is not None:
         baker.progress = bar.update
     pool = ThreadPoolExecutor(max_workers=threads)
-    try:
-        with timer.parallel():  # the bands' wall time, shared among their stages
+    try:  # the bands split the work: each texture lookup runs in its band's thread (mesh.interp)
+        with timer.parallel(), lookups_in_calling_thread(bool(texture_slots(settings))):
             wait_all(submit_all(pool, baker.run, bands))  # wakes for Ctrl-C / SIGTERM
     finally:  # on Ctrl-C / SIGTERM, bands not yet started are dropped, not run to the end
         close(pool)

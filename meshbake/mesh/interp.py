@@ -29,12 +29,16 @@ Contract
   lookup that depends only on ``.layout`` (size, wrap, dtype), so textures
   of one layout read at the same UVs share it (``sample(..., coordinates=)``).
   ``bilinear(texture, uv, wrap, channels)``: the same, for one-off lookups.
+- ``lookups_in_calling_thread(textured)``: a context in which OpenCV's
+  lookups use no threads of their own (a bake's bands already split the work).
 - ``rows(array, index)``: ``array[index]`` along axis 0 for indices known to
   be valid (the gathers of the per-sample stages; much faster than fancy
   indexing of rows).
 """
 
 from __future__ import annotations
+
+import contextlib
 
 import numpy as np
 
@@ -297,6 +301,24 @@ class TextureSampler:
             return
         looked = cv2.remap(self.image, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         cv2.split(looked, [np.empty(mx.shape, np.float32) if r is None else r for r in rows])
+
+
+@contextlib.contextmanager
+def lookups_in_calling_thread(textured=True):
+    """Inside ``with``, OpenCV runs each lookup in the thread that asks for it (its own pool otherwise: on
+    top of a bake's band threads, and of ``--threads``, it cost 20-40 % more CPU, measured); its setting
+    is restored after. A no-op when not ``textured`` (OpenCV is not even imported)."""
+    if not textured:
+        yield
+        return
+    import cv2
+
+    before = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    try:
+        yield
+    finally:
+        cv2.setNumThreads(before)
 
 
 _REMAP_MAX = 32767  # OpenCV's remap: image sides and map rows below this
