@@ -101,17 +101,27 @@ def test_float32_images_of_every_width_match_the_definition_over_many_samples(ch
 
 
 def test_lookups_run_in_the_calling_thread_inside_the_context_and_the_setting_comes_back():
+    import threading
+
     import cv2
 
     from meshbake.mesh.interp import lookups_in_calling_thread
 
     before = cv2.getNumThreads()
     cv2.setNumThreads(3)
+    sampler = TextureSampler(np.random.default_rng(2).random((8, 8, 3)).astype(np.float32))
+    uv = np.full((2, 4), 0.5)
     try:
         with lookups_in_calling_thread():
-            assert cv2.getNumThreads() == 1
+            assert cv2.getNumThreads() == 3  # untouched until a lookup runs
+            with lookups_in_calling_thread():  # nested, and a lookup from another thread (a bake's band)
+                band = threading.Thread(target=sampler.sample, args=(uv,))
+                band.start()
+                band.join()
+                assert cv2.getNumThreads() == 1
+            assert cv2.getNumThreads() == 1  # the outer context is still open
         assert cv2.getNumThreads() == 3
-        with lookups_in_calling_thread(textured=False):
-            assert cv2.getNumThreads() == 3
+        sampler.sample(uv)  # outside: OpenCV's own setting
+        assert cv2.getNumThreads() == 3
     finally:
         cv2.setNumThreads(before)

@@ -121,18 +121,11 @@ def read_textures_ahead(high_mesh, settings):
     prepare reads whatever is still queued. None when the maps read no textures."""
     from meshbake.maps.textures import read_ahead
 
-    slots = texture_slots(settings)
-    return read_ahead(high_mesh, slots, (settings.threads or default_threads()) - 1) if slots else None
-
-
-def texture_slots(settings) -> set:
-    """The material texture slots the bake's maps read ("normal": the high's normal texture, for the maps
-    that shade with it)."""
     slots = {slot for m in settings.maps for slot in MAPS[m].slots}
     if any("shading" in MAPS[m].needs for m in settings.maps) and \
             settings.option("high_normal_texture") != "ignore":
         slots.add("normal")
-    return slots
+    return read_ahead(high_mesh, slots, (settings.threads or default_threads()) - 1) if slots else None
 
 
 def check_low_source(low, decimate, cage, unwrap):

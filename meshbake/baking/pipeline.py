@@ -67,15 +67,7 @@ from meshbake.mesh.raster import UVRasteriser
 
 from .bands import Accumulator, BandBaker, Timer
 from .budget import check_memory, estimate_bytes
-from .inputs import (
-    check_low_source,
-    load_inputs,
-    prepare_low,
-    read_textures_ahead,
-    remap_cage,
-    tangents_report,
-    texture_slots,
-)
+from .inputs import check_low_source, load_inputs, prepare_low, read_textures_ahead, remap_cage, tangents_report
 from .options import OPTIONS, options_doc
 from .packing import pack_warnings, packing_report
 from .raycast import HighScene
@@ -249,7 +241,7 @@ def _cast_map(uv, scene, low_mesh, frames, rays, settings, timer, progress, grou
         baker.progress = bar.update
     pool = ThreadPoolExecutor(max_workers=threads)
     try:  # the bands split the work: each texture lookup runs in its band's thread (mesh.interp)
-        with timer.parallel(), lookups_in_calling_thread(bool(texture_slots(settings))):
+        with timer.parallel(), lookups_in_calling_thread():
             wait_all(submit_all(pool, baker.run, bands))  # wakes for Ctrl-C / SIGTERM
     finally:  # on Ctrl-C / SIGTERM, bands not yet started are dropped, not run to the end
         close(pool)

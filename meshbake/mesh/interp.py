@@ -29,8 +29,8 @@ Contract
   lookup that depends only on ``.layout`` (size, wrap, dtype), so textures
   of one layout read at the same UVs share it (``sample(..., coordinates=)``).
   ``bilinear(texture, uv, wrap, channels)``: the same, for one-off lookups.
-- ``lookups_in_calling_thread(textured)``: a context in which OpenCV's
-  lookups use no threads of their own (a bake's bands already split the work).
+- ``lookups_in_calling_thread()``: a context in which OpenCV's lookups use
+  no threads of their own (a bake's bands already split the work).
 - ``rows(array, index)``: ``array[index]`` along axis 0 for indices known to
   be valid (the gathers of the per-sample stages; much faster than fancy
   indexing of rows).
@@ -39,6 +39,7 @@ Contract
 from __future__ import annotations
 
 import contextlib
+import threading
 
 import numpy as np
 
@@ -269,8 +270,7 @@ class TextureSampler:
         """OpenCV's bilinear remap of the interleaved image, every plane in one pass, split straight into the
         output rows. A remap's map is at most 32,766 x 32,766: the samples go as rows of _REMAP_COLUMNS, and
         the rest as one short row."""
-        import cv2
-
+        cv2 = _opencv()
         x, y = coordinates
         n, planes = len(x), self.image.shape[2]
         out = np.empty((len(channels), n), dtype=np.float32)
@@ -304,23 +304,38 @@ class TextureSampler:
 
 
 @contextlib.contextmanager
-def lookups_in_calling_thread(textured=True):
-    """Inside ``with``, OpenCV runs each lookup in the thread that asks for it (its own pool otherwise: on
-    top of a bake's band threads, and of ``--threads``, it cost 20-40 % more CPU, measured); its setting
-    is restored after. A no-op when not ``textured`` (OpenCV is not even imported)."""
-    if not textured:
-        yield
-        return
-    import cv2
-
-    before = cv2.getNumThreads()
-    cv2.setNumThreads(1)
+def lookups_in_calling_thread():
+    """Inside ``with`` (nestable, from any thread), OpenCV runs each lookup in the thread that asks for it:
+    its own pool otherwise runs on top of a bake's band threads (and of ``--threads``), which cost 20-40 %
+    more CPU, measured. The setting is changed at the first lookup inside (a bake without textures does
+    not even import OpenCV) and restored when the last ``with`` ends."""
+    with _POOL_LOCK:
+        _POOL["depth"] += 1
     try:
         yield
     finally:
-        cv2.setNumThreads(before)
+        with _POOL_LOCK:
+            _POOL["depth"] -= 1
+            if not _POOL["depth"] and _POOL["before"] is not None:
+                import cv2
+
+                cv2.setNumThreads(_POOL["before"])
+                _POOL["before"] = None
 
 
+def _opencv():
+    """cv2, its own pool turned off if a lookup runs inside :func:`lookups_in_calling_thread`."""
+    import cv2
+
+    with _POOL_LOCK:
+        if _POOL["depth"] and _POOL["before"] is None:
+            _POOL["before"] = cv2.getNumThreads()
+            cv2.setNumThreads(1)
+    return cv2
+
+
+_POOL_LOCK = threading.Lock()
+_POOL = {"depth": 0, "before": None}  # open contexts; OpenCV's thread count before the first lookup in them
 _REMAP_MAX = 32767  # OpenCV's remap: image sides and map rows below this
 _REMAP_COLUMNS = 1024  # samples per row of a remap map
 
