@@ -44,8 +44,8 @@ AUTO_MAPS = ("ao", "thickness")
 PLAIN_AO_RAYS = 128  # the default ao_rays without the denoiser
 DENOISED_AO_RAYS = 160  # ... and with it: the fewest (in steps of 32) meeting every target on the wall, the pits
 # at 64^2 and 96^2 (benchmarks/bench_denoise.py) and a scan with deep concavities, the Stanford dragon decimated
-# to 20,000 triangles and unwrapped into 529 charts, at 512^2 (bench_denoise_scan.py: 0.0063 / 0.029 / 0.90;
-# 112 rays 0.0072 / 0.034 / 0.87, 192 rays 0.0059 / 0.027 / 0.91). An open surface costs the same whatever the
+# to 20,000 triangles and unwrapped into 529 charts, at 512^2 (bench_denoise_scan.py: 0.0058 / 0.025 / 0.901;
+# 112 rays 0.0069 / 0.030 / 0.871, 192 rays 0.0053 / 0.024 / 0.913). An open surface costs the same whatever the
 # count (the AO's probe: meshbake.maps.ao.PROBE_RAYS), so the extra rays go where the surface occludes itself.
 # On the koala, a scan with little AO detail against the noise, every count meets the error targets and none
 # below AUTO_BELOW the Laplacian one
